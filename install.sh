@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# One-step set-up on a fresh machine: a virtual environment in .venv with webagent (training, tests and the
+# Selenium baseline included) and a Chromium for Playwright to drive. Safe to re-run.
+set -euo pipefail
+cd "$(dirname "$0")"
+
+PYTHON=${PYTHON:-python3}
+if [ ! -x .venv/bin/python ]; then
+  "$PYTHON" -m venv .venv
+fi
+PY=.venv/bin/python
+"$PY" -m pip install -q --upgrade pip >/dev/null
+# torch is pinned to the CPU build that installs offline here; a plain "torch" would pull a multi-GB CUDA build.
+"$PY" -m pip install -q "torch==2.13.0"
+"$PY" -m pip install -q -e ".[train,test,baseline]"
+
+# A browser: keep one that webagent already finds; else Debian's chromium when we are root with apt,
+# else Playwright's own download.
+if ! "$PY" -m webagent.browser.locate >/dev/null 2>&1; then
+  if [ "$(id -u)" = "0" ] && command -v apt-get >/dev/null; then
+    echo "install.sh: installing Debian's chromium and chromium-driver" >&2
+    (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver) >/dev/null
+  else
+    echo "install.sh: installing Playwright's chromium" >&2
+    "$PY" -m playwright install chromium
+  fi
+fi
+"$PY" -m webagent.browser.locate

@@ -1,0 +1,42 @@
+"""A rolled-out episode: the observations, the actions taken in them, and the outcome."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from webagent.core.actions import Action
+from webagent.core.goal import Goal
+from webagent.core.observation import Observation
+
+Split = Literal["train", "test"]
+
+
+class EpisodeStep(BaseModel):
+    model_config = ConfigDict(frozen=True)
+    observation: Observation
+    action: Action
+
+
+class Episode(BaseModel):
+    """``reward`` is the task's raw reward (MiniWoB: +1 / -1, partial on flight pages); success is reward > 0."""
+
+    model_config = ConfigDict(frozen=True)
+
+    task: str
+    goal: Goal
+    steps: tuple[EpisodeStep, ...] = ()
+    reward: float = 0.0
+    seed: int | None = None
+    split: Split = "train"
+    reason: str = ""
+    seconds: float = Field(default=0.0, ge=0.0)
+
+    @property
+    def success(self) -> bool:
+        return self.reward > 0
+
+    @property
+    def actions(self) -> list[Action]:
+        return [s.action for s in self.steps]

@@ -1,0 +1,51 @@
+"""Goals: a natural-language utterance, structured fields, or both (the paper's two goal kinds)."""
+
+from __future__ import annotations
+
+import re
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+_TOKEN = re.compile(r"\w+|[^\w\s]")
+
+
+def tokenize(text: str) -> list[str]:
+    """Lower-cased word/punctuation tokens, the tokenizer the paper's code used (``\\w+|[^\\w\\s]``)."""
+    return _TOKEN.findall(text.lower())
+
+
+class Goal(BaseModel):
+    """What the agent should achieve.
+
+    ``fields`` keep their order (``{"task": "forward", "by": "Bob", "to": "Alice"}``); ``utterance`` is the
+    instruction as a person would say it ("Forward Bob's message to Alice"). At least one must be given.
+    """
+
+    model_config = ConfigDict(frozen=True)
+
+    utterance: str | None = None
+    fields: dict[str, str] = Field(default_factory=dict)
+
+    @model_validator(mode="after")
+    def _not_empty(self) -> Goal:
+        if not self.fields and not (self.utterance and self.utterance.strip()):
+            raise ValueError("a Goal needs an utterance or at least one field")
+        return self
+
+    @property
+    def kind(self) -> Literal["structured", "language"]:
+        """``structured`` when fields are known, else ``language`` (only the utterance)."""
+        return "structured" if self.fields else "language"
+
+    @property
+    def keys(self) -> frozenset[str]:
+        return frozenset(self.fields)
+
+    def tokens(self) -> list[str]:
+        return tokenize(self.utterance or "")
+
+    def __str__(self) -> str:
+        if self.utterance:
+            return self.utterance
+        return ", ".join(f"{k}: {v}" for k, v in self.fields.items())
