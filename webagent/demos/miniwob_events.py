@@ -1,0 +1,264 @@
+"""Turn a raw MiniWoB++ event log into Click / Type / Unresolved chunks, the way the paper's parser did.
+
+Each DOM event is logged twice, before (timing 1) and after (timing 3) its handlers ran, each with a DOM
+snapshot whose event target is flagged ``recordingTarget``. We pair those records, then read the events
+in order as a small state machine:
+
+* mousedown (+ mouseup) + click -> one click on the mousedown's target, in the mousedown's snapshot.
+  A click with no mouseup (forwarded by a <label>) and dblclick are ignored; drags count as clicks, and
+  so does a final mousedown that ended the episode before its mouseup.
+* keypress -> one typed character on the preceding keydown's target.
+* a non-modifier key released without a keypress is a hotkey: Ctrl/Cmd+V types the target's value as
+  seen after the paste; Tab, Ctrl/Cmd+C, CapsLock are dropped; Backspace deletes the last typed character;
+  any other hotkey (arrows, Enter, Ctrl+A...) stays an unresolved step.
+
+Then runs are collapsed: consecutive typing on one target merges into one Type, and a click immediately
+before typing into the same target is dropped (typing focuses the element anyway). Our Type sets the
+field's content (the browser layer selects all, then types), so a run that continues a field which
+already holds text starts from that text.
+
+One deliberate difference from the paper's code: Cmd (keyCode 91/93/224) counts as Ctrl, because many
+recordings were made on Macs and their Cmd+V pastes would otherwise be lost as unknown hotkeys.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from typing import Any, Literal
+
+from webagent.core.dom import DOMElement
+from webagent.demos.miniwob_dom import convert_dom_tree
+
+BEFORE, AFTER = 1, 3
+SHIFT, CTRL, ALT = "Shift", "Ctrl", "Alt"
+MODIFIER_KEYS: dict[int, str] = {16: SHIFT, 17: CTRL, 18: ALT, 91: CTRL, 93: CTRL, 224: CTRL}
+KEY_NAMES: dict[int, str] = {
+    8: "Backspace", 9: "Tab", 13: "Enter", 20: "CapsLock", 27: "Escape", 32: "Space", 33: "PageUp",
+    34: "PageDown", 35: "End", 36: "Home", 37: "ArrowLeft", 38: "ArrowUp", 39: "ArrowRight", 40: "ArrowDown",
+    46: "Delete",
+}
+BACKSPACE, TAB, ENTER, CAPSLOCK, KEY_C, KEY_V = 8, 9, 13, 20, 67, 86
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """One recorded DOM: the flattened elements and the ref of the event's target (None if unflagged)."""
+
+    elements: tuple[DOMElement, ...]
+    target: int | None
+
+    def element(self, ref: int | None) -> DOMElement | None:
+        return next((e for e in self.elements if e.ref == ref), None) if ref is not None else None
+
+
+@dataclass(frozen=True)
+class Chunk:
+    """One user action read from the events. ``snapshot`` is the page just before it."""
+
+    kind: Literal["click", "type", "hotkey"]
+    snapshot: Snapshot
+    target: int | None
+    text: str = ""
+    keys: tuple[str, ...] = ()
+    # a paste's text is the field's whole value after it, not characters to append
+    pasted: bool = False
+    # for a typed character: the target's value once the browser applied it (read from the next record)
+    value_after: str | None = None
+
+    @property
+    def target_element(self) -> DOMElement | None:
+        return self.snapshot.element(self.target)
+
+
+def _snapshot(raw_state: dict[str, Any]) -> Snapshot:
+    elements, target = convert_dom_tree(raw_state["dom"])
+    return Snapshot(elements, target)
+
+
+def pair_events(raw_states: Sequence[dict[str, Any]]) -> list[tuple[dict[str, Any], dict[str, Any]]]:
+    """Pair each BEFORE record with its AFTER. An AFTER can be missing when a handler stopped propagation;
+    then the BEFORE stands for both. Scrolls are skipped, as is the initial record with no action."""
+    pairs: list[tuple[dict[str, Any], dict[str, Any]]] = []
+    pending: dict[str, Any] | None = None
+    for state in raw_states:
+        action = state.get("action")
+        if not action or action.get("type") == "scroll" or state.get("dom") is None:
+            continue
+        if action.get("timing") == BEFORE:
+            if pending is not None:
+                pairs.append((pending, pending))
+            pending = state
+        elif action.get("timing") == AFTER:
+            pairs.append((pending if pending is not None else state, state))
+            pending = None
+    if pending is not None:
+        pairs.append((pending, pending))
+    return pairs
+
+
+def _raw_value(node: dict[str, Any], ref: int | None) -> str | None:
+    """The value of element ``ref`` in a raw getDOMInfo tree, without converting the whole tree."""
+    stack = [node]
+    while stack:
+        current = stack.pop()
+        if current.get("ref") == ref:
+            value = current.get("value")
+            return value if isinstance(value, str) else None
+        stack.extend(current.get("children") or [])
+    return None
+
+
+def key_label(keys: tuple[str, ...]) -> str:
+    return "+".join(keys)
+
+
+def _key_name(code: int) -> str:
+    if code in KEY_NAMES:
+        return KEY_NAMES[code]
+    if 48 <= code <= 90:
+        return chr(code)
+    return f"key{code}"
+
+
+@dataclass
+class _KeyDown:
+    """A non-modifier key being held: where it went down, with which modifiers, and whether it typed text."""
+
+    position: int
+    snapshot: Snapshot
+    keys: tuple[str, ...]
+    typed: bool = False
+
+
+def chunk_events(raw_states: Sequence[dict[str, Any]]) -> list[Chunk]:
+    """Read the event log into click / type / hotkey chunks (before collapsing), in the order they began.
+
+    Keys are tracked per key code, not by counting: fast typists roll over (press the next key before
+    releasing the last) and CapsLock/arrow keys interleave with typing, so a keyup is matched with its own
+    keydown. A key that produced a keypress typed text; one released without any is a hotkey, placed at its
+    keydown (a hotkey resolved at release but placed there would otherwise jump ahead of text typed meanwhile).
+    """
+    chunks: list[tuple[int, Chunk]] = []
+    mousedown: tuple[int, Chunk] | None = None
+    mouseup_seen = False
+    held: dict[int, _KeyDown] = {}
+    last_down: _KeyDown | None = None
+    modifiers: set[str] = set()
+
+    pairs = pair_events(raw_states)
+    for position, (before, after) in enumerate(pairs):
+        action = before["action"]
+        kind = action["type"]
+        # snapshots are converted only for the events that start an action: converting is the costly part
+        if kind == "mousedown":
+            if mousedown is not None and mouseup_seen:
+                chunks.append(mousedown)  # the click event never came (e.g. a drag): count it as a click
+            snap = _snapshot(before)
+            mousedown, mouseup_seen = (position, Chunk("click", snap, snap.target)), False
+        elif kind == "mouseup":
+            mouseup_seen = mousedown is not None
+        elif kind == "click":
+            if mousedown is not None and mouseup_seen:
+                chunks.append(mousedown)
+                mousedown, mouseup_seen = None, False
+            # else: a synthetic click forwarded by a <label>; the real click was already counted
+        elif kind == "keydown":
+            code = int(action.get("keyCode", 0))
+            if code in MODIFIER_KEYS:
+                modifiers.add(MODIFIER_KEYS[code])
+            elif code not in held:  # auto-repeat sends more keydowns for a held key
+                mods = tuple(m for m in (CTRL, ALT, SHIFT) if m in modifiers)
+                last_down = held[code] = _KeyDown(position, _snapshot(before), (*mods, _key_name(code)))
+        elif kind == "keypress":
+            char_code = int(action.get("charCode") or action.get("keyCode") or 0)
+            down = last_down or _KeyDown(position, _snapshot(before), ())
+            down.typed = True
+            target = down.snapshot.target
+            if char_code >= 32:
+                # the browser inserts the character after the keypress handlers: the next record shows it
+                value = _raw_value(pairs[position + 1][0]["dom"], target) if position + 1 < len(pairs) else None
+                chunks.append((position, Chunk("type", down.snapshot, target, text=chr(char_code), value_after=value)))
+            else:  # Enter and other control characters are keys, not text
+                chunks.append((down.position, Chunk("hotkey", down.snapshot, target, keys=(_key_name(char_code),))))
+        elif kind == "keyup":
+            code = int(action.get("keyCode", 0))
+            if code in MODIFIER_KEYS:
+                modifiers.discard(MODIFIER_KEYS[code])
+                continue
+            down = held.pop(code, None)
+            if down is last_down:
+                last_down = None
+            if down is None or down.typed:
+                continue  # typed text is already a chunk; a keyup without keydown carries no action
+            chunk = _resolve_hotkey(Chunk("hotkey", down.snapshot, down.snapshot.target, keys=down.keys), _snapshot(after))
+            if chunk is not None:
+                chunks.append((down.position, chunk))
+        # dblclick: ignored, its two clicks are already in the log
+    if mousedown is not None:
+        # the log ends on a press: the task finished on mousedown (e.g. focus-text), so it was the action
+        chunks.append(mousedown)
+    chunks.sort(key=lambda pc: pc[0])  # stable: equal positions keep their order
+    return [chunk for _, chunk in chunks]
+
+
+def _resolve_hotkey(chunk: Chunk, after: Snapshot) -> Chunk | None:
+    """Ctrl+V -> type the pasted value; Tab, Ctrl+C, CapsLock -> nothing; others stay hotkeys."""
+    if chunk.keys == (CTRL, "V"):
+        pasted = after.element(chunk.target)
+        if pasted is not None and pasted.value is not None:
+            return replace(chunk, kind="type", text=pasted.value, keys=(), pasted=True)
+        return chunk
+    if chunk.keys in {("Tab",), (CTRL, "C"), ("CapsLock",), (SHIFT, "Tab")}:
+        return None
+    return chunk
+
+
+def collapse_chunks(chunks: Sequence[Chunk]) -> list[Chunk]:
+    """Merge consecutive typing on one target (applying Backspace); drop a click right before typing into
+    the same target; drop typing that nets to nothing."""
+    out: list[Chunk] = []
+    typing: Chunk | None = None
+
+    def flush() -> None:
+        nonlocal typing
+        if typing is not None and typing.text:
+            out.append(typing)
+        typing = None
+
+    for i, chunk in enumerate(chunks):
+        following = chunks[i + 1] if i + 1 < len(chunks) else None
+        if chunk.kind == "click" and following is not None and following.kind == "type" and following.target == chunk.target:
+            continue
+        if chunk.kind == "type":
+            if typing is not None and typing.target == chunk.target:
+                # a paste reports the field's whole value, which already contains what was typed before
+                text = chunk.text if chunk.pasted else typing.text + chunk.text
+                typing = replace(typing, text=text)
+            else:
+                flush()
+                # Our Type replaces the field's content, so typing into a field that already holds text
+                # (the user came back to it) means its old content plus the keys.
+                # If the old content was selected, the key replaced it instead: the value after the first key tells.
+                existing = chunk.target_element.value if chunk.target_element is not None else None
+                appended = bool(existing) and not chunk.pasted and chunk.value_after == f"{existing}{chunk.text}"
+                typing = replace(chunk, text=f"{existing}{chunk.text}") if appended else chunk
+        elif chunk.kind == "hotkey" and chunk.keys == ("Backspace",) and typing is not None and typing.target == chunk.target:
+            typing = replace(typing, text=typing.text[:-1])
+        else:
+            flush()
+            out.append(chunk)
+    flush()
+    return out
+
+
+def parse_events(raw_states: Sequence[dict[str, Any]]) -> list[Chunk]:
+    return collapse_chunks(chunk_events(raw_states))
+
+
+def final_snapshot(raw_states: Sequence[dict[str, Any]]) -> Snapshot | None:
+    """The last DOM recorded (after the last event), or None when nothing was recorded."""
+    for state in reversed(raw_states):
+        if state.get("dom") is not None:
+            return _snapshot(state)
+    return None
