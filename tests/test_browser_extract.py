@@ -1,0 +1,94 @@
+"""Our DOM extraction on real Chromium: agreement with MiniWoB's getDOMInfo, and a local non-MiniWoB page."""
+
+from __future__ import annotations
+
+import pytest
+
+from webagent.core import Click, Type
+from webagent.tasks import MiniWoBTask
+
+pytestmark = pytest.mark.browser
+
+# getDOMInfo's leaves as (ref, tag, text); text pseudo-elements restart at -1 like ours.
+_DOMINFO_LEAVES = """() => {
+  core.nextTextRefCode = -1;
+  const out = [];
+  const walk = (n) => { if (!n.children.length) out.push([n.ref, n.tag.toLowerCase(), n.text || '']);
+                        n.children.forEach(walk); };
+  walk(core.getDOMInfo());
+  return out;
+}"""
+
+
+@pytest.mark.parametrize("task", ["login-user", "click-checkboxes", "email-inbox-forward-nl", "click-dialog",
+                                  "social-media", "click-tab-2"])
+def test_leaves_agree_with_getdominfo(run, page, task):
+    miniwob = MiniWoBTask(task, page)
+    run(miniwob.reset(seed=7))
+    ours = [(e.ref, e.tag, e.text) for e in run(page.observe()) if e.is_leaf]
+    theirs = [tuple(x) for x in run(page.evaluate(_DOMINFO_LEAVES))]
+    assert len(ours) > 3
+    assert ours == theirs
+
+
+def test_refs_stable_within_episode_and_fresh_after_reset(run, page):
+    task = MiniWoBTask("click-checkboxes", page)
+    run(task.reset(seed=1))
+    first = run(page.observe())
+    box = next(e for e in first if e.tag == "input_checkbox")
+    run(page.act(Click(ref=box.ref)))
+    second = run(page.observe())
+    assert [e.ref for e in first] == [e.ref for e in second]
+    clicked = next(e for e in second if e.ref == box.ref)
+    assert clicked.checked is True and clicked.tampered and clicked.focused
+    run(task.reset(seed=2))
+    assert not any(e.tampered for e in run(page.observe()))
+
+
+def _by_id(elements):
+    return {e.id: e for e in elements if e.id}
+
+
+def test_local_page_extraction(run, page, local_url):
+    run(page.goto(local_url("extraction.html")))
+    elements = run(page.observe())
+    ids = _by_id(elements)
+    # hidden (display none / visibility hidden) and zero-size elements are skipped with their subtrees
+    for hidden in ("gone", "gone-child", "ghost", "empty-box"):
+        assert hidden not in ids
+    assert not any(e.text == "ghost text" for e in elements)
+    # nesting: parent refs and depths chain up to the body
+    deep = ids["deep"]
+    assert deep.text == "Deep text" and deep.is_leaf
+    chain = [deep]
+    by_ref = {e.ref: e for e in elements}
+    while chain[-1].parent is not None:
+        chain.append(by_ref[chain[-1].parent])
+    assert [e.tag for e in chain] == ["span", "div", "section", "div", "body"]
+    assert [e.depth for e in chain] == [5, 4, 3, 2, 1]
+    # mixed text becomes t pseudo-elements with negative refs around the <b>
+    mixed = [e for e in elements if e.parent == ids["mixed"].ref]
+    assert [(e.tag, e.text) for e in mixed] == [("t", "Hello"), ("b", "bold"), ("t", "world")]
+    assert all(e.ref < 0 for e in mixed if e.tag == "t") and not ids["mixed"].is_leaf
+    # the form's state
+    assert ids["name"].tag == "input_text" and ids["name"].value == "prefilled"
+    assert ids["secret"].tag == "input_password" and ids["secret"].value == ""
+    assert ids["agree"].tag == "input_checkbox" and ids["agree"].checked is True
+    assert ids["pick"].value == "b" and ids["notes"].value == "some notes"
+    assert ids["go"].text == "Send"
+    # colours and boxes (page coordinates: the off-screen button is below the 400 px viewport)
+    assert ids["colored"].fg_color == (1.0, 0.0, 0.0, 1.0)
+    assert ids["colored"].bg_color == pytest.approx((0.0, 0.0, 1.0, 0.5))
+    assert ids["offscreen"].top == pytest.approx(2000) and ids["offscreen"].height > 0
+    assert "box" in ids["outer"].classes and "main" in ids["outer"].classes
+
+
+def test_actions_on_local_page(run, page, local_url):
+    run(page.goto(local_url("extraction.html")))
+    ids = _by_id(run(page.observe()))
+    run(page.act(Type(ref=ids["name"].ref, text="Ada")))  # replaces the prefilled value
+    run(page.act(Click(ref=ids["offscreen"].ref)))  # scrolled into view, then clicked for real
+    ids = _by_id(run(page.observe()))
+    assert ids["name"].value == "Ada"
+    assert run(page.evaluate("() => document.title")) == "offscreen clicked"
+    assert ids["offscreen"].tampered

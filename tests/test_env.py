@@ -1,0 +1,65 @@
+"""AsyncWebEnv step semantics, EnvPool concurrency and the Gymnasium-style sync WebEnv."""
+
+from __future__ import annotations
+
+import pytest
+
+from tests.solvers import SOLVERS
+from webagent.core import Click, InvalidActionError, Terminate, Type
+from webagent.tasks import AsyncWebEnv, EnvPool, EnvStateError
+
+pytestmark = pytest.mark.browser
+
+
+def test_step_semantics(run, browser):
+    env = run(AsyncWebEnv.create("miniwob:click-button", browser=browser, max_steps=2))
+    try:
+        obs, info = run(env.reset(seed=0))
+        assert info["max_time_s"] == 10.0
+        with pytest.raises(InvalidActionError):
+            run(env.step(Click(ref=12345)))
+        with pytest.raises(InvalidActionError):
+            run(env.step(Type(ref=obs.leaves()[0].ref, text="x")))
+        wrong = next(e for e in obs.elements if e.tag == "button" and e.text != obs.goal.fields["target"])
+        # a wrong click ends the episode with the page's raw -1
+        _, reward, terminated, truncated, info = run(env.step(Click(ref=wrong.ref)))
+        assert (reward, terminated, truncated) == (-1.0, True, False)
+        with pytest.raises(EnvStateError):
+            run(env.step(Click(ref=wrong.ref)))
+        # Terminate before the task is done: -1, terminated
+        run(env.reset(seed=0))
+        _, reward, terminated, _, info = run(env.step(Terminate()))
+        assert (reward, terminated) == (-1.0, True) and "before" in info["reason"]
+        # truncation after max_steps actions that do not finish the task
+        obs, _ = run(env.reset(seed=0))
+        body_text = next(e for e in obs.elements if e.id == "area")
+        for step in range(2):
+            _, reward, terminated, truncated, _ = run(env.step(Click(ref=body_text.ref)))
+        assert (reward, terminated, truncated) == (0.0, False, True)
+    finally:
+        run(env.close())
+
+
+def test_pool_runs_episodes_concurrently(run, browser):
+    pool = run(EnvPool.create("miniwob:click-checkboxes", n_pages=3, browser=browser))
+    seen = []
+    try:
+        episodes = run(pool.run(SOLVERS["click-checkboxes"], seeds=list(range(6)), on_episode=seen.append))
+    finally:
+        run(pool.close())
+    assert [e.seed for e in episodes] == list(range(6)) and len(seen) == 6
+    assert all(e.reward == 1.0 for e in episodes)
+    assert browser.is_connected()  # the pool does not close a browser it was given
+
+
+def test_sync_gym_env():
+    from webagent.tasks import WebEnv
+
+    env = WebEnv("miniwob:click-button")
+    try:
+        obs, info = env.reset(seed=4)
+        target = next(e for e in obs.elements if e.tag == "button" and e.text == obs.goal.fields["target"])
+        _, reward, terminated, truncated, _ = env.step(Click(ref=target.ref))
+        assert (reward, terminated, truncated) == (1.0, True, False)
+    finally:
+        env.close()

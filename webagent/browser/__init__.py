@@ -1,0 +1,34 @@
+"""The browser layer: find and launch Chromium, observe pages with our DOM extraction, act with real input."""
+
+from webagent.browser.browser import DEFAULT_VIEWPORT, Browser
+from webagent.browser.errors import (
+    BrowserCrashedError,
+    BrowserError,
+    BrowserNotFoundError,
+    BrowserTimeoutError,
+    DetachedElementError,
+    NavigationError,
+    PageCrashedError,
+    StaleRefError,
+)
+from webagent.browser.install import LAUNCH_ARGS, BrowserInstall, find_browser
+from webagent.browser.page import BrowserPage, MiniWoBStatus, PageSnapshot
+
+__all__ = [
+    "DEFAULT_VIEWPORT",
+    "LAUNCH_ARGS",
+    "Browser",
+    "BrowserCrashedError",
+    "BrowserError",
+    "BrowserInstall",
+    "BrowserNotFoundError",
+    "BrowserPage",
+    "BrowserTimeoutError",
+    "DetachedElementError",
+    "MiniWoBStatus",
+    "NavigationError",
+    "PageCrashedError",
+    "PageSnapshot",
+    "StaleRefError",
+    "find_browser",
+]

@@ -1,0 +1,201 @@
+"""The agent-facing environment: reset to a goal, step with Click/Type/Terminate, recover from crashes."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from webagent.browser import (
+    Browser,
+    BrowserCrashedError,
+    BrowserPage,
+    BrowserTimeoutError,
+    PageCrashedError,
+)
+from webagent.core import Action, Episode, EpisodeStep, Goal, Observation, Terminate, validate_action
+from webagent.core.errors import WebAgentError
+from webagent.core.policy import EpisodeActor, Policy
+from webagent.tasks.base import SnapshotOutcome, Split, Task, TaskOutcome
+from webagent.tasks.factory import make_task
+
+TaskFactory = Callable[[BrowserPage], Task]
+
+# Ending an episode with Terminate() before the task finished counts as a failure, like a timeout.
+TERMINATE_UNFINISHED_REWARD = -1.0
+# Errors after which the page (or browser) is replaced on the next reset.
+RECOVERABLE_ERRORS = (PageCrashedError, BrowserCrashedError, BrowserTimeoutError)
+
+
+class EnvStateError(WebAgentError, RuntimeError):
+    """step() before reset(), or after the episode ended."""
+
+
+class AsyncWebEnv:
+    """One task on one page. ``step`` returns ``(obs, reward, terminated, truncated, info)``.
+
+    reward is the task's raw reward on the step that ends the episode, else 0.0. ``Terminate()`` ends the
+    episode: reward = the outcome if the task is done, else -1.0. ``truncated`` after ``max_steps`` actions.
+    A crashed page or browser is replaced on the next ``reset`` (the browser is restarted, old processes killed).
+    """
+
+    def __init__(self, browser: Browser, owns_browser: bool, factory: TaskFactory, name: str, max_steps: int,
+                 viewport: dict[str, int] | None) -> None:
+        self.browser = browser
+        self._owns_browser = owns_browser
+        self._factory = factory
+        self.name = name
+        self.max_steps = max_steps
+        self._viewport = viewport
+        self.task: Task | None = None
+        self.obs: Observation | None = None
+        self._steps = 0
+        self._done = True
+        self._generation = 0
+        self._goal: Goal | None = None
+
+    @classmethod
+    async def create(cls, spec_or_task_factory: str | TaskFactory, browser: Browser | None = None,
+                     max_steps: int = 10, viewport: dict[str, int] | None = None, **task_kwargs: Any) -> AsyncWebEnv:
+        """``spec_or_task_factory``: ``"miniwob:click-button"``, a URL (``task_kwargs`` go to PageTask), or a
+        callable ``page -> Task``. Without ``browser`` the env launches (and later closes) its own."""
+        if isinstance(spec_or_task_factory, str):
+            spec = spec_or_task_factory
+            factory: TaskFactory = lambda page: make_task(spec, page, **task_kwargs)  # noqa: E731
+            name = spec
+        else:
+            factory, name = spec_or_task_factory, getattr(spec_or_task_factory, "__name__", "task")
+        owns = browser is None
+        browser = browser or await Browser.launch()
+        env = cls(browser, owns, factory, name, max_steps, viewport)
+        try:
+            await env._new_task()
+        except BaseException:
+            await env.close()
+            raise
+        return env
+
+    async def _new_task(self) -> None:
+        self._generation = self.browser.generation
+        page = await self.browser.new_page(viewport=self._viewport)
+        self.task = self._factory(page)
+        if self.name == "task":  # a factory without a useful __name__: use the task's own name
+            self.name = self.task.name
+
+    @property
+    def page(self) -> BrowserPage:
+        if self.task is None:
+            raise EnvStateError("the env is closed")
+        return self.task.page
+
+    async def _recover(self) -> None:
+        """Replace a dead page (and a dead browser) with fresh ones."""
+        if self.task is not None:
+            await self.task.close()
+            self.task = None
+        if not self.browser.is_connected():
+            await self.browser.restart(if_generation=self._generation)
+        await self._new_task()
+
+    async def _observe(self) -> tuple[Observation, TaskOutcome | None]:
+        """The observation and the task's outcome, in one page call where the task allows it."""
+        assert self.task is not None and self._goal is not None
+        snapshot = await self.page.snapshot()
+        obs = Observation(goal=self._goal, elements=snapshot.elements, url=snapshot.url, step=self._steps)
+        if isinstance(self.task, SnapshotOutcome):
+            return obs, self.task.outcome_from_snapshot(snapshot)
+        return obs, await self.task.outcome()
+
+    async def reset(self, seed: int | None = None, options: dict[str, Any] | None = None
+                    ) -> tuple[Observation, dict[str, Any]]:
+        split: Split = (options or {}).get("split", "train")
+        for attempt in range(2):
+            if self.task is None or not self.task.page.is_usable:
+                await self._recover()
+            assert self.task is not None
+            try:
+                goal = self._goal = await self.task.reset(seed, split)
+                self._steps = 0
+                obs, _ = await self._observe()
+                break
+            except RECOVERABLE_ERRORS:
+                if attempt == 1:
+                    raise
+                self.task.page.crashed = True  # force a fresh page (and browser if needed) on the retry
+        self._done = False
+        self.obs = obs
+        return obs, {"goal": goal, "seed": seed, "split": split, "task": self.name,
+                     "max_time_s": getattr(self.task, "max_time_s", None)}
+
+    async def step(self, action: Action) -> tuple[Observation, float, bool, bool, dict[str, Any]]:
+        if self.obs is None or self._done:
+            raise EnvStateError("call reset() before step() (the episode has ended)")
+        validate_action(action, self.obs)  # InvalidActionError for unknown refs / typing into non-inputs
+        assert self.task is not None
+        if isinstance(action, Terminate):
+            outcome = await self.task.outcome()
+            self._done = True
+            reward = outcome.reward if outcome is not None else TERMINATE_UNFINISHED_REWARD
+            reason = outcome.reason if outcome is not None else "terminated before the task finished"
+            return self.obs, reward, True, False, {"reason": reason, "outcome": outcome}
+        try:
+            await self.page.act(action)
+            self._steps += 1
+            obs, outcome = await self._observe()
+        except RECOVERABLE_ERRORS:
+            self._done = True
+            raise
+        self.obs = obs
+        terminated = outcome is not None
+        truncated = not terminated and self._steps >= self.max_steps
+        self._done = terminated or truncated
+        reward = outcome.reward if outcome is not None else 0.0
+        reason = outcome.reason if outcome is not None else ("max steps reached" if truncated else "")
+        return obs, reward, terminated, truncated, {"reason": reason, "outcome": outcome}
+
+    async def close(self) -> None:
+        if self.task is not None:
+            await self.task.close()
+            self.task = None
+        if self._owns_browser:
+            await self.browser.close()
+
+    async def __aenter__(self) -> AsyncWebEnv:
+        return self
+
+    async def __aexit__(self, *exc: Any) -> None:
+        await self.close()
+
+
+# An episode that hits max_steps without finishing is recorded as a failure.
+TRUNCATED_REWARD = -1.0
+
+
+async def rollout(env: AsyncWebEnv, actor: EpisodeActor | Policy, seed: int | None = None, split: Split = "train",
+                  max_steps: int | None = None, rng: np.random.Generator | None = None) -> Episode:
+    """Run one episode. ``actor`` may be an EpisodeActor, or a Policy (started on the goal with ``rng``).
+
+    The Episode holds every step's observation and action; its reward is the task's raw reward, -1.0 when the
+    episode was truncated at ``max_steps`` (default: the env's) or terminated unfinished.
+    """
+    started = time.perf_counter()
+    limit = env.max_steps if max_steps is None else max_steps
+    obs, _ = await env.reset(seed, {"split": split})
+    if isinstance(actor, Policy):
+        actor = actor.start(obs.goal, rng if rng is not None else np.random.default_rng(seed))
+    steps: list[EpisodeStep] = []
+    reward, reason = TRUNCATED_REWARD, "max steps reached"
+    for _ in range(limit):
+        action = actor.act(obs)
+        steps.append(EpisodeStep(observation=obs, action=action))
+        next_obs, step_reward, terminated, truncated, info = await env.step(action)
+        if terminated:
+            reward, reason = step_reward, info["reason"]
+            break
+        if truncated:
+            break
+        obs = next_obs
+    return Episode(task=env.name, goal=steps[0].observation.goal if steps else obs.goal, steps=tuple(steps),
+                   reward=reward, seed=seed, split=split, reason=reason, seconds=time.perf_counter() - started)

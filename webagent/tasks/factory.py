@@ -1,0 +1,26 @@
+"""Turning a task spec string into a task: ``miniwob:<name>`` or a URL."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from webagent.browser import BrowserPage
+from webagent.core.errors import WebAgentError
+from webagent.tasks.base import Task
+from webagent.tasks.miniwob import MiniWoBTask
+from webagent.tasks.page_task import PageTask
+
+MINIWOB_PREFIX = "miniwob:"
+
+
+class TaskSpecError(WebAgentError, ValueError):
+    """A task spec that is neither ``miniwob:<name>`` nor an http(s)/file URL."""
+
+
+def make_task(spec: str, page: BrowserPage, **kwargs: Any) -> Task:
+    """``make_task("miniwob:click-button", page)`` or ``make_task(url, page, goal=..., success="js expr")``."""
+    if spec.startswith(MINIWOB_PREFIX):
+        return MiniWoBTask(spec.removeprefix(MINIWOB_PREFIX), page, **kwargs)
+    if spec.startswith(("http://", "https://", "file://")):
+        return PageTask(spec, page, **kwargs)
+    raise TaskSpecError(f"task spec {spec!r}: expected 'miniwob:<task-name>' or an http(s):// / file:// URL")
