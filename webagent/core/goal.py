@@ -15,6 +15,11 @@ def tokenize(text: str) -> list[str]:
     return _TOKEN.findall(text.lower())
 
 
+def token_spans(text: str) -> list[tuple[int, int]]:
+    """Character spans of the tokens ``tokenize`` finds, so a span of tokens maps back to the original (cased) text."""
+    return [m.span() for m in _TOKEN.finditer(text)]
+
+
 class Goal(BaseModel):
     """What the agent should achieve.
 

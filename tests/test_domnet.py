@@ -1,0 +1,317 @@
+"""DOMnet and NeuralPolicy on MiniWoB-shaped pages: shapes, masking, gradients, learning, ONNX parity, persistence."""
+
+from __future__ import annotations
+
+import asyncio
+import shutil
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from test_domnet_pages import (
+    ALL_PAGES,
+    click_checkboxes_page,
+    email_forward_page,
+    email_inbox_page,
+    large_form_page,
+    login_user_page,
+)
+from webagent.core import Click, Episode, EpisodeStep, Observation, Terminate, Type, validate_action
+from webagent.policies.domnet import (
+    DYNAMIC_AXES,
+    ONNX_OPSET,
+    OUTPUT_NAMES,
+    DOMnet,
+    DOMnetOutput,
+    action_log_probs,
+    group_max,
+    to_tensors,
+)
+from webagent.policies.featurize import (
+    INPUT_NAMES,
+    Featurizer,
+    Features,
+    collate,
+    decode_action,
+    encode_action,
+    stack_action_indices,
+)
+from webagent.policies.neural_policy import NeuralPolicy, PolicyLoadError
+
+# (page, demonstrated action) pairs a trained pi_n should reproduce.
+DEMO_PAIRS: list[tuple[Observation, Click | Type]] = [
+    (login_user_page(), Type(ref=7, text="ashlea")),
+    (login_user_page(typed_user="ashlea"), Type(ref=10, text="k0UQp")),
+    (click_checkboxes_page(), Click(ref=9)),  # the "kd" checkbox
+    (click_checkboxes_page(checked=(False, True, False, False)), Click(ref=15)),  # then "6D"
+    (email_inbox_page(), Click(ref=6)),  # Ilka's email
+    (email_forward_page(), Type(ref=7, text="Kiley")),
+]
+
+
+def _forward(model: DOMnet, pages: list[Features]) -> DOMnetOutput:
+    return model.run(to_tensors(collate(pages)))
+
+
+@pytest.fixture(scope="module")
+def pages() -> list[Features]:
+    return [Featurizer().featurize(make()) for make in ALL_PAGES]
+
+
+def test_shapes_and_normalised_distributions(pages: list[Features]) -> None:
+    torch.manual_seed(0)
+    out = _forward(DOMnet(), pages)
+    b, e, u = len(pages), max(p.n_elements for p in pages), max(p.n_units for p in pages)
+    assert out.element_logp.shape == (b, e) and out.type_logp.shape == (b, e, 2)
+    assert out.field_logp.shape == (b, e, u) and out.span_logp.shape == (b, e, u, u) and out.value.shape == (b,)
+    torch.testing.assert_close(out.element_logp.exp().sum(1), torch.ones(b))
+    torch.testing.assert_close(out.type_logp.exp().sum(-1), torch.ones(b, e))
+    for i, p in enumerate(pages):
+        n, k = p.n_elements, p.n_units
+        torch.testing.assert_close(out.field_logp[i, :n, :k].exp().sum(-1), torch.ones(n))
+        torch.testing.assert_close(out.span_logp[i, :n].exp().sum((-1, -2)), torch.ones(n))
+
+
+def test_masking_non_targets_non_typeables_and_spans(pages: list[Features]) -> None:
+    torch.manual_seed(0)
+    out = _forward(DOMnet(), pages)
+    for i, p in enumerate(pages):
+        n, k = p.n_elements, p.n_units
+        targets = torch.as_tensor(p.arrays["target_mask"])
+        logp = out.element_logp[i]
+        assert torch.isneginf(logp[:n][~targets]).all() and torch.isfinite(logp[:n][targets]).all()
+        assert torch.isneginf(logp[n:]).all()  # padding
+        typeable = torch.as_tensor(p.arrays["typeable_mask"])
+        assert torch.isneginf(out.type_logp[i, :n, 1][~typeable]).all()
+        assert torch.isfinite(out.type_logp[i, :n, 0]).all()
+        start, end = torch.meshgrid(torch.arange(out.span_logp.shape[2]), torch.arange(out.span_logp.shape[3]),
+                                    indexing="ij")  # fmt: skip
+        impossible = (start > end) | (end >= k)
+        assert torch.isneginf(out.span_logp[i, :n][:, impossible]).all()
+        assert torch.isneginf(out.field_logp[i, :n, k:]).all()
+    # sampled typed spans stay inside the utterance with start <= end (language-goal forward page, its inputs)
+    forward_page = pages[3]
+    assert forward_page.is_language
+    one = {name: value[3].detach().numpy().copy() for name, value in out._asdict().items()}
+    typeable = forward_page.arrays["typeable_mask"]
+    one["element_logp"][: forward_page.n_elements][~typeable] = -np.inf  # only inputs, and always type into them
+    one["type_logp"][: forward_page.n_elements][typeable] = [-np.inf, 0.0]
+    rng, obs = np.random.default_rng(0), email_forward_page()
+    spans = set()
+    for _ in range(200):
+        action, index = decode_action(one, forward_page, rng)
+        assert isinstance(action, Type) and 0 <= index.start <= index.end < forward_page.n_units
+        assert action.text in (obs.goal.utterance or "")
+        validate_action(action, obs)
+        spans.add((index.start, index.end))
+    assert len(spans) > 10  # an untrained net spreads over many spans, all of them valid
+
+
+def test_padding_does_not_change_a_page(pages: list[Features]) -> None:
+    torch.manual_seed(0)
+    model = DOMnet().eval()
+    alone = _forward(model, pages[:1])
+    padded = _forward(model, pages)
+    n, k = pages[0].n_elements, pages[0].n_units
+    torch.testing.assert_close(alone.element_logp[0, :n], padded.element_logp[0, :n])
+    torch.testing.assert_close(alone.field_logp[0, :n, :k], padded.field_logp[0, :n, :k])
+    torch.testing.assert_close(alone.value, padded.value[:1])
+
+
+def test_group_max_is_exact() -> None:
+    values = torch.randn(2, 6, 4, 3)
+    groups = torch.randint(-1, 3, (2, 6, 4))
+    out = group_max(values, groups)
+    for b in range(2):
+        for e in range(6):
+            for k in range(4):
+                g = groups[b, e, k]
+                expected = values[b, groups[b, :, k] == g, k].max(0).values if g >= 0 else torch.zeros(3)
+                torch.testing.assert_close(out[b, e, k], expected)
+
+
+def test_gradients_reach_every_parameter() -> None:
+    torch.manual_seed(0)
+    policy = NeuralPolicy()
+    observations = [o for o, _ in DEMO_PAIRS]
+    loss = -policy.log_probs(observations, [a for _, a in DEMO_PAIRS]).sum() + policy.values(observations).pow(2).sum()
+    loss.backward()
+    missing = [name for name, p in policy.model.named_parameters() if p.grad is None or not p.grad.abs().sum() > 0]
+    assert not missing, f"no gradient reaches {missing}"
+    assert all(torch.isfinite(p.grad).all() for p in policy.model.parameters())
+
+
+def test_supervised_sanity_run_fits_demonstrations() -> None:
+    torch.manual_seed(0)
+    policy = NeuralPolicy(greedy=True)
+    features = policy.featurize([o for o, _ in DEMO_PAIRS])
+    indices = [encode_action(a, f) for (_, a), f in zip(DEMO_PAIRS, features)]
+    batch = to_tensors(collate(features))
+    targets = {k: torch.as_tensor(v) for k, v in stack_action_indices(indices).items()}
+    is_language = batch["goal_is_language"]
+    optimizer = torch.optim.Adam(policy.model.parameters(), lr=3e-3)
+    losses = []
+    for _ in range(60):
+        loss = -action_log_probs(policy.model.run(batch), targets, is_language).mean()
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        losses.append(loss.item())
+    assert losses[-1] < 0.1 * losses[0], losses[::10]
+    rng = np.random.default_rng(0)
+    for obs, action in DEMO_PAIRS:  # the greedy actor now reproduces every demonstrated action
+        assert policy.start(obs.goal, rng).act(obs) == action
+
+
+def test_onnx_export_matches_torch(tmp_path: Path, pages: list[Features]) -> None:
+    ort = pytest.importorskip("onnxruntime")
+    torch.manual_seed(0)
+    model = DOMnet().eval()
+    example = to_tensors(collate(pages[:2]))
+    path = tmp_path / "domnet.onnx"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the legacy exporter's deprecation notice
+        torch.onnx.export(model, tuple(example[n] for n in INPUT_NAMES), str(path), input_names=list(INPUT_NAMES),
+                          output_names=list(OUTPUT_NAMES), dynamic_axes=DYNAMIC_AXES, opset_version=ONNX_OPSET,
+                          dynamo=False)  # fmt: skip
+    session = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
+    big = Featurizer().featurize(large_form_page(120))
+    for batch_pages in (pages, pages[2:3], [big, pages[3]]):  # other batch sizes, element and unit counts
+        batch = collate(batch_pages)
+        got = session.run(list(OUTPUT_NAMES), {n: batch[n] for n in INPUT_NAMES})
+        with torch.no_grad():
+            want = model.run(to_tensors(batch))
+        for name, g, w in zip(OUTPUT_NAMES, got, want):
+            w = w.numpy()
+            assert g.shape == w.shape, name
+            np.testing.assert_array_equal(np.isneginf(g), np.isneginf(w), err_msg=name)
+            finite = np.isfinite(w)
+            np.testing.assert_allclose(g[finite], w[finite], atol=1e-4, rtol=0, err_msg=name)
+
+
+def test_actor_acts_validly_and_greedy_is_deterministic() -> None:
+    torch.manual_seed(0)
+    sampling, greedy = NeuralPolicy(), NeuralPolicy(greedy=True)
+    greedy.model.load_state_dict(sampling.model.state_dict())
+    for make in ALL_PAGES:
+        obs = make()
+        actor = sampling.start(obs.goal, np.random.default_rng(1))
+        seen = {actor.act(obs) for _ in range(20)}
+        assert len(seen) > 1  # an untrained policy samples more than one action
+        for action in seen:
+            validate_action(action, obs)
+        first = greedy.start(obs.goal, np.random.default_rng(1)).act(obs)
+        assert greedy.start(obs.goal, np.random.default_rng(2)).act(obs) == first
+
+
+def test_episode_log_probs_sum_steps_and_skip_terminate() -> None:
+    torch.manual_seed(0)
+    policy = NeuralPolicy()
+    login = [EpisodeStep(observation=o, action=a) for o, a in DEMO_PAIRS[:2]]
+    login.append(EpisodeStep(observation=login_user_page(typed_user="ashlea"), action=Terminate()))
+    email = [EpisodeStep(observation=o, action=a) for o, a in DEMO_PAIRS[4:]]
+    episodes = [Episode(task="login-user", goal=login[0].observation.goal, steps=tuple(login), reward=1.0),
+                Episode(task="email", goal=email[0].observation.goal, steps=tuple(email), reward=1.0)]  # fmt: skip
+    result = policy.episode_log_probs(episodes)
+    assert result.steps == [2, 2] and result.skipped == 1
+    with torch.no_grad():
+        expected = [sum(policy.log_prob(s.observation, s.action) for s in steps[:2]) for steps in (login, email)]
+    torch.testing.assert_close(result.log_probs.detach(), torch.stack(expected))
+    assert result.log_probs.requires_grad
+
+
+def test_save_load_round_trip(tmp_path: Path) -> None:
+    torch.manual_seed(0)
+    policy = NeuralPolicy()
+    path = policy.save(tmp_path / "pi_n.pt")
+    loaded = NeuralPolicy.load(path)
+    assert loaded.featurizer.config == policy.featurizer.config and loaded.model.config == policy.model.config
+    observations = [o for o, _ in DEMO_PAIRS]
+    with torch.no_grad():
+        torch.testing.assert_close(loaded.values(observations), policy.values(observations))
+    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(PolicyLoadError, match="junk.pt"):
+        NeuralPolicy.load(tmp_path / "junk.pt")
+    torch.save({"format": "something else"}, tmp_path / "other.pt")
+    with pytest.raises(PolicyLoadError, match="not a webagent.domnet checkpoint"):
+        NeuralPolicy.load(tmp_path / "other.pt")
+
+
+def _miniwob_env_or_skip():  # noqa: ANN202
+    try:
+        from webagent.tasks.env import AsyncWebEnv
+    except ImportError as error:
+        pytest.skip(f"webagent.tasks is not importable yet: {error}")
+    if not Path("/usr/bin/chromium").exists() and shutil.which("chromium") is None:
+        pytest.skip("Chromium is not installed")
+    return AsyncWebEnv
+
+
+@pytest.mark.browser
+def test_on_real_miniwob_login_user() -> None:
+    env_class = _miniwob_env_or_skip()
+
+    async def run() -> None:
+        torch.manual_seed(0)
+        policy = NeuralPolicy()
+        env = await env_class.create("miniwob:login-user")
+        try:
+            obs, _ = await env.reset(seed=0)
+            features = policy.featurizer.featurize(obs)
+            inputs = {e.ref for e in obs.leaves() if e.is_typeable}
+            assert len(inputs) == 2 and {int(r) for r, t in zip(features.refs, features.arrays["typeable_mask"]) if t} == inputs
+            out = policy.forward([features])
+            assert torch.isfinite(out.element_logp[0][torch.as_tensor(features.arrays["target_mask"])]).all()
+            (-out.element_logp[0][features.arrays["target_mask"].argmax()] + out.value.sum()).backward()
+            # the demonstrated first action (type the username into its field) is representable and scorable
+            user = next(e for e in obs.leaves() if e.tag == "input_text")
+            assert torch.isfinite(policy.log_prob(obs, Type(ref=user.ref, text=obs.goal.fields["username"])))
+            action = policy.start(obs.goal, np.random.default_rng(0)).act(obs)
+            validate_action(action, obs)
+            await env.step(action)
+        finally:
+            await env.close()
+
+    asyncio.run(run())
+
+
+def _shared_demos() -> Path:
+    import os
+
+    shared = Path(os.environ.get("WEBAGENT_SHARED", Path(__file__).resolve().parents[1].parent / "shared"))
+    demos = shared / "demos" / "miniwob"
+    if not demos.is_dir():
+        pytest.skip(f"no real MiniWoB demos at {demos}")
+    return demos
+
+
+@pytest.mark.parametrize("task", ["login-user", "click-checkboxes", "email-inbox-nl-turk", "social-media"])
+def test_real_demonstrations_are_scored(task: str) -> None:
+    """Real human demos (structured and language goals): their actions encode, score finitely and backprop."""
+    from webagent.demos.format import Unresolved
+    from webagent.demos.miniwob_import import import_miniwob_file
+
+    files = sorted(_shared_demos().glob(f"*/{task}/*.json*"))[:2]
+    if not files:
+        pytest.skip(f"no demos of {task}")
+    torch.manual_seed(0)
+    policy = NeuralPolicy()
+    observations, actions = [], []
+    for path in files:
+        for step in import_miniwob_file(path).steps:
+            if not isinstance(step.action, Unresolved):
+                observations.append(step.observation)
+                actions.append(step.action)
+    assert observations
+    features = policy.featurize(observations)
+    for action, page in zip(actions, features):
+        index = encode_action(action, page)  # every resolved step of these tasks is in DOMnet's action space
+        if isinstance(action, Type):
+            assert page.unit_texts[index.field] == action.text if index.field >= 0 else index.start <= index.end
+    log_probs = policy.log_probs(observations, actions)
+    assert torch.isfinite(log_probs).all() and (log_probs < 0).all()
+    (-log_probs.sum()).backward()
+    assert policy.model.element_proj.weight.grad.abs().sum() > 0

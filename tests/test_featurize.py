@@ -1,0 +1,314 @@
+"""The numpy featurizer: neighbour structure, goal matching, caps, batching and the action <-> index mapping."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from test_domnet_pages import (
+    ALL_PAGES,
+    click_checkboxes_page,
+    email_forward_page,
+    email_inbox_page,
+    login_user_page,
+)
+from webagent.core import Click, DOMElement, Goal, Observation, Terminate, Type, validate_action
+from webagent.policies.featurize import (
+    CLICK,
+    TREE_DEPTHS,
+    TYPE,
+    ActionIndex,
+    ActionNotRepresentableError,
+    FeaturizationError,
+    Featurizer,
+    FeaturizerConfig,
+    Features,
+    collate,
+    decode_action,
+    encode_action,
+)
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _box_dom() -> Observation:
+    """A DOM built for exact neighbour checks. Boxes (left, top, width, height) and the tree:
+
+        body(1) > div(2) > div(3) > div(4) > div(5) > A(10), B(11)
+                                          > div(6) > C(12)
+                                > div(7) > D(13), E(14), F(15), G(16, input, no text)
+    """
+    def el(ref: int, parent: int | None, depth: int, box: tuple[float, ...], tag: str = "span", text: str = "",
+           leaf: bool = True) -> DOMElement:  # fmt: skip
+        l, t, w, h = box
+        return DOMElement(ref=ref, parent=parent, depth=depth, tag=tag, text=text, is_leaf=leaf,
+                          left=l, top=t, width=w, height=h)  # fmt: skip
+
+    big = (0.0, 0.0, 200.0, 200.0)
+    elements = (
+        el(1, None, 1, big, "body", leaf=False), el(2, 1, 2, big, "div", leaf=False),
+        el(3, 2, 3, big, "div", leaf=False), el(4, 3, 4, big, "div", leaf=False),
+        el(5, 4, 5, big, "div", leaf=False), el(6, 4, 5, big, "div", leaf=False), el(7, 3, 4, big, "div", leaf=False),
+        el(10, 5, 6, (0, 0, 20, 10), text="A"),
+        el(11, 5, 6, (45, 0, 20, 10), text="B"),  # same row as A, gap 25 <= 30: near A
+        el(12, 6, 6, (100, 0, 20, 10), text="C"),  # same row as B, gap 35 > 30: not near B
+        el(13, 7, 5, (0, 18, 20, 10), text="D"),  # same column as A, gap 8, 3 x 8 = 24 <= 30: near A
+        el(14, 7, 5, (0, 40, 20, 10), text="E"),  # below D, gap 12, 36 > 30: not near D
+        el(15, 7, 5, (25, 12, 10, 5), text="F"),  # diagonal to A: neither row nor column overlap
+        el(16, 7, 5, (0, 52, 20, 10), tag="input_text"),  # below E, gap 2: near E, but has no text
+    )  # fmt: skip
+    return Observation(goal=Goal(fields={"x": "A"}), elements=elements)
+
+
+def _neighbour_refs(f: Features, ref: int) -> set[int]:
+    i = f.index_of(ref)
+    assert i is not None
+    idx, mask = f.arrays["spatial_idx"][i], f.arrays["spatial_mask"][i]
+    return {int(f.refs[j]) for j in idx[mask]}
+
+
+def test_spatial_neighbours_follow_the_30px_rule_exactly() -> None:
+    f = Featurizer().featurize(_box_dom())
+    assert _neighbour_refs(f, 10) == {11, 13}  # B in the row, D in the column
+    assert _neighbour_refs(f, 11) == {10}  # C is 35 px away
+    assert _neighbour_refs(f, 12) == set()
+    assert _neighbour_refs(f, 13) == {10}  # E is 12 px below: 3 x 12 > 30
+    assert _neighbour_refs(f, 15) == set()  # diagonal is no neighbour
+    assert _neighbour_refs(f, 16) == {14}  # the input sees the text above it...
+    assert _neighbour_refs(f, 14) == set()  # ...but texty neighbours only: E does not pool the empty input
+    with_empty = Featurizer(FeaturizerConfig(spatial_neighbours_need_text=False)).featurize(_box_dom())
+    assert _neighbour_refs(with_empty, 14) == {16}
+    nearest = Featurizer(FeaturizerConfig(max_spatial_neighbours=1)).featurize(_box_dom())
+    assert _neighbour_refs(nearest, 10) == {13}  # D's centre is 18 px from A's, B's 45 px: the cap keeps D
+
+
+def _lca_depth(obs: Observation, a: int, b: int) -> int:
+    """Brute force: depth of the deepest common ancestor (an element is its own ancestor)."""
+    def chain(ref: int) -> list[int]:
+        out = [ref]
+        while obs.by_ref[out[-1]].parent is not None:
+            out.append(obs.by_ref[out[-1]].parent)  # type: ignore[arg-type]
+        return out
+
+    common = set(chain(a)) & set(chain(b))
+    return max(obs.by_ref[r].depth for r in common)
+
+
+@pytest.mark.parametrize("make", [_box_dom, *ALL_PAGES], ids=lambda m: m.__name__)
+def test_tree_neighbours_are_pairs_with_deep_enough_lca(make) -> None:
+    obs = make()
+    f = Featurizer().featurize(obs)
+    refs = [int(r) for r in f.refs]
+    for k in TREE_DEPTHS:
+        expected = np.array([[_lca_depth(obs, a, b) >= k for b in refs] for a in refs])
+        np.testing.assert_array_equal(f.tree_neighbour_mask(k), expected, err_msg=f"depth {k}")
+
+
+def test_tree_neighbours_on_the_box_dom_by_hand() -> None:
+    f = Featurizer().featurize(_box_dom())
+    i = {r: f.index_of(r) for r in (10, 11, 12, 13, 14)}
+    m3, m4, m5, m6 = (f.tree_neighbour_mask(k) for k in TREE_DEPTHS)
+    assert m3[i[10], i[13]] and not m4[i[10], i[13]]  # A and D meet at div(3), depth 3
+    assert m4[i[10], i[12]] and not m5[i[10], i[12]]  # A and C meet at div(4), depth 4
+    assert m5[i[10], i[11]] and not m6[i[10], i[11]]  # A and B meet at div(5), depth 5
+    assert m6[i[10], i[10]] and not m6[i[13], i[13]]  # A (depth 6) is its own depth-6 neighbour; D (depth 5) is not
+
+
+def test_goal_matching_features() -> None:
+    f = Featurizer().featurize(click_checkboxes_page())
+    kd = f.index_of(-10)  # the "kd" text pseudo-element
+    match = f.arrays["match"]
+    assert match[kd, 0, 0] == 1 and match[kd, 0, 1] == 1  # target 0 is "kd"
+    assert match[kd, 1].sum() == 0
+    assert match[f.index_of(-7)].sum() == 0  # "xq" matches no target
+    typed = Featurizer().featurize(login_user_page(typed_user="ashlea"))
+    user = typed.index_of(7)
+    assert typed.arrays["match"][user, 0, 2] == 1  # the value already typed mentions the username field
+    assert typed.arrays["match"][user, 1].sum() == 0
+    nl = Featurizer().featurize(email_inbox_page())
+    ilka = nl.index_of(6)
+    assert nl.unit_texts.index("Ilka") in set(np.flatnonzero(nl.arrays["match"][ilka, :, 1]))
+
+
+def test_masks_and_unseen_strings_share_pieces() -> None:
+    f = Featurizer().featurize(login_user_page(password="zQ9xw"))
+    a = f.arrays
+    assert list(f.refs) == [6, 7, 9, 10, 11]  # leaves in page order
+    assert a["target_mask"].all()  # no text pseudo-elements on this page
+    assert list(a["typeable_mask"]) == [False, True, False, True, False]
+    # an unseen password hashes to the same pieces in the goal and on the page (so the two embeddings match)
+    typed = Featurizer().featurize(login_user_page(password="zQ9xw", typed_user="zQ9xw"))
+    goal_pieces = set(typed.arrays["unit_value_pieces"][1]) - {0}
+    page_pieces = set(typed.arrays["value_pieces"][typed.index_of(7)]) - {0}
+    assert goal_pieces == page_pieces and len(goal_pieces) > 1
+    cb = Featurizer().featurize(click_checkboxes_page(checked=(True, False, False, False)))
+    assert not cb.arrays["target_mask"][cb.index_of(-7)]  # text pseudo-elements are never targets
+    assert cb.arrays["checked_ids"][cb.index_of(6)] == 2 and cb.arrays["checked_ids"][cb.index_of(9)] == 1
+
+
+def test_hashing_is_stable_across_processes_and_featurize_needs_no_torch() -> None:
+    code = (
+        "import sys, json; sys.path[:0] = [%r, %r];"
+        "from test_domnet_pages import login_user_page;"
+        "from webagent.policies.featurize import Featurizer;"
+        "f = Featurizer().featurize(login_user_page());"
+        "assert 'torch' not in sys.modules, 'featurize imported torch';"
+        "print(json.dumps(f.arrays['text_pieces'].tolist()))"
+    ) % (str(REPO), str(REPO / "tests"))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
+                         env={"PYTHONHASHSEED": "123", "PATH": ""})  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    here = Featurizer().featurize(login_user_page()).arrays["text_pieces"].tolist()
+    assert out.stdout.strip() == str(here).replace(" ", "").replace(",", ", ")
+
+
+def test_caps_raise_or_truncate() -> None:
+    obs = click_checkboxes_page()
+    with pytest.raises(FeaturizationError, match="max_elements=3"):
+        Featurizer(FeaturizerConfig(max_elements=3)).featurize(obs)
+    cut = Featurizer(FeaturizerConfig(max_elements=3, on_overflow="truncate")).featurize(obs)
+    assert cut.n_elements == 3
+    with pytest.raises(ActionNotRepresentableError):
+        encode_action(Click(ref=17), cut)  # the Submit button was cut off
+    with pytest.raises(FeaturizationError, match="max_goal_units=4"):
+        Featurizer(FeaturizerConfig(max_goal_units=4)).featurize(email_inbox_page())
+    cyclic = Observation(goal=Goal(fields={"a": "b"}), elements=(
+        DOMElement(ref=1, parent=2, tag="div", is_leaf=False), DOMElement(ref=2, parent=1, tag="span", text="x"),
+    ))  # fmt: skip
+    with pytest.raises(FeaturizationError, match="cycle"):
+        Featurizer().featurize(cyclic)
+
+
+def test_collate_pads_with_masks() -> None:
+    pages = [Featurizer().featurize(make()) for make in ALL_PAGES]
+    batch = collate(pages)
+    n_max, u_max = max(p.n_elements for p in pages), max(p.n_units for p in pages)
+    assert batch["tag_ids"].shape == (4, n_max) and batch["unit_mask"].shape == (4, u_max)
+    for b, p in enumerate(pages):
+        assert batch["element_mask"][b].sum() == p.n_elements and batch["unit_mask"][b].sum() == p.n_units
+        assert not batch["target_mask"][b, p.n_elements :].any()
+        assert (batch["tree_groups"][b, p.n_elements :] == -1).all()
+        np.testing.assert_array_equal(batch["match"][b, : p.n_elements, : p.n_units], p.arrays["match"])
+    assert batch["goal_is_language"].tolist() == [False, False, True, True]
+    with pytest.raises(FeaturizationError):
+        collate([])
+
+
+def _one_hot_outputs(index: ActionIndex, f: Features) -> dict[str, np.ndarray]:
+    """Network outputs that put all probability on ``index``."""
+    n, u = f.n_elements, max(f.n_units, 1)
+    out = {
+        "element_logp": np.full(n, -np.inf), "type_logp": np.full((n, 2), -np.inf),
+        "field_logp": np.full((n, u), -np.inf), "span_logp": np.full((n, u, u), -np.inf),
+    }  # fmt: skip
+    out["element_logp"][index.element] = 0.0
+    out["type_logp"][index.element, index.kind] = 0.0
+    if index.field >= 0:
+        out["field_logp"][index.element, index.field] = 0.0
+    if index.start >= 0:
+        out["span_logp"][index.element, index.start, index.end] = 0.0
+    return out
+
+
+def _all_actions(obs: Observation, f: Features) -> list[Click | Type]:
+    actions: list[Click | Type] = [Click(ref=e.ref) for e in obs.leaves()]
+    for e in obs.leaves():
+        if not e.is_typeable:
+            continue
+        if obs.goal.kind == "structured":
+            actions += [Type(ref=e.ref, text=v) for v in obs.goal.fields.values()]
+        else:
+            utterance, spans = obs.goal.utterance or "", f.token_char_spans
+            actions += [Type(ref=e.ref, text=utterance[spans[s][0] : spans[t][1]])
+                        for s in range(len(spans)) for t in range(s, min(s + 3, len(spans)))]  # fmt: skip
+    return actions
+
+
+@pytest.mark.parametrize("make", ALL_PAGES, ids=lambda m: m.__name__)
+def test_encode_decode_round_trips(make) -> None:
+    obs = make()
+    f = Featurizer().featurize(obs)
+    actions = _all_actions(obs, f)
+    assert any(isinstance(a, Click) for a in actions)
+    for action in actions:
+        index = encode_action(action, f)
+        decoded, again = decode_action(_one_hot_outputs(index, f), f)
+        assert decoded == action and again == index
+        validate_action(decoded, obs)
+        sampled, _ = decode_action(_one_hot_outputs(index, f), f, np.random.default_rng(0))
+        assert sampled == action
+
+
+def test_encode_specifics_and_errors() -> None:
+    f = Featurizer().featurize(email_forward_page("Please forward Ilka's email to KILEY now."))
+    index = encode_action(Type(ref=7, text="KILEY"), f)
+    assert index.kind == TYPE and f.unit_texts[index.start : index.end + 1] == ("KILEY",)
+    # text typed in another case still maps to the span; decoding gives the utterance's own spelling
+    loose = encode_action(Type(ref=7, text="kiley"), f)
+    assert (loose.start, loose.end) == (index.start, index.end)
+    assert decode_action(_one_hot_outputs(loose, f), f)[0] == Type(ref=7, text="KILEY")
+    assert encode_action(Click(ref=12), f) == ActionIndex(f.index_of(12), CLICK)
+    for bad in (Terminate(), Click(ref=5), Click(ref=999), Type(ref=12, text="KILEY"), Type(ref=7, text="Bob")):
+        with pytest.raises(ActionNotRepresentableError):
+            encode_action(bad, f)
+    s = Featurizer().featurize(login_user_page())
+    assert encode_action(Type(ref=10, text="k0UQp"), s) == ActionIndex(s.index_of(10), TYPE, field=1)
+    with pytest.raises(ActionNotRepresentableError, match="no goal field value"):
+        encode_action(Type(ref=10, text="k0UQ"), s)
+
+
+def test_decode_terminates_without_targets() -> None:
+    only_text = Observation(goal=Goal(utterance="Nothing to do."),
+                            elements=(DOMElement(ref=-1, tag="t", text="hello"),))  # fmt: skip
+    f = Featurizer().featurize(only_text)
+    out = {"element_logp": np.full(1, -np.inf), "type_logp": np.zeros((1, 2)),
+           "field_logp": np.zeros((1, 3)), "span_logp": np.zeros((1, 3, 3))}  # fmt: skip
+    assert isinstance(decode_action(out, f)[0], Terminate)
+
+
+@st.composite
+def _random_pages(draw: st.DrawFn) -> Observation:
+    """Random trees (each node's parent an earlier node) with random boxes and texts."""
+    n = draw(st.integers(2, 25))
+    parents = [None] + [draw(st.integers(0, i - 1)) for i in range(1, n)]
+    depth = [1] * n
+    for i in range(1, n):
+        depth[i] = depth[parents[i]] + 1  # type: ignore[index]
+    has_child = {p for p in parents if p is not None}
+    coord = st.integers(0, 120)
+    elements = tuple(
+        DOMElement(ref=i + 1, parent=None if parents[i] is None else parents[i] + 1, depth=depth[i],  # type: ignore[operator]
+                   tag="span", text=draw(st.sampled_from(["", "a", "Bob", "ok go"])), is_leaf=i not in has_child,
+                   left=draw(coord), top=draw(coord), width=draw(st.integers(0, 40)), height=draw(st.integers(0, 20)))
+        for i in range(n)
+    )  # fmt: skip
+    return Observation(goal=Goal(fields={"name": "Bob"}), elements=elements)
+
+
+def _near_by_definition(a: DOMElement, b: DOMElement) -> bool:
+    """The 30 px rule, written out independently: same row and horizontal gap <= 30, or same column and 3 x the
+    vertical gap <= 30 (rows/columns: the closed intervals overlap)."""
+    same_row = max(a.top, b.top) <= min(a.bottom, b.bottom)
+    same_col = max(a.left, b.left) <= min(a.right, b.right)
+    h_gap = max(0.0, max(a.left, b.left) - min(a.right, b.right))
+    v_gap = max(0.0, max(a.top, b.top) - min(a.bottom, b.bottom))
+    return (same_row and h_gap <= 30) or (same_col and 3 * v_gap <= 30)
+
+
+@settings(max_examples=40, deadline=None)
+@given(_random_pages())
+def test_neighbours_match_their_definitions_on_random_pages(obs: Observation) -> None:
+    f = Featurizer(FeaturizerConfig(max_spatial_neighbours=64)).featurize(obs)
+    leaves = [obs.by_ref[int(r)] for r in f.refs]
+    for k in TREE_DEPTHS:
+        expected = np.array([[_lca_depth(obs, a.ref, b.ref) >= k for b in leaves] for a in leaves], dtype=bool)
+        np.testing.assert_array_equal(f.tree_neighbour_mask(k), expected.reshape(f.tree_neighbour_mask(k).shape))
+    for a in leaves:
+        want = {b.ref for b in leaves if b.ref != a.ref and b.text.strip() and _near_by_definition(a, b)}
+        assert _neighbour_refs(f, a.ref) == want

@@ -1,0 +1,309 @@
+"""DOMnet, the paper's neural policy pi_n (section 4 and appendix C), in torch.
+
+Reads top to bottom as the paper describes it:
+  1. base element embedding: text, value, tag, classes, checked state, flags, position, colours;
+  2. goal units: structured fields = [key; value] bags, language goals = utterance tokens + a width-3 convolution
+     for local word context; goal-matching embedding of each element from the featurizer's match features;
+  3. spatial neighbours (30 px rule): mean of neighbours' aligned base embeddings;
+  4. tree neighbours for LCA depth k = 3..6: one learned affine map, then max pooling over each element's depth-k
+     group (the paper's max; the reference code summed), done as a segment max so it costs O(E), not O(E^2);
+  5. DOM context: attention over elements queried by their max-pool;
+  6. two goal contexts: sentinel attention over goal units (a learned NULL unit) queried by the DOM context;
+  7. element selection: two attention heads queried by [goal ctx 1; goal ctx 2; DOM ctx], mixed by
+     softmax(Linear(goal ctxs)), restricted to targets;
+  8. per element: ReLU(Linear([element; goal ctxs])) -> click/type, a field distribution (structured goals) and a
+     joint start <= end span distribution over utterance tokens (language goals);
+  9. critic V(s) = Linear(query).
+
+Text encoder choice: a mean over hashed word + 3-gram piece embeddings followed by a Linear+ReLU (a bag, like
+fastText). It is order-free but a few gathers and one matmul per string, which keeps a forward at a few ms for
+hundreds of elements on 2 CPU cores and exports to ONNX as plain Gather/ReduceSum; the goal convolution restores
+local word order where it matters (which utterance span to type).
+
+All outputs are normalised log-probabilities with -inf on impossible choices, so sampling, log-likelihoods and an
+exported graph share one definition. The forward has no data-dependent Python control flow: it traces to ONNX
+(opset 18, for ScatterElements with max reduction) with dynamic batch, element, unit and piece axes.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import torch
+from pydantic import BaseModel, ConfigDict, Field
+from torch import Tensor, nn
+from torch.nn import functional as F
+
+from webagent.policies.featurize import (
+    FLAG_NAMES,
+    INPUT_NAMES,
+    MATCH_CHANNELS,
+    TREE_DEPTHS,
+    TYPE,
+    FeaturizerConfig,
+)
+
+NEG = -1e9  # masked score before a softmax (finite, so an all-masked row gives no NaN)
+ONNX_OPSET = 18
+
+
+class DOMnetConfig(BaseModel):
+    """Layer widths. Defaults follow the reference code's sizes where they exist (text 64, tag 16, tree 4 x 64)."""
+
+    model_config = ConfigDict(frozen=True)
+
+    piece_dim: int = Field(default=64, description="hashed word / 3-gram embedding")
+    text_dim: int = 64
+    value_dim: int = 32
+    tag_dim: int = 16
+    class_dim: int = 16
+    checked_dim: int = 8
+    goal_dim: int = 64
+    match_dim: int = 64
+    match_index_slots: int = Field(default=20, description="learned per-field-index match vectors, as the reference")
+    tree_dim: int = 64
+    hidden_dim: int = Field(default=128, description="final element embedding and attention width")
+    head_dim: int = Field(default=96, description="click/type and typed-value query per element")
+    max_span_tokens: int = Field(default=12, description="longest utterance span DOMnet can type")
+
+
+class DOMnetOutput(NamedTuple):
+    element_logp: Tensor  # [B, E] log pi(element); -inf on non-targets and padding
+    type_logp: Tensor  # [B, E, 2] log pi(click | e), log pi(type | e); type is -inf on non-typeable elements
+    field_logp: Tensor  # [B, E, U] log pi(field | e, type) for structured goals
+    span_logp: Tensor  # [B, E, U, U] log pi(start, end | e, type) for language goals; -inf unless start <= end
+    value: Tensor  # [B] critic V(s)
+
+
+OUTPUT_NAMES: tuple[str, ...] = DOMnetOutput._fields
+
+# Axes that vary between pages, for torch.onnx.export(dynamic_axes=...): every axis but the per-element feature widths.
+_E, _U = "elements", "units"
+DYNAMIC_AXES: dict[str, dict[int, str]] = {
+    "text_pieces": {0: "batch", 1: _E, 2: "text_pieces"},
+    "value_pieces": {0: "batch", 1: _E, 2: "value_pieces"},
+    "tag_ids": {0: "batch", 1: _E},
+    "class_ids": {0: "batch", 1: _E, 2: "classes"},
+    "checked_ids": {0: "batch", 1: _E},
+    "flags": {0: "batch", 1: _E},
+    "geometry": {0: "batch", 1: _E},
+    "colors": {0: "batch", 1: _E},
+    "element_mask": {0: "batch", 1: _E},
+    "target_mask": {0: "batch", 1: _E},
+    "typeable_mask": {0: "batch", 1: _E},
+    "spatial_idx": {0: "batch", 1: _E, 2: "neighbours"},
+    "spatial_mask": {0: "batch", 1: _E, 2: "neighbours"},
+    "tree_groups": {0: "batch", 1: _E},
+    "unit_key_pieces": {0: "batch", 1: _U, 2: "key_pieces"},
+    "unit_value_pieces": {0: "batch", 1: _U, 2: "unit_pieces"},
+    "unit_mask": {0: "batch", 1: _U},
+    "match": {0: "batch", 1: _E, 2: _U},
+    "goal_is_language": {0: "batch"},
+    "element_logp": {0: "batch", 1: _E},
+    "type_logp": {0: "batch", 1: _E},
+    "field_logp": {0: "batch", 1: _E, 2: _U},
+    "span_logp": {0: "batch", 1: _E, 2: _U, 3: _U},
+    "value": {0: "batch"},
+}
+
+
+def masked_log_softmax(scores: Tensor, mask: Tensor, dim: int = -1) -> Tensor:
+    """log_softmax over the True entries of ``mask``; -inf elsewhere (and everywhere when nothing is allowed)."""
+    logp = torch.log_softmax(scores.masked_fill(~mask, NEG), dim=dim)
+    return logp.masked_fill(~mask, float("-inf"))
+
+
+def masked_attention(memory: Tensor, scores: Tensor, mask: Tensor) -> Tensor:
+    """Softmax-weighted sum of ``memory`` [B, N, D] by ``scores`` [B, N] over the True entries of ``mask``."""
+    weights = torch.softmax(scores.masked_fill(~mask, NEG), dim=-1) * mask
+    return torch.einsum("bn,bnd->bd", weights, memory)
+
+
+class PieceBag(nn.Module):
+    """Mean of hashed piece embeddings (0 = padding) -> Linear -> ReLU."""
+
+    def __init__(self, table: nn.Embedding, out_dim: int) -> None:
+        super().__init__()
+        self.table = table
+        self.proj = nn.Linear(table.embedding_dim, out_dim)
+
+    def forward(self, pieces: Tensor) -> Tensor:
+        count = (pieces > 0).sum(-1, keepdim=True).clamp(min=1).to(self.table.weight.dtype)
+        return F.relu(self.proj(self.table(pieces).sum(-2) / count))
+
+
+def group_max(values: Tensor, groups: Tensor) -> Tensor:
+    """Per-group max, broadcast back: out[b, e, k] = max over e' with groups[b, e', k] == groups[b, e, k] >= 0 of
+    values[b, e', k]; 0 where groups is -1. values [B, E, K, D], groups [B, E, K] with ids in [-1, E)."""
+    b, e, k, d = values.shape
+    slots = e + 1  # slot e collects the -1 (no group) entries
+    slot = torch.where(groups < 0, torch.full_like(groups, e), groups)
+    offset = (torch.arange(b).view(b, 1, 1) * k + torch.arange(k).view(1, 1, k)) * slots
+    flat = (slot + offset).reshape(-1)
+    # A [B * K * slots, D] buffer built from ``values`` (not torch.full) so ONNX shape inference knows its rank.
+    pooled = torch.full_like(F.pad(values, (0, 0, 0, 0, 0, 1)).transpose(1, 2).reshape(-1, d), NEG)
+    pooled = pooled.scatter_reduce(0, flat.unsqueeze(1).expand(-1, d), values.reshape(-1, d), "amax")
+    out = pooled.index_select(0, flat).reshape(b, e, k, d)
+    return out * (groups >= 0).unsqueeze(-1).to(values.dtype)
+
+
+class DOMnet(nn.Module):
+    def __init__(self, featurizer: FeaturizerConfig | None = None, config: DOMnetConfig | None = None) -> None:
+        super().__init__()
+        fz = featurizer or FeaturizerConfig()
+        c = config or DOMnetConfig()
+        self.featurizer_config, self.config = fz, c
+        # 1. base embedding
+        self.pieces = nn.Embedding(fz.text_buckets, c.piece_dim, padding_idx=0)  # shared by page and goal text
+        self.text_bag = PieceBag(self.pieces, c.text_dim)
+        self.value_bag = PieceBag(self.pieces, c.value_dim)
+        self.tag = nn.Embedding(fz.tag_buckets, c.tag_dim)
+        self.classes = nn.Embedding(fz.class_buckets, c.class_dim, padding_idx=0)
+        self.checked = nn.Embedding(3, c.checked_dim)
+        base_dim = c.text_dim + c.value_dim + c.tag_dim + c.class_dim + c.checked_dim + len(FLAG_NAMES) + 4 + 8
+        # 2. goal units and matching
+        self.key_bag = PieceBag(self.pieces, c.goal_dim)
+        self.unit_bag = PieceBag(self.pieces, c.goal_dim)
+        self.unit_proj = nn.Linear(2 * c.goal_dim, c.goal_dim)
+        self.utterance_conv = nn.Conv1d(c.goal_dim, c.goal_dim, kernel_size=3, padding=1)
+        n_match = len(MATCH_CHANNELS)
+        self.match_index = nn.Parameter(torch.randn(n_match, c.match_index_slots, c.match_dim) * 0.1)
+        self.match_proj = nn.Linear(n_match * c.goal_dim + c.match_dim, c.match_dim)
+        aligned_dim = base_dim + c.match_dim
+        # 3-4. neighbours
+        self.tree_affine = nn.Linear(aligned_dim, c.tree_dim)
+        self.element_proj = nn.Linear(2 * aligned_dim + len(TREE_DEPTHS) * c.tree_dim, c.hidden_dim)
+        # 5-6. contexts
+        self.dom_query = nn.Linear(c.hidden_dim, c.hidden_dim, bias=False)
+        self.goal_sentinel = nn.Parameter(torch.zeros(1, 1, c.goal_dim))
+        self.goal_queries = nn.ModuleList([nn.Linear(c.hidden_dim, c.goal_dim, bias=False) for _ in range(2)])
+        query_dim = 2 * c.goal_dim + c.hidden_dim
+        # 7. element selection
+        self.select_queries = nn.ModuleList([nn.Linear(query_dim, c.hidden_dim, bias=False) for _ in range(2)])
+        self.select_mix = nn.Linear(2 * c.goal_dim, 2)
+        # 8. per-element action heads
+        self.head = nn.Linear(c.hidden_dim + 2 * c.goal_dim, c.head_dim)
+        self.action_type = nn.Linear(c.head_dim, 2)
+        self.field_query = nn.Linear(c.head_dim, c.goal_dim)
+        self.start_query = nn.Linear(c.head_dim, c.goal_dim)
+        self.end_query = nn.Linear(c.head_dim, c.goal_dim)
+        # 9. critic
+        self.critic = nn.Linear(query_dim, 1)
+
+    def forward(
+        self,
+        text_pieces: Tensor, value_pieces: Tensor, tag_ids: Tensor, class_ids: Tensor, checked_ids: Tensor,
+        flags: Tensor, geometry: Tensor, colors: Tensor, element_mask: Tensor, target_mask: Tensor,
+        typeable_mask: Tensor, spatial_idx: Tensor, spatial_mask: Tensor, tree_groups: Tensor,
+        unit_key_pieces: Tensor, unit_value_pieces: Tensor, unit_mask: Tensor, match: Tensor,
+        goal_is_language: Tensor,
+    ) -> DOMnetOutput:  # fmt: skip
+        c = self.config
+        batch, n_elements = tag_ids.shape
+        n_units = unit_mask.shape[1]
+        element_mask, target_mask, unit_mask = element_mask.bool(), target_mask.bool(), unit_mask.bool()
+        target_mask = target_mask & element_mask
+
+        # 1. base element embedding
+        class_count = (class_ids > 0).sum(-1, keepdim=True).clamp(min=1).float()
+        base = torch.cat(
+            [
+                self.text_bag(text_pieces), self.value_bag(value_pieces), self.tag(tag_ids),
+                self.classes(class_ids).sum(-2) / class_count, self.checked(checked_ids), flags, geometry, colors,
+            ],
+            dim=-1,
+        )  # fmt: skip
+
+        # 2. goal units: [key; value] -> goal_dim; language goals add local word context
+        units = F.relu(self.unit_proj(torch.cat([self.key_bag(unit_key_pieces), self.unit_bag(unit_value_pieces)], -1)))
+        units = units * unit_mask.unsqueeze(-1)
+        context = F.relu(self.utterance_conv(units.transpose(1, 2))).transpose(1, 2)
+        is_language = goal_is_language.to(units.dtype).view(batch, 1, 1)
+        units = (units + is_language * context) * unit_mask.unsqueeze(-1)
+        #    goal matching: matched units' embeddings per channel, plus learned vectors by field index
+        match = match * unit_mask.view(batch, 1, n_units, 1)
+        matched_units = torch.einsum("beuc,bud->becd", match, units).reshape(batch, n_elements, -1)
+        slot = torch.arange(n_units).clamp(max=c.match_index_slots - 1)
+        index_vectors = self.match_index.index_select(1, slot)  # [channels, U, match_dim]
+        matched_index = torch.einsum("beuc,cud->bed", match, index_vectors) * (1.0 - is_language)
+        aligned = torch.cat([base, F.relu(self.match_proj(torch.cat([matched_units, matched_index], -1)))], -1)
+        aligned = aligned * element_mask.unsqueeze(-1)
+
+        # 3. spatial neighbours: mean of the aligned embeddings of the 30 px neighbours
+        n_neigh = spatial_idx.shape[2]
+        gathered = aligned.gather(1, spatial_idx.reshape(batch, -1, 1).expand(-1, -1, aligned.shape[-1]))
+        neigh_mask = spatial_mask.to(aligned.dtype).unsqueeze(-1)
+        gathered = gathered.reshape(batch, n_elements, n_neigh, -1) * neigh_mask
+        spatial = gathered.sum(2) / neigh_mask.sum(2).clamp(min=1.0)
+
+        # 4. tree neighbours: shared affine map, max over each depth-k group, k = 3..6
+        transformed = self.tree_affine(aligned).unsqueeze(2).expand(-1, -1, len(TREE_DEPTHS), -1)
+        tree = group_max(transformed, tree_groups).reshape(batch, n_elements, -1)
+
+        elements = F.relu(self.element_proj(torch.cat([aligned, spatial, tree], -1)))
+        elements = elements * element_mask.unsqueeze(-1)  # >= 0, so a masked max-pool may fill with 0
+
+        # 5. DOM context
+        pooled = elements.max(dim=1).values
+        dom_ctx = masked_attention(elements, torch.einsum("bed,bd->be", elements, self.dom_query(pooled)), element_mask)
+
+        # 6. two goal contexts by sentinel attention
+        memory = torch.cat([self.goal_sentinel.expand(batch, 1, -1), units], 1)
+        memory_mask = torch.cat([torch.ones(batch, 1, dtype=torch.bool), unit_mask], 1)
+        goal_ctx = [
+            masked_attention(memory, torch.einsum("bud,bd->bu", memory, q(dom_ctx)), memory_mask)
+            for q in self.goal_queries
+        ]
+        goal_both = torch.cat(goal_ctx, -1)
+        query = torch.cat([goal_both, dom_ctx], -1)
+
+        # 7. element selection: mixture of two attention heads over targets
+        head_logp = torch.stack(
+            [masked_log_softmax(torch.einsum("bed,bd->be", elements, q(query)), target_mask) for q in self.select_queries],
+            -1,
+        )
+        mix = torch.log_softmax(self.select_mix(goal_both), -1).unsqueeze(1)
+        element_logp = torch.logsumexp(head_logp.masked_fill(~target_mask.unsqueeze(-1), NEG) + mix, -1)
+        element_logp = element_logp.masked_fill(~target_mask, float("-inf"))
+
+        # 8. per-element heads: click/type, typed field, typed span
+        hidden = F.relu(self.head(torch.cat([elements, goal_both.unsqueeze(1).expand(-1, n_elements, -1)], -1)))
+        type_allowed = torch.stack([torch.ones_like(typeable_mask, dtype=torch.bool), typeable_mask.bool()], -1)
+        type_logp = masked_log_softmax(self.action_type(hidden), type_allowed)
+        unit_allowed = unit_mask.unsqueeze(1).expand(-1, n_elements, -1)
+        field_logp = masked_log_softmax(torch.einsum("bed,bud->beu", self.field_query(hidden), units), unit_allowed)
+        start = torch.einsum("bed,bud->beu", self.start_query(hidden), units)
+        end = torch.einsum("bed,bud->beu", self.end_query(hidden), units)
+        positions = torch.arange(n_units)
+        length = positions.view(1, -1) - positions.view(-1, 1)  # [start, end] -> end - start
+        span_ok = (length >= 0) & (length < c.max_span_tokens)
+        span_ok = span_ok.view(1, 1, n_units, n_units) & unit_allowed.unsqueeze(-1) & unit_allowed.unsqueeze(-2)
+        span_scores = (start.unsqueeze(-1) + end.unsqueeze(-2)).reshape(batch, n_elements, -1)
+        span_logp = masked_log_softmax(span_scores, span_ok.reshape(batch, n_elements, -1))
+        span_logp = span_logp.reshape(batch, n_elements, n_units, n_units)
+
+        # 9. critic
+        value = self.critic(query).squeeze(-1)
+        return DOMnetOutput(element_logp, type_logp, field_logp, span_logp, value)
+
+    def run(self, batch: dict[str, Tensor]) -> DOMnetOutput:
+        """Forward from a dict keyed by INPUT_NAMES (what ``collate`` + ``to_tensors`` give)."""
+        return self(*[batch[name] for name in INPUT_NAMES])
+
+
+def to_tensors(batch: dict[str, np.ndarray]) -> dict[str, Tensor]:
+    """numpy batch (from ``collate``) -> torch tensors, without copies where possible."""
+    return {name: torch.as_tensor(batch[name]) for name in INPUT_NAMES}
+
+
+def action_log_probs(out: DOMnetOutput, targets: dict[str, Tensor], goal_is_language: Tensor) -> Tensor:
+    """[N] log pi(a) of encoded actions (``stack_action_indices``), one per batch row: element + click/type +
+    (typed) field or span."""
+    rows = torch.arange(out.element_logp.shape[0])
+    element, kind = targets["element"], targets["kind"]
+    logp = out.element_logp[rows, element] + out.type_logp[rows, element, kind]
+    field = out.field_logp[rows, element, targets["field"].clamp(min=0)]
+    span = out.span_logp[rows, element, targets["start"].clamp(min=0), targets["end"].clamp(min=0)]
+    typed = torch.where(goal_is_language.bool(), span, field)
+    return logp + torch.where(kind == TYPE, typed, torch.zeros_like(typed))

@@ -1,0 +1,422 @@
+"""Observation -> fixed-dtype numpy arrays for DOMnet, and the action <-> index mapping (numpy only, no torch).
+
+The torch-free runtime reuses this module unchanged, so everything the network consumes or produces is defined
+here: the input array names (``INPUT_NAMES``), how a page becomes arrays (``Featurizer``), how several pages are
+padded into a batch (``collate``), and how a sampled index becomes a core ``Action`` again (``decode_action``).
+
+What the network sees per page:
+- the *embedded elements* are the page's leaf elements in page order, text pseudo-elements (``t``) included: they
+  are read (text, neighbours, goal matching) but masked out as targets (``target_mask``);
+- the *goal units* are the goal fields (structured goal: key tokens + value tokens) or the utterance tokens
+  (language goal, when the goal has no fields).
+
+Text is tokenised with core's tokenizer and hashed, since no pretrained vectors can be downloaded here: each word
+gives one word bucket plus the buckets of its character 3-grams (fastText style, with ``<`` ``>`` word boundaries).
+An unseen name or password still shares 3-gram buckets with the same string elsewhere on the page or in the goal,
+so its embedding is matchable; explicit goal-match features (``match``) carry exact/substring matches regardless.
+Hashing is crc32, stable across processes (Python's ``hash`` is salted per process).
+"""
+
+from __future__ import annotations
+
+import zlib
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Literal, NamedTuple, Sequence
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from webagent.core.actions import Action, Click, Terminate, Type
+from webagent.core.dom import DOMElement
+from webagent.core.errors import WebAgentError
+from webagent.core.goal import Goal, token_spans
+from webagent.core.observation import Observation
+from webagent.workflows.scene import normalize_text, scene_of
+
+# Tree neighbours are grouped by the depth of the least common ancestor (root depth 1), as in the paper.
+TREE_DEPTHS: tuple[int, ...] = (3, 4, 5, 6)
+# Per-element scalar flags, in this order.
+FLAG_NAMES: tuple[str, ...] = ("has_value", "has_text", "focused", "tampered", "is_text")
+# Goal-match channels of ``match[e, u, c]``.
+MATCH_CHANNELS: tuple[str, ...] = (
+    "unit_contains_text",  # the reference code's rule: the goal value contains the element's normalised text
+    "text_mentions_unit",  # the element's words contain the unit's words as a contiguous phrase
+    "value_mentions_unit",  # the element's current value contains the unit's words (e.g. already typed)
+)
+CLICK, TYPE = 0, 1
+
+# Network input names, in the order DOMnet.forward and an exported ONNX graph take them.
+INPUT_NAMES: tuple[str, ...] = (
+    "text_pieces", "value_pieces", "tag_ids", "class_ids", "checked_ids", "flags", "geometry", "colors",
+    "element_mask", "target_mask", "typeable_mask", "spatial_idx", "spatial_mask", "tree_groups",
+    "unit_key_pieces", "unit_value_pieces", "unit_mask", "match", "goal_is_language",
+)
+
+
+class FeaturizationError(WebAgentError):
+    """An observation the featurizer cannot turn into arrays (too many elements, a cycle in parent refs...)."""
+
+
+class ActionNotRepresentableError(WebAgentError):
+    """An action DOMnet cannot express: Terminate, a non-target element, or typed text not taken from the goal."""
+
+
+class FeaturizerConfig(BaseModel):
+    """Vocabulary sizes and caps; stored in a policy manifest so training and runtime featurise identically."""
+
+    model_config = ConfigDict(frozen=True)
+
+    text_buckets: int = Field(default=8192, ge=2, description="hash buckets for word and 3-gram pieces; 0 = padding")
+    tag_buckets: int = Field(default=128, ge=2)
+    class_buckets: int = Field(default=512, ge=2)
+    max_text_pieces: int = Field(default=32, ge=1, description="pieces kept per string; words first, then 3-grams")
+    max_classes: int = Field(default=4, ge=1, description="classes kept per element")
+    max_spatial_neighbours: int = Field(default=16, ge=1, description="nearest ones kept")
+    spatial_neighbours_need_text: bool = Field(default=True, description="the reference code pools only texty ones")
+    position_scale: float = Field(default=160.0, gt=0, description="pixels -> features (the task area is 160 wide)")
+    max_elements: int = Field(default=1024, ge=1, description="leaf elements kept per page")
+    max_goal_units: int = Field(default=64, ge=1, description="goal fields or utterance tokens kept")
+    on_overflow: Literal["error", "truncate"] = Field(
+        default="error", description="more elements/units than the caps: raise, or keep the first ones in order"
+    )
+
+
+class ActionIndex(NamedTuple):
+    """An action in network coordinates. ``field`` is -1 unless a structured Type; ``start``/``end`` (inclusive
+    token indices) are -1 unless a language-goal Type."""
+
+    element: int
+    kind: int  # CLICK or TYPE
+    field: int = -1
+    start: int = -1
+    end: int = -1
+
+
+@dataclass(frozen=True)
+class Features:
+    """One page's arrays (unbatched; ``collate`` adds the batch axis) plus what decoding needs."""
+
+    arrays: dict[str, np.ndarray]
+    refs: np.ndarray  # [E] element ref of each embedded element
+    goal: Goal
+    unit_texts: tuple[str, ...]  # field values (structured) or utterance tokens as written (language)
+    token_char_spans: tuple[tuple[int, int], ...]  # language goals: char span of each unit in the utterance
+
+    @property
+    def n_elements(self) -> int:
+        return int(self.refs.shape[0])
+
+    @property
+    def n_units(self) -> int:
+        return len(self.unit_texts)
+
+    @property
+    def is_language(self) -> bool:
+        return bool(self.arrays["goal_is_language"])
+
+    def index_of(self, ref: int) -> int | None:
+        hits = np.flatnonzero(self.refs == ref)
+        return int(hits[0]) if hits.size else None
+
+    def tree_neighbour_mask(self, depth: int) -> np.ndarray:
+        """[E, E] bool: e and e' have a least common ancestor of depth >= ``depth`` (self included when deep enough)."""
+        groups = self.arrays["tree_groups"][:, TREE_DEPTHS.index(depth)]
+        return (groups[:, None] == groups[None, :]) & (groups[:, None] >= 0)
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# Hashed pieces
+
+
+def _bucket(piece: str, n_buckets: int) -> int:
+    return zlib.crc32(piece.encode("utf-8")) % (n_buckets - 1) + 1
+
+
+@lru_cache(maxsize=65536)
+def text_pieces(text: str, n_buckets: int, max_pieces: int) -> tuple[int, ...]:
+    """Hashed word buckets of ``text``'s tokens, then their character 3-gram buckets, capped at ``max_pieces``."""
+    words = [text[a:b].lower() for a, b in token_spans(text)]
+    word_ids = [_bucket("w:" + w, n_buckets) for w in words]
+    gram_ids = []
+    for w in words:
+        marked = f"<{w}>"
+        gram_ids.extend(_bucket("g:" + marked[i : i + 3], n_buckets) for i in range(len(marked) - 2))
+    return tuple((word_ids + gram_ids)[:max_pieces])
+
+
+@lru_cache(maxsize=65536)
+def _words(text: str) -> str:
+    """Space-joined lower-cased word tokens (punctuation dropped), padded with spaces for phrase containment."""
+    words = [text[a:b].lower() for a, b in token_spans(text)]
+    return " " + " ".join(w for w in words if w[0].isalnum() or w[0] == "_") + " "
+
+
+@lru_cache(maxsize=65536)
+def _normalized(text: str) -> str:
+    return normalize_text(text)
+
+
+def _pad_rows(rows: Sequence[Sequence[int]], min_width: int = 1) -> np.ndarray:
+    width = max([len(r) for r in rows] + [min_width])
+    out = np.zeros((len(rows), width), dtype=np.int64)
+    for i, r in enumerate(rows):
+        out[i, : len(r)] = r
+    return out
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# Structure: ancestors, tree groups, spatial neighbours
+
+
+def _ancestor_chain(element: DOMElement, by_ref: dict[int, DOMElement], url: str) -> list[int]:
+    """Refs from ``element`` up to its root, following ``parent``. Depths are taken from this chain (root = 1)."""
+    chain = [element.ref]
+    seen = {element.ref}
+    parent = element.parent
+    while parent is not None and parent in by_ref:
+        if parent in seen:
+            raise FeaturizationError(f"{url or 'page'}: parent refs form a cycle through ref {parent}")
+        chain.append(parent)
+        seen.add(parent)
+        parent = by_ref[parent].parent
+    return chain
+
+
+def tree_groups(leaves: Sequence[DOMElement], obs: Observation) -> np.ndarray:
+    """[E, len(TREE_DEPTHS)] int64: for depth k, a group id shared by the leaves whose depth-k ancestor is the
+    same, -1 for leaves shallower than k. Two leaves are depth-k tree neighbours iff they share a group, i.e. their
+    least common ancestor has depth >= k. Group ids are compact (< E) so the network can pool into E slots."""
+    out = np.full((len(leaves), len(TREE_DEPTHS)), -1, dtype=np.int64)
+    chains = [_ancestor_chain(e, obs.by_ref, obs.url) for e in leaves]
+    for col, k in enumerate(TREE_DEPTHS):
+        ids: dict[int, int] = {}
+        for row, chain in enumerate(chains):
+            if len(chain) >= k:
+                ancestor = chain[len(chain) - k]  # chain[-1] is the root (depth 1)
+                out[row, col] = ids.setdefault(ancestor, len(ids))
+    return out
+
+
+def spatial_neighbours(
+    leaf_index: np.ndarray, obs: Observation, config: FeaturizerConfig
+) -> tuple[np.ndarray, np.ndarray]:
+    """[E, K] neighbour indices (into the embedded elements) and mask: the constraint language's 30 px rule
+    (``Scene.near``), restricted to elements with text when configured, nearest (by centre distance) first."""
+    scene = scene_of(obs)
+    near = scene.near[np.ix_(leaf_index, leaf_index)]
+    if config.spatial_neighbours_need_text:
+        near = near & scene.has_text[leaf_index][None, :]
+    centres = np.array([obs.elements[i].center for i in leaf_index], dtype=np.float64).reshape(-1, 2)
+    rows, cols = np.nonzero(near)
+    dist = np.hypot(*(centres[rows] - centres[cols]).T)
+    order = np.lexsort((cols, dist, rows))  # by row, then nearest first (ties: page order)
+    rows, cols = rows[order], cols[order]
+    rank = np.arange(rows.size) - np.searchsorted(rows, rows)  # position within the row
+    keep = rank < config.max_spatial_neighbours
+    width = max(1, int(rank[keep].max()) + 1 if keep.any() else 1)
+    idx = np.zeros((len(leaf_index), width), dtype=np.int64)
+    mask = np.zeros((len(leaf_index), width), dtype=bool)
+    idx[rows[keep], rank[keep]] = cols[keep]
+    mask[rows[keep], rank[keep]] = True
+    return idx, mask
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# Goal units and matching
+
+
+def goal_units(goal: Goal, config: FeaturizerConfig) -> tuple[list[str], list[str], list[tuple[int, int]]]:
+    """(keys, unit texts, char spans): one unit per field for structured goals, per utterance token otherwise."""
+    if goal.kind == "structured":
+        keys, texts, spans = list(goal.fields), list(goal.fields.values()), []
+    else:
+        utterance = goal.utterance or ""
+        spans = token_spans(utterance)
+        keys, texts = [""] * len(spans), [utterance[a:b] for a, b in spans]
+    if len(texts) > config.max_goal_units:
+        if config.on_overflow == "error":
+            raise FeaturizationError(
+                f"goal {str(goal)[:60]!r}: {len(texts)} units > max_goal_units={config.max_goal_units}"
+            )
+        keys, texts, spans = keys[: config.max_goal_units], texts[: config.max_goal_units], spans[: config.max_goal_units]
+    return keys, texts, spans
+
+
+def match_features(leaves: Sequence[DOMElement], unit_texts: Sequence[str]) -> np.ndarray:
+    """[E, U, len(MATCH_CHANNELS)] float32 of 0/1; see MATCH_CHANNELS."""
+    out = np.zeros((len(leaves), len(unit_texts), len(MATCH_CHANNELS)), dtype=np.float32)
+    unit_norm = [_normalized(u) for u in unit_texts]
+    unit_words = [_words(u) for u in unit_texts]
+    for e, el in enumerate(leaves):
+        text_norm, text_words = _normalized(el.text), _words(el.text)
+        value_words = _words(el.value) if el.value else ""
+        for u in range(len(unit_texts)):
+            if text_norm and text_norm in unit_norm[u]:
+                out[e, u, 0] = 1.0
+            if unit_words[u].strip():
+                out[e, u, 1] = unit_words[u] in text_words
+                out[e, u, 2] = bool(value_words) and unit_words[u] in value_words
+    return out
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# The featurizer
+
+
+class Featurizer:
+    def __init__(self, config: FeaturizerConfig | None = None) -> None:
+        self.config = config or FeaturizerConfig()
+
+    def _pieces(self, text: str) -> tuple[int, ...]:
+        return text_pieces(text, self.config.text_buckets, self.config.max_text_pieces)
+
+    def _leaves(self, obs: Observation) -> tuple[np.ndarray, list[DOMElement]]:
+        index = np.array([i for i, e in enumerate(obs.elements) if e.is_leaf], dtype=np.int64)
+        if index.size > self.config.max_elements:
+            if self.config.on_overflow == "error":
+                raise FeaturizationError(
+                    f"{obs.url or 'page'}: {index.size} leaf elements > max_elements={self.config.max_elements}"
+                )
+            index = index[: self.config.max_elements]
+        return index, [obs.elements[i] for i in index]
+
+    def featurize(self, obs: Observation) -> Features:
+        cfg = self.config
+        leaf_index, leaves = self._leaves(obs)
+        keys, unit_texts, spans = goal_units(obs.goal, cfg)
+        spatial_idx, spatial_mask = spatial_neighbours(leaf_index, obs, cfg)
+        scale = cfg.position_scale
+        arrays: dict[str, np.ndarray] = {
+            "text_pieces": _pad_rows([self._pieces(e.text) for e in leaves]),
+            "value_pieces": _pad_rows([self._pieces(e.value or "") for e in leaves]),
+            "tag_ids": np.array([_bucket("t:" + e.tag, cfg.tag_buckets) for e in leaves], dtype=np.int64),
+            "class_ids": _pad_rows([[_bucket("c:" + c, cfg.class_buckets) for c in e.classes[: cfg.max_classes]]
+                                    for e in leaves]),
+            "checked_ids": np.array([0 if e.checked is None else 1 + int(e.checked) for e in leaves], dtype=np.int64),
+            "flags": np.array([[bool(e.value), bool(e.text.strip()), e.focused, e.tampered, e.is_text]
+                               for e in leaves], dtype=np.float32).reshape(-1, len(FLAG_NAMES)),
+            "geometry": np.array([[e.left / scale, e.top / scale, e.width / scale, e.height / scale]
+                                  for e in leaves], dtype=np.float32).reshape(-1, 4),
+            "colors": np.array([e.fg_color + e.bg_color for e in leaves], dtype=np.float32).reshape(-1, 8),
+            "element_mask": np.ones(len(leaves), dtype=bool),
+            "target_mask": np.array([not e.is_text for e in leaves], dtype=bool),
+            "typeable_mask": np.array([e.is_typeable for e in leaves], dtype=bool),
+            "spatial_idx": spatial_idx,
+            "spatial_mask": spatial_mask,
+            "tree_groups": tree_groups(leaves, obs),
+            "unit_key_pieces": _pad_rows([self._pieces(k) for k in keys]),
+            "unit_value_pieces": _pad_rows([self._pieces(t) for t in unit_texts]),
+            "unit_mask": np.ones(len(unit_texts), dtype=bool),
+            "match": match_features(leaves, unit_texts),
+            "goal_is_language": np.array(obs.goal.kind == "language"),
+        }
+        return Features(
+            arrays=arrays,
+            refs=np.array([e.ref for e in leaves], dtype=np.int64),
+            goal=obs.goal,
+            unit_texts=tuple(unit_texts),
+            token_char_spans=tuple(spans),
+        )
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# Batching
+
+# Padding value per input where 0 would mean something (group 0 is a real tree group).
+_PAD_FILL: dict[str, int | float | bool] = {"tree_groups": -1}
+
+
+def collate(features: Sequence[Features]) -> dict[str, np.ndarray]:
+    """Pad pages to common sizes and stack them: arrays [B, ...]. Padded elements/units are masked out
+    (``element_mask``/``target_mask``/``unit_mask`` False, ``tree_groups`` -1, zero pieces). Every padded axis is
+    at least 1 long, so an exported graph never sees an empty dimension."""
+    if not features:
+        raise FeaturizationError("collate: no pages to batch")
+    batch: dict[str, np.ndarray] = {}
+    for name in INPUT_NAMES:
+        parts = [f.arrays[name] for f in features]
+        shape = [max([p.shape[d] for p in parts] + [1]) for d in range(parts[0].ndim)]
+        out = np.full((len(parts), *shape), _PAD_FILL.get(name, 0), dtype=parts[0].dtype)
+        for b, p in enumerate(parts):
+            out[(b, *[slice(0, s) for s in p.shape])] = p
+        batch[name] = out
+    return batch
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# Action <-> index
+
+
+def _typed_target(text: str, features: Features) -> tuple[int, int, int]:
+    """(field, start, end) of typed ``text``: the field whose value it is, or the utterance token span it spells."""
+    if not features.is_language:
+        for exact in (True, False):
+            for i, value in enumerate(features.unit_texts):
+                if value == text if exact else value.strip().casefold() == text.strip().casefold():
+                    return i, -1, -1
+        raise ActionNotRepresentableError(f"typed text {text!r} is no goal field value of {features.goal}")
+    wanted = [text[a:b].lower() for a, b in token_spans(text)]
+    tokens = [t.lower() for t in features.unit_texts]
+    utterance = features.goal.utterance or ""
+    fallback = None
+    for s in range(len(tokens) - len(wanted) + 1):
+        if wanted and tokens[s : s + len(wanted)] == wanted:
+            e = s + len(wanted) - 1
+            if utterance[features.token_char_spans[s][0] : features.token_char_spans[e][1]] == text:
+                return -1, s, e
+            fallback = fallback or (-1, s, e)
+    if fallback is None:
+        raise ActionNotRepresentableError(f"typed text {text!r} is no token span of the utterance {utterance!r}")
+    return fallback
+
+
+def encode_action(action: Action, features: Features) -> ActionIndex:
+    """The network's coordinates of ``action`` on the page ``features`` came from."""
+    if isinstance(action, Terminate):
+        raise ActionNotRepresentableError("Terminate: DOMnet has no terminate output")
+    element = features.index_of(action.ref)
+    if element is None or not features.arrays["target_mask"][element]:
+        raise ActionNotRepresentableError(f"{action}: ref {action.ref} is not a leaf, non-text element of the page")
+    if isinstance(action, Click):
+        return ActionIndex(element, CLICK)
+    if not features.arrays["typeable_mask"][element]:
+        raise ActionNotRepresentableError(f"{action}: ref {action.ref} does not accept typed text")
+    field, start, end = _typed_target(action.text, features)
+    return ActionIndex(element, TYPE, field, start, end)
+
+
+def stack_action_indices(indices: Sequence[ActionIndex]) -> dict[str, np.ndarray]:
+    """[N] int64 arrays per ActionIndex field, for batched log-probabilities."""
+    return {name: np.array([getattr(i, name) for i in indices], dtype=np.int64) for name in ActionIndex._fields}
+
+
+def _pick(logp: np.ndarray, rng: np.random.Generator | None) -> int:
+    """argmax (rng None) or a sample from log-probabilities that may contain -inf."""
+    flat = logp.reshape(-1)
+    if rng is None:
+        return int(np.argmax(flat))
+    p = np.exp(flat - flat.max())
+    return int(rng.choice(flat.size, p=p / p.sum()))
+
+
+def decode_action(
+    outputs: dict[str, np.ndarray], features: Features, rng: np.random.Generator | None = None
+) -> tuple[Action, ActionIndex]:
+    """Choose an action from one page's network outputs (no batch axis): greedy when ``rng`` is None, else sampled
+    step by step (element, then click/type, then field or span). Terminate when the page has no target."""
+    n, u = features.n_elements, features.n_units
+    element_logp = outputs["element_logp"][:n]
+    if n == 0 or not np.isfinite(element_logp).any():
+        return Terminate(), ActionIndex(-1, CLICK)
+    e = _pick(element_logp, rng)
+    ref = int(features.refs[e])
+    if _pick(outputs["type_logp"][e], rng) == CLICK or u == 0:
+        return Click(ref=ref), ActionIndex(e, CLICK)
+    if not features.is_language:
+        f = _pick(outputs["field_logp"][e, :u], rng)
+        return Type(ref=ref, text=features.unit_texts[f]), ActionIndex(e, TYPE, field=f)
+    s, t = divmod(_pick(outputs["span_logp"][e, :u, :u], rng), u)
+    utterance = features.goal.utterance or ""
+    text = utterance[features.token_char_spans[s][0] : features.token_char_spans[t][1]]
+    return Type(ref=ref, text=text), ActionIndex(e, TYPE, start=s, end=t)
