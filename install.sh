@@ -16,7 +16,7 @@ PY=.venv/bin/python
 
 # A browser: keep one that webagent already finds; else Debian's chromium when we are root with apt,
 # else Playwright's own download.
-if ! "$PY" -m webagent.browser.locate >/dev/null 2>&1; then
+if ! "$PY" -m webagent.browser >/dev/null 2>&1; then
   if [ "$(id -u)" = "0" ] && command -v apt-get >/dev/null; then
     echo "install.sh: installing Debian's chromium and chromium-driver" >&2
     (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver) >/dev/null
@@ -25,4 +25,4 @@ if ! "$PY" -m webagent.browser.locate >/dev/null 2>&1; then
     "$PY" -m playwright install chromium
   fi
 fi
-"$PY" -m webagent.browser.locate
+"$PY" -m webagent.browser

@@ -380,6 +380,43 @@
     return false;
   }
 
+
+  // ---------- reading a goal back from its words, and saying what happened ----------
+
+  // parseGoal("Forward Bob's message to Alice") -> {task: "forward", by: "Bob", to: "Alice"}, by matching the
+  // phrasings in data.js (case-insensitive); null when no phrasing fits.
+  function parseGoal(utterance) {
+    const text = String(utterance || "").trim();
+    for (const task of TASKS) {
+      for (const template of GOAL_TEMPLATES[task]) {
+        const keys = [];
+        const pattern = template
+          .replace(/[.*+?^$()|[\]\\]/g, "\\$&")
+          .replace(/\{(by|to|message)\}/g, (_, key) => {
+            keys.push(key);
+            return key === "message" ? "(.+?)" : "([A-Za-z][A-Za-z'-]*?)";
+          });
+        const match = new RegExp(`^${pattern}\\.?$`, "i").exec(text);
+        if (match) {
+          const fields = { task };
+          keys.forEach((key, i) => { fields[key] = match[i + 1]; });
+          return fields;
+        }
+      }
+    }
+    return null;
+  }
+
+  // describe() -> "forwarded Bob's message to Alice; starred Eve's message" (or "nothing done").
+  function describe() {
+    const parts = state.sent.map((m) => m.kind === "forward"
+      ? `forwarded ${m.from_original}'s message to ${m.to}`
+      : `replied to ${m.from_original} with "${m.body}"`);
+    for (const name of state.deleted) parts.push(`deleted ${name}'s message`);
+    for (const e of state.emails.filter((x) => x.starred)) parts.push(`starred ${e.sender}'s message`);
+    return parts.length ? parts.join("; ") : "nothing done";
+  }
+
   // ---------- public API (copies only, so callers cannot change the page's state by accident) ----------
 
   const copy = (value) => JSON.parse(JSON.stringify(value));
@@ -405,6 +442,8 @@
     // generate(seed, split): the inbox that ?seed=seed&split=split shows (null seed: the default inbox).
     generate: (seed, split = "train") => copy(inboxFor(checkedSeed(seed), checkedSplit(split))),
     check,
+    parseGoal,
+    describe,
     // randomGoal(seed, split): {utterance, fields}; defaults to this page's seed and split.
     randomGoal: (seed = params.seed, split = params.split) => makeGoal(seed, split, undefined),
     // goal(task, seed, split): like randomGoal but for a chosen task.

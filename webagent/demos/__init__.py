@@ -13,11 +13,11 @@ from webagent.demos.errors import (
 from webagent.demos.format import SCHEMA_VERSION, Demo, DemoStep, Provenance, Unresolved
 from webagent.demos.io import load_demo, load_demo_dir, save_demo
 from webagent.demos.miniwob_import import ImportReport, import_miniwob_dir, import_miniwob_file
-from webagent.demos.summary import import_miniwob, show, summarise, validate, validate_dir
+from webagent.demos.summary import import_miniwob, show, summarise, validate_dir
 
 __all__ = [
     "SCHEMA_VERSION", "Demo", "DemoError", "DemoFileError", "DemoLoadError", "DemoSchemaError", "DemoStep",
     "EmptyDemoError", "ImportReport", "Provenance", "RecorderError", "ReplayError", "UnknownTaskError", "Unresolved",
     "import_miniwob", "import_miniwob_dir", "import_miniwob_file", "load_demo", "load_demo_dir", "save_demo", "show",
-    "summarise", "validate", "validate_dir",
+    "summarise", "validate_dir",
 ]

@@ -72,13 +72,9 @@ class ValidationReport:
 
 
 def validate_dir(directory: str | Path) -> ValidationReport:
+    """``webagent demos validate DIR``."""
     demos, errors = load_demo_dir(directory)
     return ValidationReport(Path(directory), demos, errors)
-
-
-def validate(directory: str | Path) -> ValidationReport:
-    """``webagent demos validate DIR``."""
-    return validate_dir(directory)
 
 
 def show(directory: str | Path) -> list[str]:

@@ -51,24 +51,37 @@ class _QuietHandler(SimpleHTTPRequestHandler):
         pass  # one log line per request would swamp training output
 
 
-class MiniWoBServer:
-    """A ThreadingHTTPServer on 127.0.0.1 (random port) serving miniwob's html/ directory.
+class StaticServer:
+    """A ThreadingHTTPServer on 127.0.0.1 (random port) serving one folder, in a daemon thread."""
 
-    Flight tasks need http (their wrapper reads an iframe, which file:// forbids); one server per process is
-    enough, see ``shared()``.
+    def __init__(self, root: Path) -> None:
+        self.root = Path(root)
+        handler = functools.partial(_QuietHandler, directory=str(self.root))
+        self._httpd = ThreadingHTTPServer(("127.0.0.1", 0), handler)
+        self._httpd.daemon_threads = True
+        self.port = self._httpd.server_address[1]
+        self._thread = threading.Thread(target=self._httpd.serve_forever, name=f"http-{self.root.name}", daemon=True)
+        self._thread.start()
+
+    @property
+    def base_url(self) -> str:
+        return f"http://127.0.0.1:{self.port}/"
+
+    def close(self) -> None:
+        self._httpd.shutdown()
+        self._httpd.server_close()
+
+
+class MiniWoBServer(StaticServer):
+    """Serves miniwob's html/ directory. Flight tasks need http (their wrapper reads an iframe, which file://
+    forbids); one server per process is enough, see ``shared()``.
     """
 
     _shared: MiniWoBServer | None = None
     _shared_lock = threading.Lock()
 
     def __init__(self, root: Path | None = None) -> None:
-        self.root = root or miniwob_html_dir()
-        handler = functools.partial(_QuietHandler, directory=str(self.root))
-        self._httpd = ThreadingHTTPServer(("127.0.0.1", 0), handler)
-        self._httpd.daemon_threads = True
-        self.port = self._httpd.server_address[1]
-        self._thread = threading.Thread(target=self._httpd.serve_forever, name="miniwob-http", daemon=True)
-        self._thread.start()
+        super().__init__(root or miniwob_html_dir())
 
     @classmethod
     def shared(cls) -> MiniWoBServer:
@@ -78,13 +91,5 @@ class MiniWoBServer:
                 cls._shared = cls()
             return cls._shared
 
-    @property
-    def base_url(self) -> str:
-        return f"http://127.0.0.1:{self.port}/"
-
     def url_for(self, task_name: str) -> str:
         return self.base_url + task_path(task_name)
-
-    def close(self) -> None:
-        self._httpd.shutdown()
-        self._httpd.server_close()

@@ -1,0 +1,1 @@
+"""The ``webagent`` command line (typer). Each command group lives in its own module."""

@@ -1,0 +1,57 @@
+"""``webagent``: the command-line entry point. Commands import their layers lazily so ``--help`` is instant
+and ``webagent run`` never pulls in torch."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+app = typer.Typer(
+    name="webagent",
+    help="Web agents that learn from a handful of demonstrations (Workflow-Guided Exploration).",
+    no_args_is_help=True,
+    add_completion=False,
+)
+console = Console()
+
+from webagent.cli import demos as _demos  # noqa: E402 - sub-commands register after the app exists
+
+app.add_typer(_demos.app, name="demos")
+
+
+@app.command()
+def tasks(as_json: bool = typer.Option(False, "--json", help="Print a JSON list instead of a table.")) -> None:
+    """List the MiniWoB++ tasks available (from the installed ``miniwob`` package)."""
+    from webagent.tasks import list_miniwob_tasks
+
+    names = list_miniwob_tasks()
+    if as_json:
+        typer.echo(json.dumps(names))
+        return
+    table = Table(title=f"{len(names)} MiniWoB++ tasks (use as miniwob:NAME)")
+    table.add_column("task")
+    for name in names:
+        table.add_row(name)
+    console.print(table)
+
+
+@app.command()
+def doctor() -> None:
+    """Check the set-up: is a browser found, which versions, can a page open, are MiniWoB pages there?"""
+    from webagent.browser.doctor import diagnose
+
+    report = asyncio.run(diagnose())
+    table = Table(title="webagent doctor", show_header=False)
+    for key, value in report.model_dump().items():
+        table.add_row(key, str(value))
+    console.print(table)
+    if not report.ok:
+        raise typer.Exit(1)
+
+
+if __name__ == "__main__":
+    app()
