@@ -96,6 +96,25 @@ def email_inbox_forward(goal: Goal, obs: Observation) -> Action:
     return Click(ref=email.ref) if email else Terminate()
 
 
+def webmail(goal: Goal, obs: Observation) -> Action:
+    """Our example webmail app (examples/webmail): forward, reply, delete or star the email from ``by``."""
+    fields = goal.fields
+    to = _first(obs, lambda e: e.id == "to")
+    if to is not None:  # composing
+        if fields["task"] == "forward" and to.value != fields["to"]:
+            return Type(ref=to.ref, text=fields["to"])
+        message = _first(obs, lambda e: e.id == "message")
+        if fields["task"] == "reply" and message is not None and message.value != fields["message"]:
+            return Type(ref=message.ref, text=fields["message"])
+        send = _first(obs, lambda e: e.id == "send")
+        return Click(ref=send.ref) if send else Terminate()
+    action_button = _first(obs, lambda e: e.id == fields["task"])
+    if action_button is not None:  # an email is open
+        return Click(ref=action_button.ref)
+    sender = _first(obs, lambda e: "sender" in e.classes and e.text == fields["by"])
+    return Click(ref=sender.ref) if sender else Terminate()
+
+
 SOLVERS: dict[str, Solver] = {
     "click-button": Solver(click_button),
     "login-user": Solver(login_user),
@@ -103,4 +122,5 @@ SOLVERS: dict[str, Solver] = {
     "enter-text": Solver(enter_text),
     "click-dialog": Solver(click_dialog),
     "email-inbox-forward-nl": Solver(email_inbox_forward),
+    "site:webmail": Solver(webmail),
 }

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from demo_raw_builder import Recording
+from tests.demo_raw_builder import Recording
 from webagent.core import Click, Type
 from webagent.demos.errors import EmptyDemoError, UnknownTaskError
 from webagent.demos.format import Unresolved

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from demo_raw_builder import Recording
+from tests.demo_raw_builder import Recording
 from webagent.demos.errors import DemoFileError, DemoSchemaError, EmptyDemoError, UnknownTaskError
 from webagent.demos.format import Demo
 from webagent.demos.io import load_demo, load_demo_dir, save_demo
