@@ -1,0 +1,140 @@
+"""The constraint language: printer/parser round trip and each constraint's semantics on hand-built pages."""
+
+from __future__ import annotations
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from webagent.core import Click, DOMElement, Goal, Observation, Type
+from webagent.workflows.constraints import (
+    After, And, AnyField, ClickStep, Field, Like, Lit, Near, SameCol, SameRow, Tag, Text, TypeStep,
+)
+from webagent.workflows.parse import ConstraintSyntaxError, parse_step
+
+GOAL = Goal(utterance="Forward Bob's email to Alice Smith", fields={"by": "Bob", "to": "Alice"})
+
+
+def el(ref: int, tag: str, left: float, top: float, width: float = 20, height: float = 10, **kw: object) -> DOMElement:
+    return DOMElement(ref=ref, parent=0, tag=tag, left=left, top=top, width=width, height=height, depth=2, **kw)
+
+
+def page(*elements: DOMElement, goal: Goal = GOAL) -> Observation:
+    root = DOMElement(ref=0, tag="body", width=160, height=210, is_leaf=False)
+    return Observation(goal=goal, elements=(root, *elements))
+
+
+def refs(elements: list[DOMElement]) -> list[int]:
+    return sorted(e.ref for e in elements)
+
+
+# ---------------------------------------------------------------- printer / parser
+
+_names = st.text(alphabet=st.characters(codec="utf-8", exclude_categories=("Cs",)), min_size=1, max_size=8)
+_strings = st.one_of(st.builds(Lit, st.text(max_size=8)), st.builds(Field, _names),
+                     st.builds(After, _names.map(str.lower), st.integers(1, 4)))
+_bases = st.one_of(st.builds(Tag, _names), st.builds(Text, _strings), st.builds(Like, _strings))
+
+
+def _extend(inner: st.SearchStrategy) -> st.SearchStrategy:
+    classes = st.lists(_names, min_size=1, max_size=3).map(tuple)
+    return st.one_of(st.builds(Near, inner), st.builds(SameRow, inner), st.builds(SameCol, inner),
+                     st.builds(And, inner, classes))
+
+
+_sets = st.recursive(_bases, _extend, max_leaves=4)
+_steps = st.one_of(st.builds(ClickStep, _sets),
+                   st.builds(TypeStep, _sets, st.one_of(_strings, st.just(AnyField()))))
+
+
+@settings(max_examples=300, deadline=None)
+@given(_steps)
+def test_print_parse_round_trip(step: ClickStep | TypeStep) -> None:
+    assert parse_step(str(step)) == step
+
+
+@pytest.mark.parametrize(
+    ("paper", "canonical"),
+    [
+        ('Type(And(Near("Subject"),Class("forward-sender")),Field("to"))',
+         'Type(And(Near(Like("Subject")),Class("forward-sender")),Field("to"))'),
+        ('Click(Near(Field("by")))', 'Click(Near(Like(Field("by"))))'),
+        ('Click(And(SameRow(Tag("label")),Class(["input-selection","last"])))',
+         'Click(And(SameRow(Tag("label")),Class(["input-selection","last"])))'),
+        ('Type(Near(Tag("button")),Field(*))', 'Type(Near(Tag("button")),Field(*))'),
+        ('Click(Text(Field("target")))', 'Click(Text(Field("target")))'),
+        ('Click(Near(Like("Return")),Class(["calbg","text-input"]))',
+         'Click(And(Near(Like("Return")),Class(["calbg","text-input"])))'),
+    ],
+)
+def test_paper_notation_parses(paper: str, canonical: str) -> None:
+    assert str(parse_step(paper)) == canonical
+
+
+@pytest.mark.parametrize("bad", ['Click(Tag("a")', 'Drag(Tag("a"))', 'Click(Foo("a"))', 'Type(Tag("a"))',
+                                 'Click(Tag("a")) x', 'Click(And(Tag("a"),Class([])))'])
+def test_bad_syntax_is_a_typed_error(bad: str) -> None:
+    with pytest.raises(ConstraintSyntaxError):
+        parse_step(bad)
+
+
+# ---------------------------------------------------------------- semantics
+
+
+def test_near_30px_rule() -> None:
+    anchor = el(1, "span", 50, 50, text="Bob")
+    obs = page(
+        anchor,
+        el(2, "button", 100, 52),  # same row, gap 30 -> near
+        el(3, "button", 101, 52),  # same row, gap 31 -> not near
+        el(4, "button", 52, 70),  # same column, vertical gap 10 -> near (3 x 10 <= 30)
+        el(5, "button", 52, 71),  # same column, vertical gap 11 -> not near
+        el(6, "button", 75, 65),  # diagonal: neither row nor column overlap
+    )
+    assert refs(Near(Text(Lit("Bob"))).select(obs)) == [0, 2, 4]  # 0 is the body that contains everything
+    assert 1 not in refs(Near(Text(Lit("Bob"))).select(obs))  # never itself
+
+
+def test_same_row_and_column() -> None:
+    obs = page(el(1, "span", 10, 100, text="Name"), el(2, "input_text", 100, 105), el(3, "input_text", 12, 150),
+               el(4, "input_text", 100, 111))
+    assert refs(SameRow(Text(Lit("Name"))).select(obs)) == [0, 2]  # 4 starts at 111 > bottom 110
+    assert refs(SameCol(Text(Lit("Name"))).select(obs)) == [0, 3]
+
+
+def test_like_and_text_normalisation() -> None:
+    obs = page(el(1, "span", 0, 0, text="Log-in, now!"), el(2, "span", 0, 20, text="login"), el(3, "div", 0, 40))
+    assert refs(Like(Lit("LOG IN")).select(obs)) == [1, 2]
+    assert refs(Text(Lit("login")).select(obs)) == [2]
+    assert refs(Text(Lit("log in now")).select(obs)) == [1]
+    assert Like(Lit("!!")).select(obs) == []  # nothing left after normalisation selects nothing
+    assert refs(Like(Field("by")).select(page(el(1, "span", 0, 0, text="From: bob")))) == [1]
+    assert Like(Field("missing")).select(obs) == []
+
+
+def test_class_filter_keeps_any_shared_class() -> None:
+    obs = page(el(1, "span", 0, 0, classes=("a", "x")), el(2, "span", 0, 20, classes=("b",)), el(3, "span", 0, 40))
+    assert refs(And(Tag("span"), ("b", "a")).select(obs)) == [1, 2]
+    assert refs(And(Tag("span"), ("z",)).select(obs)) == []
+
+
+def test_click_targets_only_leaf_non_text() -> None:
+    obs = page(el(1, "t", 0, 0, text="Bob"), el(2, "button", 0, 0, text="Bob"),
+               DOMElement(ref=3, parent=0, tag="div", text="Bob", is_leaf=False, width=10, height=10, depth=2))
+    assert ClickStep(Like(Lit("bob"))).actions(obs) == [Click(ref=2)]
+
+
+def test_type_resolves_fields_and_utterance_spans() -> None:
+    obs = page(el(1, "input_text", 0, 0), el(2, "button", 0, 30, text="Send"), el(3, "textarea", 0, 60))
+    assert TypeStep(Tag("input_text"), Field("to")).actions(obs) == [Type(ref=1, text="Alice")]
+    assert TypeStep(Tag("input_text"), After("to", 2)).actions(obs) == [Type(ref=1, text="Alice Smith")]
+    assert TypeStep(Tag("input_text"), After("from")).actions(obs) == []  # anchor absent: empty set
+    assert TypeStep(Tag("button"), Lit("x")).actions(obs) == []  # not typeable
+    any_field = TypeStep(Tag("textarea"), AnyField()).actions(obs)
+    assert any_field == [Type(ref=3, text="Bob"), Type(ref=3, text="Alice")]
+
+
+def test_after_keeps_case_and_inner_punctuation() -> None:
+    goal = Goal(utterance="Send it to Ann.Lee@mail.com now")
+    assert After("to", 7).resolve(goal) == "Ann.Lee@mail.com"
+    assert After("now").resolve(goal) is None  # nothing after the last token

@@ -1,0 +1,73 @@
+"""Induction on real human demos, executed greedily on fresh seeds of the real MiniWoB page (real Chromium)."""
+
+from __future__ import annotations
+
+import asyncio
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from webagent.demos.miniwob_import import import_miniwob_file
+from webagent.tasks.env import AsyncWebEnv, rollout
+from webagent.workflows.induction import induce_lattice
+from webagent.workflows.policy import WorkflowPolicy
+from webagent.workflows.render import render_workflows
+
+SHARED = Path(os.environ.get("WEBAGENT_SHARED", Path(__file__).parents[1].parent / "shared"))
+DEMOS = SHARED / "demos" / "miniwob" / "2017-10-16_second-turk"
+
+pytestmark = [pytest.mark.browser, pytest.mark.skipif(not DEMOS.is_dir(), reason=f"no demos at {DEMOS}")]
+
+
+def first_successful_demos(task: str, n: int) -> list:
+    demos = []
+    for path in sorted((DEMOS / task).glob("*.json*")):
+        demo = import_miniwob_file(path)
+        if demo.reward is not None and demo.reward >= 1:
+            demos.append(demo)
+        if len(demos) == n:
+            break
+    return demos
+
+
+async def greedy_rewards(task: str, policy: WorkflowPolicy, seeds: list[int], max_steps: int) -> list[float]:
+    env = await AsyncWebEnv.create(f"miniwob:{task}", max_steps=max_steps)
+    try:
+        rng = np.random.default_rng(0)
+        return [(await rollout(env, policy.greedy(), seed=s, split="test", rng=rng)).reward for s in seeds]
+    finally:
+        await env.close()
+
+
+@pytest.mark.parametrize(("task", "max_steps"), [("login-user", 10), ("click-checkboxes", 7)])
+def test_induced_workflow_succeeds_greedily_on_fresh_seeds(task: str, max_steps: int) -> None:
+    policy = WorkflowPolicy([induce_lattice(d) for d in first_successful_demos(task, 10)])
+    rewards = asyncio.run(greedy_rewards(task, policy, [424242, 424243, 424244], max_steps))
+    assert sum(r > 0 for r in rewards) >= 2, rewards  # untrained: the induced steps already generalise
+    if task == "login-user":
+        assert 'Type(Tag("input_text"),Field("username"))' in render_workflows(policy)
+
+
+def test_explore_updates_pi_w_and_fills_the_buffer() -> None:
+    from webagent.tasks.pool import EnvPool
+    from webagent.workflows.buffer import ReplayBuffer
+    from webagent.workflows.explore import explore
+
+    policy = WorkflowPolicy([induce_lattice(d) for d in first_successful_demos("enter-text", 3)])
+    before = [v.copy() for lat in policy.logits for v in lat]
+
+    async def run() -> tuple:
+        pool = await EnvPool.create("miniwob:enter-text", n_pages=2)
+        try:
+            buffer = ReplayBuffer()
+            return await explore(pool, policy, 16, buffer, seed=0, buffer_target=1), buffer
+        finally:
+            await pool.close()
+
+    stats, buffer = asyncio.run(run())
+    assert stats.episodes == 16 and len(stats.rewards) == 16
+    assert len(buffer) == stats.successes and all(e.success for g in buffer.groups.values() for e in g)
+    assert any(not np.allclose(a, b) for a, b in zip(before, (v for lat in policy.logits for v in lat)))
+    assert stats.time.observe > 0 and stats.time.act > 0 and stats.time.policy > 0

@@ -1,0 +1,73 @@
+"""Replay buffer of reward-earning episodes, grouped by goal keys (what DOMnet later learns from).
+
+Grouping by the goal's field-key set keeps goals of different shapes (click-checkboxes with 2 vs 5 targets)
+equally represented when sampling; each group is a FIFO of at most ``max_per_group`` episodes.
+"""
+
+from __future__ import annotations
+
+import json
+from collections import deque
+from pathlib import Path
+
+import numpy as np
+from pydantic import ValidationError
+
+from webagent.core.episode import Episode
+from webagent.core.errors import WebAgentError
+from webagent.core.files import atomic_write_text, read_text
+
+
+class ReplayBufferError(WebAgentError, ValueError):
+    """A buffer file that cannot be read back."""
+
+
+def goal_group(episode: Episode) -> str:
+    """The group key: sorted field names joined by '|' ('' for natural-language goals)."""
+    return "|".join(sorted(episode.goal.keys))
+
+
+class ReplayBuffer:
+    def __init__(self, max_per_group: int = 1000, min_reward: float = 1.0) -> None:
+        self.max_per_group = max_per_group
+        self.min_reward = min_reward  # authors keep only episodes with return +1
+        self.groups: dict[str, deque[Episode]] = {}
+
+    def __len__(self) -> int:
+        return sum(len(g) for g in self.groups.values())
+
+    def add(self, episode: Episode) -> bool:
+        """Store ``episode`` if it earned the reward; returns whether it was stored."""
+        if episode.reward < self.min_reward or not episode.steps:
+            return False
+        self.groups.setdefault(goal_group(episode), deque(maxlen=self.max_per_group)).append(episode)
+        return True
+
+    def sample(self, n: int, rng: np.random.Generator, min_group_size: int = 1) -> list[Episode]:
+        """``n`` episodes: a uniformly chosen eligible group each time, then a uniform episode in it."""
+        eligible = [g for g in self.groups.values() if len(g) >= min_group_size]
+        if not eligible:
+            return []
+        picks = rng.integers(len(eligible), size=n)
+        return [eligible[k][int(rng.integers(len(eligible[k])))] for k in picks]
+
+    def save(self, path: str | Path) -> Path:
+        data = {
+            "format": "webagent.replay-buffer", "version": 1,
+            "max_per_group": self.max_per_group, "min_reward": self.min_reward,
+            "episodes": [e.model_dump(mode="json") for g in self.groups.values() for e in g],
+        }
+        return atomic_write_text(path, json.dumps(data))
+
+    @classmethod
+    def load(cls, path: str | Path) -> ReplayBuffer:
+        try:
+            data = json.loads(read_text(path))
+            if data.get("format") != "webagent.replay-buffer":
+                raise ReplayBufferError(f"{path}: not a webagent replay buffer")
+            buffer = cls(data["max_per_group"], data["min_reward"])
+            for raw in data["episodes"]:
+                buffer.add(Episode.model_validate(raw))
+        except (OSError, json.JSONDecodeError, KeyError, ValidationError) as error:
+            raise ReplayBufferError(f"{path}: cannot read replay buffer: {error}") from error
+        return buffer

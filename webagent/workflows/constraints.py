@@ -1,0 +1,313 @@
+"""The constraint language of workflow steps (paper, appendix A), as typed frozen objects.
+
+    step       ::= Click(elementSet) | Type(elementSet, string) | Type(elementSet, Field(*))
+    elementSet ::= Tag(tag) | Text(string) | Like(string) | Near(elementSet) | SameRow(elementSet)
+                 | SameCol(elementSet) | And(elementSet, Class(classes))
+    string     ::= "literal" | Field(name) | After(anchor[, n])
+
+``After("to", 2)`` is our string constraint for natural-language goals that have no structured fields: the
+``n`` utterance tokens right after the first token ``anchor`` ("Forward Bob's email to Alice" ->
+``After("to")`` = "Alice"). An anchor word survives paraphrase-free template changes in a way a token position
+would not, and it needs no field extractor. It is resolved on the original utterance so case and inner
+punctuation ("a.b@c.com") are kept.
+
+``str(x)`` prints the paper's notation; ``webagent.workflows.parse.parse_step`` reads it back.
+Semantics follow the authors' code (see the notes): Like/Text compare punctuation- and space-free lower-cased
+text and consider only elements that have text; Near is the 30 px rule of ``scene.Scene.near``; the Class
+filter keeps elements sharing at least one class.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Union
+
+import numpy as np
+
+from webagent.core.actions import Click, Type
+from webagent.core.dom import DOMElement
+from webagent.core.goal import Goal
+from webagent.core.observation import Observation
+from webagent.workflows.scene import Scene, normalize_text, scene_of
+
+_UTTERANCE_TOKEN = re.compile(r"\w+|[^\w\s]")
+
+
+def _quote(text: str) -> str:
+    return json.dumps(text, ensure_ascii=False)
+
+
+# ---------------------------------------------------------------- strings
+
+
+@dataclass(frozen=True)
+class Lit:
+    """A string literal taken from the demonstration's page."""
+
+    value: str
+
+    def resolve(self, goal: Goal) -> str | None:
+        return self.value
+
+    def __str__(self) -> str:
+        return _quote(self.value)
+
+
+@dataclass(frozen=True)
+class Field:
+    """The value of goal field ``name``; unresolvable (None) when the goal lacks that field."""
+
+    name: str
+
+    def resolve(self, goal: Goal) -> str | None:
+        return goal.fields.get(self.name)
+
+    def __str__(self) -> str:
+        return f"Field({_quote(self.name)})"
+
+
+@dataclass(frozen=True)
+class After:
+    """The ``length`` utterance tokens following the first token equal (case-insensitively) to ``anchor``."""
+
+    anchor: str
+    length: int = 1
+
+    def resolve(self, goal: Goal) -> str | None:
+        utterance = goal.utterance or ""
+        tokens = list(_UTTERANCE_TOKEN.finditer(utterance))
+        for k, token in enumerate(tokens):
+            if token.group().lower() == self.anchor:
+                last = k + self.length
+                if last >= len(tokens):
+                    return None
+                return utterance[tokens[k + 1].start() : tokens[last].end()]
+        return None
+
+    def __str__(self) -> str:
+        return f"After({_quote(self.anchor)})" if self.length == 1 else f"After({_quote(self.anchor)},{self.length})"
+
+
+@dataclass(frozen=True)
+class AnyField:
+    """``Field(*)``: any goal field value (only as the string of a Type step)."""
+
+    def values(self, goal: Goal) -> list[str]:
+        return list(dict.fromkeys(goal.fields.values()))
+
+    def __str__(self) -> str:
+        return "Field(*)"
+
+
+StringExpr = Union[Lit, Field, After]
+
+
+def utterance_tokens(goal: Goal) -> list[str]:
+    """Lower-cased utterance tokens as After() sees them."""
+    return [m.group().lower() for m in _UTTERANCE_TOKEN.finditer(goal.utterance or "")]
+
+
+# ---------------------------------------------------------------- element sets
+
+
+class ElementSetBase:
+    """Shared evaluation: ``mask(scene)`` is memoised per scene; ``select(obs)`` returns the elements."""
+
+    def compute(self, scene: Scene) -> np.ndarray:
+        raise NotImplementedError
+
+    def mask(self, scene: Scene) -> np.ndarray:
+        cached = scene.memo.get(self)
+        if cached is None:
+            cached = self.compute(scene)
+            scene.memo[self] = cached
+        return cached
+
+    def select(self, obs: Observation) -> list[DOMElement]:
+        scene = scene_of(obs)
+        return scene.pick(self.mask(scene))
+
+    @cached_property
+    def depth(self) -> int:
+        """Number of nested elementSet applications (Tag/Text/Like = 1)."""
+        inner = getattr(self, "inner", None)
+        return 1 if inner is None else 1 + inner.depth
+
+
+def _text_match(scene: Scene, string: StringExpr, exact: bool) -> np.ndarray:
+    value = string.resolve(scene.goal)
+    if value is None:
+        return scene.empty_mask()
+    wanted = normalize_text(value)
+    if not wanted:
+        return scene.empty_mask()
+    if exact:
+        return np.array([t == wanted for t in scene.norm_text], dtype=bool)
+    return np.array([bool(t) and wanted in t for t in scene.norm_text], dtype=bool)
+
+
+@dataclass(frozen=True, eq=True)
+class Tag(ElementSetBase):
+    tag: str
+
+    def compute(self, scene: Scene) -> np.ndarray:
+        return scene.tag_mask(self.tag)
+
+    def __str__(self) -> str:
+        return f"Tag({_quote(self.tag)})"
+
+
+@dataclass(frozen=True, eq=True)
+class Text(ElementSetBase):
+    """Elements whose normalised text equals the string (the reference code's ``Exact``)."""
+
+    string: StringExpr
+
+    def compute(self, scene: Scene) -> np.ndarray:
+        return _text_match(scene, self.string, exact=True)
+
+    def __str__(self) -> str:
+        return f"Text({self.string})"
+
+
+@dataclass(frozen=True, eq=True)
+class Like(ElementSetBase):
+    """Elements whose normalised text contains the normalised string."""
+
+    string: StringExpr
+
+    def compute(self, scene: Scene) -> np.ndarray:
+        return _text_match(scene, self.string, exact=False)
+
+    def __str__(self) -> str:
+        return f"Like({self.string})"
+
+
+@dataclass(frozen=True, eq=True)
+class Near(ElementSetBase):
+    inner: ElementSet
+
+    def compute(self, scene: Scene) -> np.ndarray:
+        return scene.near[self.inner.mask(scene)].any(axis=0)
+
+    def __str__(self) -> str:
+        return f"Near({self.inner})"
+
+
+@dataclass(frozen=True, eq=True)
+class SameRow(ElementSetBase):
+    inner: ElementSet
+
+    def compute(self, scene: Scene) -> np.ndarray:
+        return scene.same_row[self.inner.mask(scene)].any(axis=0)
+
+    def __str__(self) -> str:
+        return f"SameRow({self.inner})"
+
+
+@dataclass(frozen=True, eq=True)
+class SameCol(ElementSetBase):
+    inner: ElementSet
+
+    def compute(self, scene: Scene) -> np.ndarray:
+        return scene.same_col[self.inner.mask(scene)].any(axis=0)
+
+    def __str__(self) -> str:
+        return f"SameCol({self.inner})"
+
+
+@dataclass(frozen=True, eq=True)
+class And(ElementSetBase):
+    """``And(inner, Class(classes))``: elements of ``inner`` that carry at least one of ``classes``."""
+
+    inner: ElementSet
+    classes: tuple[str, ...]
+
+    def __post_init__(self) -> None:
+        if not self.classes:
+            raise ValueError("And(..., Class(...)) needs at least one class name")
+
+    def compute(self, scene: Scene) -> np.ndarray:
+        return self.inner.mask(scene) & scene.class_mask(frozenset(self.classes))
+
+    def __str__(self) -> str:
+        classes = _quote(self.classes[0]) if len(self.classes) == 1 else "[" + ",".join(map(_quote, self.classes)) + "]"
+        return f"And({self.inner},Class({classes}))"
+
+
+ElementSet = Union[Tag, Text, Like, Near, SameRow, SameCol, And]
+SpatialSet = (Near, SameRow, SameCol)
+
+
+# ---------------------------------------------------------------- steps
+
+
+@dataclass(frozen=True)
+class ClickStep:
+    """``Click(elementSet)``: a click on any leaf, non-text element of the set."""
+
+    elements: ElementSet
+
+    def target_mask(self, scene: Scene) -> np.ndarray:
+        return self.elements.mask(scene) & scene.clickable
+
+    def actions(self, obs: Observation) -> list[Click]:
+        scene = scene_of(obs)
+        return [Click(ref=e.ref) for e in scene.pick(self.target_mask(scene))]
+
+    def size(self, scene: Scene) -> int:
+        return int(self.target_mask(scene).sum())
+
+    def contains(self, scene: Scene, action: Click | Type) -> bool:
+        k = scene.index_of.get(action.ref)
+        return isinstance(action, Click) and k is not None and bool(self.target_mask(scene)[k])
+
+    def __str__(self) -> str:
+        return f"Click({self.elements})"
+
+
+@dataclass(frozen=True)
+class TypeStep:
+    """``Type(elementSet, string)``: typing the resolved string into any leaf typeable element of the set."""
+
+    elements: ElementSet
+    string: Lit | Field | After | AnyField
+
+    def target_mask(self, scene: Scene) -> np.ndarray:
+        return self.elements.mask(scene) & scene.typeable
+
+    def texts(self, goal: Goal) -> list[str]:
+        if isinstance(self.string, AnyField):
+            return self.string.values(goal)
+        value = self.string.resolve(goal)
+        return [] if value is None else [value]
+
+    def actions(self, obs: Observation) -> list[Type]:
+        scene = scene_of(obs)
+        texts = self.texts(obs.goal)
+        return [Type(ref=e.ref, text=t) for e in scene.pick(self.target_mask(scene)) for t in texts]
+
+    def size(self, scene: Scene) -> int:
+        return int(self.target_mask(scene).sum()) * len(self.texts(scene.goal))
+
+    def contains(self, scene: Scene, action: Click | Type) -> bool:
+        if not isinstance(action, Type):
+            return False
+        k = scene.index_of.get(action.ref)
+        return k is not None and bool(self.target_mask(scene)[k]) and action.text in self.texts(scene.goal)
+
+    def __str__(self) -> str:
+        return f"Type({self.elements},{self.string})"
+
+
+WorkflowStep = Union[ClickStep, TypeStep]
+
+
+def uses_goal(node: object) -> bool:
+    """Whether a step/set/string reads the goal (Field, Field(*), After): such steps transfer across goals."""
+    if isinstance(node, (Field, AnyField, After)):
+        return True
+    return any(uses_goal(getattr(node, name)) for name in ("elements", "string", "inner") if hasattr(node, name))

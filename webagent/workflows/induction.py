@@ -1,0 +1,268 @@
+"""Workflow induction: from one demonstration, every workflow step consistent with each demonstrated action.
+
+Read top to bottom: ``string_pool`` and ``base_sets`` list the literals and element sets drawn from the
+demonstration state; ``candidate_steps`` keeps those whose action set contains the demonstrated action (one
+level of Near/SameRow/SameCol with an optional Class filter, as in the authors' code) and prunes to the
+``max_candidates`` smallest action sets; ``induce_lattice`` adds the shortcut edges.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from webagent.core.actions import Click, Type
+from webagent.core.goal import Goal
+from webagent.core.observation import Observation
+from webagent.demos.format import Demo, Unresolved
+from webagent.workflows.constraints import (
+    After,
+    And,
+    AnyField,
+    ClickStep,
+    ElementSet,
+    Field,
+    Like,
+    Lit,
+    Near,
+    SameCol,
+    SameRow,
+    StringExpr,
+    Tag,
+    Text,
+    TypeStep,
+    WorkflowStep,
+    uses_goal,
+    utterance_tokens,
+)
+from webagent.workflows.lattice import Edge, EdgeKind, WorkflowLattice, dom_diff
+from webagent.workflows.scene import Scene, normalize_text, scene_of, text_tokens
+
+
+@dataclass(frozen=True)
+class InductionConfig:
+    max_candidates: int = 50  # per lattice edge group, smallest action sets first (authors' value)
+    max_ngram: int = 3  # literals: 1..3-grams of element text
+    max_shortcut_span: int = 5  # shortcut edges i -> j for j <= i + 5
+    max_leaf_expansion: int = 8  # a click on a non-leaf becomes a click on any of at most 8 leaves under it
+    max_utterance_span: int = 6  # After(anchor, n) for typed text of up to 6 utterance tokens (e-mail addresses)
+    diff_tampered: bool = True  # count the 'tampered' flag as a DOM change (authors' diff)
+    best_logit: float = 1.0  # initial logit of the candidates with the smallest action set; others get 0
+    skip_logit: float = 1.0
+    # Never skip the demo's last action: a recording's final snapshot is taken as the episode ends, so the page's
+    # answer to the final submit (the reward) is not in the DOM and "nothing changed" is no evidence of a no-op.
+    keep_last_action: bool = True
+
+
+DemoAction = Click | Type
+
+
+# ---------------------------------------------------------------- strings and element sets of one state
+
+
+def _utterance_spans(goal: Goal, text: str, max_len: int) -> list[After]:
+    """After(anchor, n) constraints that resolve to ``text`` on ``goal`` (anchor = the token before the span)."""
+    tokens = utterance_tokens(goal)
+    wanted = normalize_text(text)
+    out: list[After] = []
+    for length in range(1, max_len + 1):
+        for start in range(1, len(tokens) - length + 1):
+            if normalize_text("".join(tokens[start : start + length])) != wanted:
+                continue
+            candidate = After(tokens[start - 1], length)
+            value = candidate.resolve(goal)
+            if value is not None and normalize_text(value) == wanted and candidate not in out:
+                out.append(candidate)
+    return out
+
+
+def string_pool(scene: Scene, config: InductionConfig) -> list[StringExpr]:
+    """Goal fields, then 1..3-grams of page text; for language goals, utterance spans that occur on the page."""
+    goal = scene.goal
+    pool: list[StringExpr] = [Field(k) for k, v in goal.fields.items() if normalize_text(v)]
+    literals: dict[str, None] = {}
+    for element in scene.elements:
+        tokens = text_tokens(element.text)
+        for n in range(1, config.max_ngram + 1):
+            for k in range(len(tokens) - n + 1):
+                literals[" ".join(tokens[k : k + n])] = None
+    pool += [Lit(s) for s in literals]
+    if goal.kind == "language":
+        page_text = "\n".join(scene.norm_text)
+        for n in range(1, config.max_ngram + 1):
+            tokens = utterance_tokens(goal)
+            for k in range(1, len(tokens) - n + 1):
+                span = normalize_text("".join(tokens[k : k + n]))
+                if span and span in page_text:
+                    pool += [a for a in _utterance_spans(goal, span, n) if a.length == n and a not in pool]
+    return pool
+
+
+def base_sets(scene: Scene, config: InductionConfig) -> list[ElementSet]:
+    tags = list(dict.fromkeys(e.tag for e in scene.elements if not e.is_text))
+    out: list[ElementSet] = [Tag(t) for t in tags]
+    for string in string_pool(scene, config):
+        out += [Text(string), Like(string)]
+    return out
+
+
+def typed_strings(goal: Goal, text: str, config: InductionConfig) -> list[Lit | Field | After | AnyField]:
+    """Every string constraint that types exactly ``text`` under ``goal``."""
+    out: list[Lit | Field | After | AnyField] = [Field(k) for k, v in goal.fields.items() if v == text]
+    if text in goal.fields.values():
+        out.append(AnyField())
+    if goal.kind == "language":  # structured goals type field values, as in the paper
+        out += [a for a in _utterance_spans(goal, text, config.max_utterance_span) if a.resolve(goal) == text]
+    if not out:  # as in the authors' code, typing reads the goal; a literal only when nothing in the goal fits
+        out.append(Lit(text))
+    return out
+
+
+# ---------------------------------------------------------------- candidates for one demonstrated action
+
+
+def _consistent_sets(scene: Scene, target_mask: np.ndarray, config: InductionConfig) -> list[ElementSet]:
+    """Element sets (depth <= 2, plus a Class filter on spatial ones) that contain one of the target elements."""
+    target_classes = sorted({c for k in np.flatnonzero(target_mask) for c in scene.elements[k].classes})
+    out: list[ElementSet] = []
+    for base in base_sets(scene, config):
+        mask = base.mask(scene)
+        if not mask.any():
+            continue
+        if (mask & target_mask).any():
+            out.append(base)
+        for relation, make in ((scene.near, Near), (scene.same_row, SameRow), (scene.same_col, SameCol)):
+            related = relation[mask].any(axis=0)
+            if not (related & target_mask).any():
+                continue
+            spatial = make(base)
+            scene.memo[spatial] = related
+            out.append(spatial)
+            if target_classes:
+                out.append(And(spatial, tuple(target_classes)))
+    return out
+
+
+def _rank(step: WorkflowStep, size: int) -> tuple[int, int, int, int]:
+    """Smallest action set first; among equals prefer steps that read the goal (they transfer), then shallow ones."""
+    return (size, 0 if uses_goal(step) else 1, step.elements.depth, len(str(step)))
+
+
+def candidate_steps(obs: Observation, actions: Sequence[DemoAction], config: InductionConfig) -> list[tuple[WorkflowStep, int]]:
+    """(step, |step(obs)|) for every workflow step whose action set on ``obs`` contains one of ``actions``."""
+    scene = scene_of(obs)
+    clicks = [a for a in actions if isinstance(a, Click)]
+    types = [a for a in actions if isinstance(a, Type)]
+    found: dict[WorkflowStep, int] = {}
+    if clicks:
+        target = scene.empty_mask()
+        for a in clicks:
+            if a.ref in scene.index_of:
+                target[scene.index_of[a.ref]] = True
+        target &= scene.clickable
+        if target.any():
+            for elements in _consistent_sets(scene, target, config):
+                step = ClickStep(elements)
+                found[step] = step.size(scene)
+    for a in types:
+        k = scene.index_of.get(a.ref)
+        if k is None or not scene.typeable[k]:
+            continue
+        target = scene.empty_mask()
+        target[k] = True
+        strings = typed_strings(scene.goal, a.text, config)
+        for elements in _consistent_sets(scene, target, config):
+            for string in strings:
+                step = TypeStep(elements, string)
+                if step.contains(scene, a):
+                    found[step] = step.size(scene)
+    ranked = sorted(found.items(), key=lambda item: _rank(*item))
+    return ranked[: config.max_candidates]
+
+
+# ---------------------------------------------------------------- the lattice
+
+
+def equivalent_actions(obs: Observation, action: Click | Type | Unresolved, config: InductionConfig) -> list[DemoAction]:
+    """The demonstrated action as actions the agent can take; a click on a non-leaf = a click on any leaf under it."""
+    if action.ref is None or obs.element(action.ref) is None:
+        return []
+    element = obs.element(action.ref)
+    if isinstance(action, Unresolved):
+        # The importer leaves clicks on non-leaf targets (a <label> around a checkbox) unresolved, ref kept.
+        if element.is_leaf or "click" not in action.reason:
+            return []
+    elif element.is_leaf and not element.is_text:
+        return [action]
+    elif isinstance(action, Type):
+        return []
+    leaves = [e for e in _descendants(obs, action.ref) if e.is_leaf and not e.is_text]
+    if not 1 <= len(leaves) <= config.max_leaf_expansion:
+        return []
+    return [Click(ref=e.ref) for e in leaves]
+
+
+def _descendants(obs: Observation, ref: int) -> Iterable:
+    frontier = [ref]
+    while frontier:
+        children = [e for e in obs.elements if e.parent in frontier]
+        yield from children
+        frontier = [e.ref for e in children]
+
+
+def _action_from_diff(before: Observation, after: Observation, ref: int) -> DemoAction | None:
+    """The single action that turns ``before`` into ``after`` when only element ``ref`` changed."""
+    old, new = before.element(ref), after.element(ref)
+    if old is None or new is None or not old.is_leaf:
+        return None
+    if old.tag in ("input_checkbox", "input_radio") and old.checked != new.checked:
+        return Click(ref=ref)
+    if old.is_typeable and old.value != new.value and new.value:
+        return Type(ref=ref, text=new.value)
+    return None
+
+
+def _edges(obs: Observation, actions: Sequence[DemoAction], target: int, kind: EdgeKind, config: InductionConfig) -> list[Edge]:
+    ranked = candidate_steps(obs, actions, config)
+    if not ranked:
+        return []
+    best = ranked[0][1]
+    return [Edge(target, step, config.best_logit if size == best else 0.0, kind) for step, size in ranked]
+
+
+def induce_lattice(demo: Demo, config: InductionConfig = InductionConfig()) -> WorkflowLattice:
+    states = demo.states()  # states[i] is before action i; states[n] (if known) after the last one
+    n = len(demo.steps)
+    edges: list[tuple[Edge, ...]] = []
+    for i, demo_step in enumerate(demo.steps):
+        obs = demo_step.observation
+        actions = equivalent_actions(obs, demo_step.action, config)
+        if not actions and isinstance(demo_step.action, Unresolved) and i + 1 < len(states):
+            changed = dom_diff(obs, states[i + 1], config.diff_tampered)  # e.g. a hotkey that changed one input
+            single = _action_from_diff(obs, states[i + 1], changed[0]) if len(changed) == 1 else None
+            actions = [single] if single is not None else []
+        out = _edges(obs, actions, i + 1, "step", config)
+        last = n - 1 if config.keep_last_action else n  # shortcuts and skips may end at vertex `last` at most
+        unchanged = i + 1 <= last and i + 1 < len(states) and not dom_diff(obs, states[i + 1], config.diff_tampered)
+        if isinstance(demo_step.action, Unresolved) or unchanged:
+            out.append(Edge(i + 1, None, config.skip_logit, "skip"))
+        for j in range(i + 2, min(i + config.max_shortcut_span, last) + 1):
+            if j >= len(states):
+                break
+            span = [s.action for s in demo.steps[i:j]]
+            if all(isinstance(a, Type) and a.ref == span[0].ref for a in span):  # split typing -> one Type
+                out += _edges(obs, [Type(ref=span[0].ref, text="".join(a.text for a in span))], j, "shortcut", config)
+                continue
+            changed = dom_diff(obs, states[j], config.diff_tampered)
+            if not changed:
+                out.append(Edge(j, None, config.skip_logit, "skip"))
+            elif len(changed) == 1:
+                single = _action_from_diff(obs, states[j], changed[0])
+                if single is not None:
+                    out += _edges(obs, [single], j, "shortcut", config)
+        if not out:  # nothing expresses this action: let the policy move past it rather than stop here
+            out.append(Edge(i + 1, None, config.skip_logit, "skip"))
+        edges.append(tuple(out))
+    return WorkflowLattice(demo.goal, demo.task, demo.provenance.source, n, tuple(edges))

@@ -1,0 +1,67 @@
+"""The workflow lattice of one demonstration (paper section 3) and the DOM diff its shortcut edges rely on.
+
+Vertex ``i`` is "about to perform demonstrated action ``i``" (vertex ``n_steps`` = done). Every edge leaving a
+vertex is one choice of the workflow policy: a workflow step leading to the next vertex, a shortcut step that
+does the work of several demonstrated actions at once (``i -> j``, ``j <= i + 5``), or a skip (no action).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from webagent.core.goal import Goal
+from webagent.core.observation import Observation
+from webagent.workflows.constraints import WorkflowStep
+
+EdgeKind = Literal["step", "shortcut", "skip"]
+
+
+@dataclass(frozen=True)
+class Edge:
+    """``step`` None means skip: the cursor moves to ``target`` without acting."""
+
+    target: int
+    step: WorkflowStep | None
+    init_logit: float
+    kind: EdgeKind
+
+    @property
+    def is_skip(self) -> bool:
+        return self.step is None
+
+    def __str__(self) -> str:
+        return "Skip" if self.step is None else str(self.step)
+
+
+@dataclass(frozen=True)
+class WorkflowLattice:
+    """``edges[i]`` are the edges leaving vertex ``i``; ``len(edges) == n_steps``."""
+
+    goal: Goal
+    task: str | None
+    source: str | None
+    n_steps: int
+    edges: tuple[tuple[Edge, ...], ...]
+
+    @property
+    def n_edges(self) -> int:
+        return sum(len(out) for out in self.edges)
+
+
+def element_signature(obs: Observation, with_tampered: bool) -> dict[int, tuple[object, ...]]:
+    """What counts as a change: text, value/checked, size, classes, tag, colours (and tampered); not position/focus."""
+    out: dict[int, tuple[object, ...]] = {}
+    for e in obs.elements:
+        sig: tuple[object, ...] = (e.tag, e.text, e.value, e.checked, e.width, e.height, e.classes, e.fg_color, e.bg_color)
+        out[e.ref] = sig + (e.tampered,) if with_tampered else sig
+    return out
+
+
+def dom_diff(before: Observation, after: Observation, with_tampered: bool = True) -> list[int]:
+    """Refs of elements that appeared, disappeared or changed between two states, in ``before``-then-new order."""
+    a = element_signature(before, with_tampered)
+    b = element_signature(after, with_tampered)
+    changed = [ref for ref, sig in a.items() if b.get(ref) != sig]
+    changed += [ref for ref in b if ref not in a]
+    return changed

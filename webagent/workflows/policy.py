@@ -1,0 +1,197 @@
+"""The workflow policy pi_w (paper section 4): pick a demo, walk its lattice, act uniformly inside each step.
+
+Per episode: choose demo ``d`` by goal similarity; at lattice vertex ``i`` sample an edge from
+softmax(psi[d][i]); a skip edge moves the cursor without acting, a step edge yields an action drawn uniformly
+from ``step(obs)`` (an empty set ends the episode). Learning is REINFORCE on
+``log sum_z p(a|z) pi(z)`` with a tabular EMA baseline per (demo, vertex):
+
+    psi[d][i] += lr * (posterior(z | a) - pi(z)) * (G - V[d][i]),   posterior(z|a) ∝ p(a|z) pi(z)
+
+The greedy (test) mode takes the most probable executable edge at every vertex.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from webagent.core.actions import Action, Terminate
+from webagent.core.errors import WebAgentError
+from webagent.core.files import atomic_write_text, read_text
+from webagent.core.goal import Goal
+from webagent.core.observation import Observation
+from webagent.workflows.lattice import WorkflowLattice
+from webagent.workflows.scene import scene_of
+
+
+class WorkflowScoresError(WebAgentError, ValueError):
+    """A saved score file that does not fit the policy's lattices (other demos, other induction settings)."""
+
+
+@dataclass(frozen=True)
+class WorkflowPolicyConfig:
+    learning_rate: float = 0.8  # authors' value
+    baseline_alpha: float = 0.1  # EMA rate of the per-(demo, vertex) return baseline
+    min_action_prob: float = 1e-5  # p(a|z) = max(1/|z(s)|, this) when a is in z(s)
+    greedy: bool = False
+
+
+@dataclass
+class TraceStep:
+    """One choice at a vertex: ``likelihood[k]`` is p(a | edge k) for the action taken (one-hot for skips/stops)."""
+
+    vertex: int
+    chosen: int
+    likelihood: np.ndarray
+
+
+@dataclass
+class WorkflowTrace:
+    demo: int
+    steps: list[TraceStep] = field(default_factory=list)
+
+
+def goal_similarity_weights(goal: Goal, demo_goals: Sequence[Goal]) -> np.ndarray:
+    """Uniform over demos with the same field keys; otherwise weights 1 / (|symmetric key difference| + 1)^2."""
+    same = np.array([g.keys == goal.keys for g in demo_goals], dtype=float)
+    if same.any():
+        return same / same.sum()
+    weights = np.array([1.0 / (len(g.keys ^ goal.keys) + 1) ** 2 for g in demo_goals])
+    return weights / weights.sum()
+
+
+def softmax(logits: np.ndarray) -> np.ndarray:
+    z = np.exp(logits - logits.max())
+    return z / z.sum()
+
+
+class WorkflowActor:
+    """Walks one lattice for one episode and records what the update needs."""
+
+    def __init__(self, policy: WorkflowPolicy, demo: int, rng: np.random.Generator, greedy: bool) -> None:
+        self.policy = policy
+        self.lattice = policy.lattices[demo]
+        self.rng = rng
+        self.greedy = greedy
+        self.cursor = 0
+        self.trace = WorkflowTrace(demo)
+        self.done = False
+
+    def _choose(self, obs: Observation, probs: np.ndarray) -> int:
+        if not self.greedy:
+            return int(self.rng.choice(len(probs), p=probs))
+        edges = self.lattice.edges[self.cursor]
+        for k in np.argsort(-probs, kind="stable"):
+            step = edges[k].step
+            if step is None or step.size(scene_of(obs)) > 0:
+                return int(k)
+        return int(np.argmax(probs))
+
+    def act(self, obs: Observation) -> Action:
+        scene = scene_of(obs)
+        while not self.done and self.cursor < self.lattice.n_steps:
+            edges = self.lattice.edges[self.cursor]
+            probs = softmax(self.policy.logits[self.trace.demo][self.cursor])
+            k = self._choose(obs, probs)
+            edge = edges[k]
+            actions = [] if edge.step is None else edge.step.actions(obs)
+            if edge.step is not None and not actions:
+                self.trace.steps.append(TraceStep(self.cursor, k, np.eye(len(edges))[k]))
+                break
+            if edge.step is None:
+                self.trace.steps.append(TraceStep(self.cursor, k, np.eye(len(edges))[k]))
+                self.cursor = edge.target
+                continue
+            action = actions[int(self.rng.integers(len(actions)))]
+            likelihood = np.zeros(len(edges))
+            for j, other in enumerate(edges):
+                if other.step is not None and other.step.contains(scene, action):
+                    likelihood[j] = max(1.0 / other.step.size(scene), self.policy.config.min_action_prob)
+            self.trace.steps.append(TraceStep(self.cursor, k, likelihood))
+            self.cursor = edge.target
+            return action
+        self.done = True
+        return Terminate()
+
+
+class WorkflowPolicy:
+    """pi_w over a set of lattices (one per demo). Implements ``webagent.core.policy.Policy``."""
+
+    def __init__(self, lattices: Sequence[WorkflowLattice], config: WorkflowPolicyConfig = WorkflowPolicyConfig()) -> None:
+        if not lattices:
+            raise WebAgentError("WorkflowPolicy needs at least one workflow lattice (no demos given?)")
+        self.lattices = list(lattices)
+        self.config = config
+        self.logits: list[list[np.ndarray]] = [
+            [np.array([e.init_logit for e in out], dtype=float) for out in lat.edges] for lat in self.lattices
+        ]
+        self.baseline: list[np.ndarray] = [np.zeros(lat.n_steps) for lat in self.lattices]
+
+    def choose_demo(self, goal: Goal, rng: np.random.Generator) -> int:
+        weights = goal_similarity_weights(goal, [lat.goal for lat in self.lattices])
+        return int(rng.choice(len(weights), p=weights))
+
+    def start(self, goal: Goal, rng: np.random.Generator) -> WorkflowActor:
+        return WorkflowActor(self, self.choose_demo(goal, rng), rng, self.config.greedy)
+
+    def greedy(self) -> WorkflowPolicy:
+        """A view in test mode that shares this policy's scores."""
+        view = WorkflowPolicy.__new__(WorkflowPolicy)
+        view.lattices, view.logits, view.baseline = self.lattices, self.logits, self.baseline
+        view.config = WorkflowPolicyConfig(**{**asdict(self.config), "greedy": True})
+        return view
+
+    def probabilities(self, demo: int, vertex: int) -> np.ndarray:
+        return softmax(self.logits[demo][vertex])
+
+    def update(self, trace: WorkflowTrace, episode_return: float) -> None:
+        """One REINFORCE step from an episode's trace; every step gets the episode return (gamma = 1)."""
+        lr, alpha = self.config.learning_rate, self.config.baseline_alpha
+        for step in trace.steps:
+            logits = self.logits[trace.demo][step.vertex]
+            pi = softmax(logits)
+            joint = step.likelihood * pi
+            posterior = joint / joint.sum() if joint.sum() > 0 else np.eye(len(pi))[step.chosen]
+            advantage = episode_return - self.baseline[trace.demo][step.vertex]
+            logits += lr * (posterior - pi) * advantage
+            self.baseline[trace.demo][step.vertex] += alpha * advantage
+
+    # ------------------------------------------------------------ persistence
+
+    def scores_json(self) -> dict:
+        return {
+            "format": "webagent.workflow-scores",
+            "version": 1,
+            "demos": [
+                {
+                    "source": lat.source,
+                    "vertices": [
+                        {"baseline": float(self.baseline[d][i]),
+                         "edges": [[str(e), e.target, float(x)] for e, x in zip(out, self.logits[d][i])]}
+                        for i, out in enumerate(lat.edges)
+                    ],
+                }
+                for d, lat in enumerate(self.lattices)
+            ],
+        }
+
+    def save_scores(self, path: str | Path) -> Path:
+        return atomic_write_text(path, json.dumps(self.scores_json()))
+
+    def load_scores(self, path: str | Path) -> None:
+        data = json.loads(read_text(path))
+        demos = data.get("demos", [])
+        if data.get("format") != "webagent.workflow-scores" or len(demos) != len(self.lattices):
+            raise WorkflowScoresError(f"{path}: not workflow scores for these {len(self.lattices)} demos")
+        for d, (lat, saved) in enumerate(zip(self.lattices, demos)):
+            if len(saved["vertices"]) != lat.n_steps:
+                raise WorkflowScoresError(f"{path}: demo {d} ({lat.source}) has {lat.n_steps} steps, file has {len(saved['vertices'])}")
+            for i, (out, vertex) in enumerate(zip(lat.edges, saved["vertices"])):
+                if [[str(e), e.target] for e in out] != [row[:2] for row in vertex["edges"]]:
+                    raise WorkflowScoresError(f"{path}: demo {d} ({lat.source}) vertex {i}: edges differ from the induced lattice")
+                self.logits[d][i][:] = [row[2] for row in vertex["edges"]]
+                self.baseline[d][i] = vertex["baseline"]

@@ -1,0 +1,119 @@
+"""Per-observation arrays that constraint evaluation needs, computed once and shared by every workflow step.
+
+Evaluating 50 candidate steps on one page would otherwise recompute the same box geometry and text
+normalisation 50 times. A ``Scene`` holds numpy views of an ``Observation`` (boxes, normalised texts, masks of
+action targets) and lazily the three pairwise spatial relations of the constraint language.
+"""
+
+from __future__ import annotations
+
+import re
+from collections import OrderedDict
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+
+from webagent.core.dom import DOMElement
+from webagent.core.goal import Goal
+from webagent.core.observation import Observation
+
+# The reference code's spatial rule: same row and a horizontal gap of at most 30 px, or same column and a
+# vertical gap of at most 10 px (it scales vertical gaps by 3 before comparing with 30).
+NEAR_PIXELS = 30.0
+NEAR_VERTICAL_SCALE = 3.0
+
+_PUNCTUATION = re.compile(r"[^\w\s]")
+_WHITESPACE = re.compile(r"\s+")
+
+
+def normalize_text(text: str) -> str:
+    """Like/Text normalisation: punctuation -> spaces, then every space removed, lower-cased."""
+    return _WHITESPACE.sub("", _PUNCTUATION.sub(" ", text)).lower()
+
+
+def text_tokens(text: str) -> list[str]:
+    """Punctuation-stripped tokens of an element's text, original case kept (they become string literals)."""
+    return _PUNCTUATION.sub(" ", text).split()
+
+
+class Scene:
+    """Arrays over ``obs.elements`` in page order; index ``k`` is ``obs.elements[k]``."""
+
+    def __init__(self, obs: Observation) -> None:
+        self.obs = obs
+        self.goal: Goal = obs.goal
+        self.elements: tuple[DOMElement, ...] = obs.elements
+        self.n = len(self.elements)
+        self.index_of: dict[int, int] = {e.ref: k for k, e in enumerate(self.elements)}
+        self.norm_text: list[str] = [normalize_text(e.text) for e in self.elements]
+        self.has_text = np.array([bool(t) for t in self.norm_text], dtype=bool)
+        self.clickable = np.array([e.is_leaf and not e.is_text for e in self.elements], dtype=bool)
+        self.typeable = np.array([e.is_leaf and e.is_typeable for e in self.elements], dtype=bool)
+        self.class_sets: list[frozenset[str]] = [frozenset(e.classes) for e in self.elements]
+        boxes = np.array([[e.left, e.top, e.right, e.bottom] for e in self.elements], dtype=float).reshape(-1, 4)
+        self._left, self._top, self._right, self._bottom = boxes.T
+        # Memo of element-set masks on this scene (keys are frozen constraint objects).
+        self.memo: dict[Any, np.ndarray] = {}
+
+    def empty_mask(self) -> np.ndarray:
+        return np.zeros(self.n, dtype=bool)
+
+    def tag_mask(self, tag: str) -> np.ndarray:
+        return np.array([e.tag == tag for e in self.elements], dtype=bool)
+
+    def class_mask(self, classes: frozenset[str]) -> np.ndarray:
+        return np.array([not s.isdisjoint(classes) for s in self.class_sets], dtype=bool)
+
+    @cached_property
+    def _row_overlap(self) -> np.ndarray:
+        return np.maximum.outer(self._top, self._top) <= np.minimum.outer(self._bottom, self._bottom)
+
+    @cached_property
+    def _col_overlap(self) -> np.ndarray:
+        return np.maximum.outer(self._left, self._left) <= np.minimum.outer(self._right, self._right)
+
+    def _not_self(self, relation: np.ndarray) -> np.ndarray:
+        out = relation.copy()
+        np.fill_diagonal(out, False)
+        return out
+
+    @cached_property
+    def same_row(self) -> np.ndarray:
+        """[i, j]: vertical intervals [top, bottom] overlap, i != j."""
+        return self._not_self(self._row_overlap)
+
+    @cached_property
+    def same_col(self) -> np.ndarray:
+        """[i, j]: horizontal intervals [left, right] overlap, i != j."""
+        return self._not_self(self._col_overlap)
+
+    @cached_property
+    def near(self) -> np.ndarray:
+        """[i, j]: the 30 px rule (same row and horizontal gap <= 30, or same column and 3 x vertical gap <= 30)."""
+        h_gap = np.maximum(0.0, np.maximum.outer(self._left, self._left) - np.minimum.outer(self._right, self._right))
+        v_gap = np.maximum(0.0, np.maximum.outer(self._top, self._top) - np.minimum.outer(self._bottom, self._bottom))
+        close_in_row = self._row_overlap & (h_gap <= NEAR_PIXELS)
+        close_in_col = self._col_overlap & (NEAR_VERTICAL_SCALE * v_gap <= NEAR_PIXELS)
+        return self._not_self(close_in_row | close_in_col)
+
+    def pick(self, mask: np.ndarray) -> list[DOMElement]:
+        return [self.elements[k] for k in np.flatnonzero(mask)]
+
+
+_CACHE_SIZE = 256
+_scenes: OrderedDict[int, tuple[Observation, Scene]] = OrderedDict()
+
+
+def scene_of(obs: Observation) -> Scene:
+    """The (cached) Scene of ``obs``; the cache holds the observation itself so an id is never reused while cached."""
+    key = id(obs)
+    hit = _scenes.get(key)
+    if hit is not None and hit[0] is obs:
+        _scenes.move_to_end(key)
+        return hit[1]
+    scene = Scene(obs)
+    _scenes[key] = (obs, scene)
+    if len(_scenes) > _CACHE_SIZE:
+        _scenes.popitem(last=False)
+    return scene
