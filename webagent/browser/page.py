@@ -28,9 +28,9 @@ EXTRACT_JS = EXTRACT_JS_PATH.read_text(encoding="utf-8")
 
 # Fast path: the init script already installed window.__webagent, so only a short call crosses the wire; a
 # document that missed it (e.g. opened before the init script was added) gets the whole source once.
-_OBSERVE_JS = "() => window.__webagent ? window.__webagent.observe() : null"
-_INSTALL_AND_OBSERVE_JS = f"() => ({EXTRACT_JS}\n).observe()"
-_LOCATE_JS = "([ref, doc, typing]) => window.__webagent ? window.__webagent.locate(ref, doc, typing) : null"
+OBSERVE_JS = "() => window.__webagent ? window.__webagent.observe() : null"
+INSTALL_AND_OBSERVE_JS = f"() => ({EXTRACT_JS}\n).observe()"
+LOCATE_JS = "([ref, doc, typing]) => window.__webagent ? window.__webagent.locate(ref, doc, typing) : null"
 
 DEFAULT_TIMEOUT_S = 10.0
 
@@ -58,7 +58,7 @@ class PageSnapshot(BaseModel):
     miniwob: MiniWoBStatus | None = None
 
 
-def _row_to_element(row: list[Any]) -> DOMElement:
+def row_to_element(row: list[Any]) -> DOMElement:
     # The rows come from our own extract_dom.js with a fixed layout, so skip pydantic validation (it would cost
     # ~1 ms per observation on a few hundred elements).
     (ref, parent, tag, text, value, checked, id_, classes, left, top, width, height, fg, bg, focused, tampered,
@@ -68,6 +68,31 @@ def _row_to_element(row: list[Any]) -> DOMElement:
         classes=tuple(classes.split()), left=left, top=top, width=width, height=height,
         fg_color=tuple(fg), bg_color=tuple(bg), focused=focused, tampered=tampered, is_leaf=is_leaf, depth=depth,
     )
+
+
+def snapshot_from_data(data: dict[str, Any]) -> PageSnapshot:
+    """The PageSnapshot of one ``observe()`` result of extract_dom.js (shared by every page driver)."""
+    status = data["miniwob"]
+    return PageSnapshot(
+        elements=tuple(row_to_element(r) for r in data["rows"]), url=data["url"], doc_id=data["doc"],
+        miniwob=MiniWoBStatus.model_construct(**status) if status is not None else None,
+    )
+
+
+def check_located(what: str, ref: int, target: dict[str, Any] | None, url: str) -> dict[str, Any]:
+    """Raise the typed error for a failed ``locate()`` of extract_dom.js; return the target when it is ok."""
+    if target is None:  # a new document without our helper: it cannot be the one we observed
+        raise NavigationError(f"{what}: the page navigated away (now {url}) since it was observed")
+    status = target["status"]
+    if status == "navigated":
+        raise NavigationError(f"{what}: the page navigated away (now {target['url']}) since it was observed")
+    if status == "detached":
+        raise DetachedElementError(f"{what}: element ref {ref} was removed from the page")
+    if status == "stale":
+        raise StaleRefError(f"{what}: ref {ref} is stale ({target['why']})")
+    if status == "not_typeable":
+        raise InvalidActionError(f"{what}: <{target['tag']}> (ref {ref}) does not accept typed text")
+    return target
 
 
 class BrowserPage:
@@ -131,15 +156,11 @@ class BrowserPage:
     async def snapshot(self, timeout_s: float | None = None) -> PageSnapshot:
         """One page call: the visible elements, the URL, the document id and (on MiniWoB) the episode state."""
         what = f"observe {self.raw.url}"
-        data = await self._guard(what, self.raw.evaluate(_OBSERVE_JS), timeout_s)
+        data = await self._guard(what, self.raw.evaluate(OBSERVE_JS), timeout_s)
         if data is None:
-            data = await self._guard(what, self.raw.evaluate(_INSTALL_AND_OBSERVE_JS), timeout_s)
+            data = await self._guard(what, self.raw.evaluate(INSTALL_AND_OBSERVE_JS), timeout_s)
         self._doc_id = data["doc"]
-        status = data["miniwob"]
-        return PageSnapshot(
-            elements=tuple(_row_to_element(r) for r in data["rows"]), url=data["url"], doc_id=data["doc"],
-            miniwob=MiniWoBStatus.model_construct(**status) if status is not None else None,
-        )
+        return snapshot_from_data(data)
 
     async def observe(self, timeout_s: float | None = None) -> list[DOMElement]:
         return list((await self.snapshot(timeout_s)).elements)
@@ -158,19 +179,9 @@ class BrowserPage:
             raise StaleRefError(f"{action}: observe the page before acting on it")
         what = f"{action} on {self.raw.url}"
         typing = isinstance(action, Type)
-        target = await self._guard(what, self.raw.evaluate(_LOCATE_JS, [action.ref, self._doc_id, typing]),
+        target = await self._guard(what, self.raw.evaluate(LOCATE_JS, [action.ref, self._doc_id, typing]),
                                    timeout_s)
-        if target is None:  # a new document without our helper: it cannot be the one we observed
-            raise NavigationError(f"{what}: the page navigated away (now {self.raw.url}) since it was observed")
-        status = target["status"]
-        if status == "navigated":
-            raise NavigationError(f"{what}: the page navigated away (now {target['url']}) since it was observed")
-        if status == "detached":
-            raise DetachedElementError(f"{what}: element ref {action.ref} was removed from the page")
-        if status == "stale":
-            raise StaleRefError(f"{what}: ref {action.ref} is stale ({target['why']})")
-        if status == "not_typeable":
-            raise InvalidActionError(f"{what}: <{target['tag']}> (ref {action.ref}) does not accept typed text")
+        check_located(what, action.ref, target, self.raw.url)
         if not typing:
             await self._guard(what, self.raw.mouse.click(target["x"], target["y"]), timeout_s)
         else:  # locate() already focused the element and selected its content

@@ -45,3 +45,54 @@ def import_miniwob(
     console.print(f"imported {len(report.imported)} of {report.files} files into {dst}")
     for error in report.errors:
         console.print(f"  ERROR {error}", highlight=False)
+
+
+@app.command()
+def replay(
+    path: Path = typer.Argument(..., help="A demo file (.json / .json.gz)."),
+    url: str | None = typer.Option(None, help="Page to replay on (default: the demo's own task)."),
+    success: str | None = typer.Option(None, help="JS expression that is true when the task is done."),
+) -> None:
+    """Re-execute a demo's actions on the same page state and report step by step where it diverges."""
+    import asyncio
+
+    from webagent.demos.replay import replay_file
+
+    result = asyncio.run(replay_file(path, url=url, success=success))
+    for line in result.lines():
+        console.print(line, highlight=False)
+    if not result.reproduced:
+        raise typer.Exit(1)
+
+
+async def _stop_on_enter(recorder) -> None:  # noqa: ANN001 - a webagent.demos.recorder.Recorder
+    import asyncio
+
+    await asyncio.to_thread(input)
+    recorder.stop()
+
+
+def record(
+    target: str = typer.Argument(..., help="A URL, or miniwob:TASK to record episodes of a MiniWoB++ task."),
+    out: Path = typer.Option(..., "--out", help="Folder to write the demos into."),
+    goal: str | None = typer.Option(None, help="What you are demonstrating (MiniWoB tasks bring their own)."),
+    success: str | None = typer.Option(None, help="JS expression that ends the episode with success when true."),
+    episodes: int = typer.Option(1, min=1, help="How many demos to record in a row."),
+    seed: int | None = typer.Option(None, help="First seed (MiniWoB; later episodes use seed+1, ...)."),
+    headless: bool = typer.Option(False, help="No window (for scripts that act as the user)."),
+) -> None:
+    """Open a browser, record your clicks and typing with the page observed before each, write demos."""
+    import asyncio
+
+    from webagent.demos.recorder import record as record_demos
+
+    async def on_start(recorder, drawn_goal) -> None:  # noqa: ANN001
+        console.print(f"[bold]goal:[/bold] {drawn_goal}")
+        if not target.startswith("miniwob:") and success is None:
+            console.print("do the task in the browser window, then press Enter here")
+            asyncio.get_running_loop().create_task(_stop_on_enter(recorder))
+
+    paths = asyncio.run(record_demos(target, out, goal=goal, success=success, episodes=episodes, seed=seed,
+                                     headless=headless, on_start=on_start))
+    for saved in paths:
+        console.print(f"saved {saved}")

@@ -1,4 +1,5 @@
-"""Demonstrations: the format, file IO, the MiniWoB++ importer, summaries (the recorder and replay: to come)."""
+"""Demonstrations: the format, file IO, the MiniWoB++ importer, summaries; the recorder and replay live in
+``webagent.demos.recorder`` / ``webagent.demos.replay`` (imported on demand: they start browsers)."""
 
 from webagent.demos.errors import (
     DemoError,

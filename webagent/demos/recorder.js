@@ -1,0 +1,112 @@
+// webagent's recorder listeners: report what a person does on the page (clicks and typing) to Python.
+//
+// Installed as an init script, so these capture-phase listeners on `window` are registered before any of the
+// page's own and run first for every event. Each report carries an observation taken right here, synchronously,
+// with our own extraction (window.__webagent.observe()), while the event is being dispatched: the page's
+// handlers and the browser's default action (toggling a checkbox, inserting a character) have not run yet,
+// so the observation is exactly the state before the action. Reports go to Python through the exposed
+// binding `__webagentRecord`; `sent` counts them so Python can wait until it has received them all.
+(() => {
+  if (window.top !== window || window.__webagentRecorder) return;  // top document only: refs are its refs
+
+  let typing = null;  // {el, ref} of the current typing run; any other action ends it
+  // reset(): a new episode starts; typing from the last one (even into a field the page kept) is over.
+  const recorder = { sent: 0, reset: () => { typing = null; } };
+  Object.defineProperty(window, '__webagentRecorder', { value: recorder, enumerable: false });
+
+  const MODIFIER_KEYS = new Set(['Shift', 'Control', 'Alt', 'Meta', 'CapsLock', 'Tab', 'Dead', 'Unidentified']);
+  const EDITING_KEYS = new Set(['Backspace', 'Delete', 'ArrowLeft', 'ArrowRight', 'ArrowUp', 'ArrowDown',
+                                'Home', 'End', 'PageUp', 'PageDown']);
+
+  const isMiniWoB = () => typeof window.core !== 'undefined' && typeof window.WOB_EPISODE_ID !== 'undefined';
+  const episode = () => (isMiniWoB() ? window.WOB_EPISODE_ID : null);
+  const isTextField = (el) =>
+    el instanceof HTMLTextAreaElement || el.isContentEditable ||
+    (el instanceof HTMLInputElement && !['checkbox', 'radio', 'button', 'submit', 'reset', 'image', 'file',
+                                         'range', 'color'].includes(el.type));
+
+  function observe() {
+    const snap = window.__webagent.observe();
+    return { snap, refs: new Set(snap.rows.map((row) => row[0])) };
+  }
+
+  // The ref the observation gave `el`, or null when it is not in it (zero-size, hidden, or a ref left over
+  // from an earlier MiniWoB episode, which carries another episode's data-wob_eps).
+  function refOf(el, refs) {
+    if (!(el instanceof Element) || el.dataset === undefined || el.dataset.wob_ref === undefined) return null;
+    if (isMiniWoB() && el.dataset.wob_eps !== 'e' + window.WOB_EPISODE_ID) return null;
+    const ref = +el.dataset.wob_ref;
+    return refs.has(ref) ? ref : null;
+  }
+
+  // The target itself when it was extracted, else its nearest extracted ancestor.
+  function nearestRef(el, refs) {
+    for (let node = el; node instanceof Element; node = node.parentElement) {
+      const ref = refOf(node, refs);
+      if (ref !== null) return ref;
+    }
+    return null;
+  }
+
+  // On MiniWoB only the task area counts: the instruction, reward display and START cover are not the task.
+  const outsideTask = (el) => isMiniWoB() && document.getElementById('area') !== null &&
+    !(el instanceof Node && document.getElementById('area').contains(el));
+
+  function send(report) {
+    recorder.sent += 1;
+    report.seq = recorder.sent;
+    report.doc = window.__webagent.docId;
+    report.url = location.href;
+    report.episode = episode();
+    window.__webagentRecord(report);
+  }
+
+  function reportWithObservation(kind, el, extra) {
+    const { snap, refs } = observe();
+    const ref = nearestRef(el, refs);
+    send(Object.assign({ kind, ref, rows: snap.rows, target_tag: el instanceof Element ? el.tagName.toLowerCase() : '' },
+                       extra));
+    return ref;
+  }
+
+  window.addEventListener('mousedown', (event) => {
+    if (event.button !== 0 || outsideTask(event.target)) return;
+    if (typing !== null && event.target === typing.el) return;  // placing the caret inside the field being typed in
+    typing = null;
+    // Page coordinates, like the observation's boxes: Python looks for the leaf under the pointer when the
+    // target is not a leaf (e.g. a label around a checkbox, or a tile whose text has pointer-events: none).
+    reportWithObservation('click', event.target, { x: event.clientX + window.scrollX, y: event.clientY + window.scrollY });
+  }, true);
+
+  // beforeinput fires before a field's value changes, for keys, paste, cut, drop and IME alike.
+  window.addEventListener('beforeinput', (event) => {
+    const el = event.target;
+    if (!(el instanceof Element) || outsideTask(el) || (typing !== null && typing.el === el)) return;
+    const ref = reportWithObservation('type', el, { value: el.value ?? el.textContent ?? '' });
+    typing = { el, ref };
+  }, true);
+
+  window.addEventListener('input', (event) => {
+    if (typing === null || event.target !== typing.el) return;  // checkboxes and radios fire input too: clicks
+    const el = typing.el;
+    send({ kind: 'value', ref: typing.ref, value: el.value ?? el.textContent ?? '' });
+  }, true);
+
+  // Keys that do something other than edit text (Enter submitting a form, Escape, Space on a button...).
+  window.addEventListener('keydown', (event) => {
+    const el = event.target instanceof Element ? event.target : document.activeElement;
+    if (MODIFIER_KEYS.has(event.key) || event.ctrlKey || event.metaKey || event.altKey || outsideTask(el)) return;
+    const inField = el instanceof Element && isTextField(el);
+    if (inField && (event.key.length === 1 || EDITING_KEYS.has(event.key))) return;  // an edit: see beforeinput
+    if (!inField && event.key.length === 1 && event.key !== ' ') return;  // a letter typed at nothing
+    typing = null;
+    reportWithObservation('key', el, { key: event.key });
+  }, true);
+
+  // A <select> changed by its popup or keyboard: reported after the fact with the new value.
+  window.addEventListener('change', (event) => {
+    if (!(event.target instanceof HTMLSelectElement) || outsideTask(event.target)) return;
+    typing = null;
+    reportWithObservation('select', event.target, { value: event.target.value });
+  }, true);
+})();
