@@ -20,8 +20,21 @@ from webagent.core import (
 
 __version__ = "0.1.0"
 
+# The runtime (onnxruntime + Playwright) loads on first use, so ``import webagent`` stays light.
+_RUNTIME_NAMES = ("Agent", "RunResult")
+
+
+def __getattr__(name: str) -> object:
+    if name in _RUNTIME_NAMES:
+        import webagent.runtime
+
+        return getattr(webagent.runtime, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 __all__ = [
     "Action",
+    "Agent",
     "Click",
     "DOMElement",
     "Episode",
@@ -29,6 +42,7 @@ __all__ = [
     "Goal",
     "InvalidActionError",
     "Observation",
+    "RunResult",
     "Terminate",
     "Type",
     "__version__",

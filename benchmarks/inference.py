@@ -1,0 +1,196 @@
+"""Per-step inference latency: ONNX Runtime vs torch eager for the same DOMnet, and end-to-end step time on
+MiniWoB pages split into observe / featurize / infer / act.
+
+Part 1 times one forward (batch 1, greedy-decoding outputs for ORT; the full forward for torch, which cannot skip
+heads) on synthetic pages of 50 / 200 / 500 leaf elements, one thread each (``intra_op_num_threads=1``,
+``torch.set_num_threads(1)``), interleaving the two so machine load hits both alike. Part 2 runs the exported
+policy with ``Agent.arun`` on real MiniWoB episodes and reports the runtime's own per-step timings.
+
+    python benchmarks/inference.py [--reps 200] [--episodes 8]
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import os
+import platform
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import onnxruntime
+import torch
+
+from webagent.export import export_policy
+from webagent.export.example import synthetic_page
+from webagent.policies.domnet import to_tensors
+from webagent.policies.featurize import collate
+from webagent.policies.neural_policy import NeuralPolicy
+from webagent.runtime import Agent, RunResult
+from webagent.runtime.inference import OnnxPolicy
+from webagent.tasks import AsyncWebEnv
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results"
+COMMAND = "python benchmarks/inference.py"
+SIZES = (50, 200, 500)
+E2E_TASKS = ("click-button", "login-user", "click-checkboxes", "email-inbox", "enter-text")
+GOALS = {"onnx_median_ms_at_200": 1.0, "speedup_vs_torch": 3.0, "step_median_ms": 30.0}
+
+
+def summary_ms(seconds: list[float]) -> dict[str, float]:
+    ms = np.array(seconds) * 1e3
+    return {"median": float(np.median(ms)), "p95": float(np.percentile(ms, 95)), "n": int(ms.size)}
+
+
+def time_forwards(onnx: OnnxPolicy, model: torch.nn.Module, n_elements: int, reps: int) -> dict:
+    obs = synthetic_page(n_elements)
+    features = onnx.featurizer.featurize(obs)
+    batch = collate([features])
+    tensors = to_tensors(batch)
+    decode_outputs = ["element_logp", "type_logp", "field_logp"]
+    feeds = {name: batch[name] for name in onnx.manifest.model.input_names}
+    ort_s, torch_s, featurize_s = [], [], []
+    with torch.no_grad():
+        for _ in range(10):  # warm-up: allocator arenas, lazy inits
+            onnx.session.run(decode_outputs, feeds)
+            model.run(tensors)
+        for _ in range(reps):
+            t0 = time.perf_counter()
+            onnx.session.run(decode_outputs, feeds)
+            t1 = time.perf_counter()
+            model.run(tensors)
+            t2 = time.perf_counter()
+            onnx.featurizer.featurize(obs)
+            t3 = time.perf_counter()
+            ort_s.append(t1 - t0)
+            torch_s.append(t2 - t1)
+            featurize_s.append(t3 - t2)
+    ort, eager = summary_ms(ort_s), summary_ms(torch_s)
+    return {"elements": features.n_elements, "onnx_ms": ort, "torch_ms": eager, "featurize_ms": summary_ms(featurize_s),
+            "speedup_median": eager["median"] / ort["median"]}
+
+
+def profile_onnx(onnx: OnnxPolicy, model_path: Path, n_elements: int, reps: int, tmp: Path) -> dict:
+    """Where ONNX time goes at ``n_elements``: per op type (ORT's profiler) and per graph optimisation level."""
+    from webagent.runtime.inference import session_options
+
+    batch = collate([onnx.featurizer.featurize(synthetic_page(n_elements))])
+    feeds = {name: batch[name] for name in onnx.manifest.model.input_names}
+    outputs = ["element_logp", "type_logp", "field_logp"]
+    levels = {}
+    for level in ("ORT_DISABLE_ALL", "ORT_ENABLE_BASIC", "ORT_ENABLE_EXTENDED", "ORT_ENABLE_ALL"):
+        options = session_options(1)
+        options.graph_optimization_level = getattr(onnxruntime.GraphOptimizationLevel, level)
+        session = onnxruntime.InferenceSession(str(model_path), options, providers=["CPUExecutionProvider"])
+        for _ in range(10):
+            session.run(outputs, feeds)
+        times = []
+        for _ in range(reps):
+            t0 = time.perf_counter()
+            session.run(outputs, feeds)
+            times.append(time.perf_counter() - t0)
+        levels[level] = summary_ms(times)["median"]
+    options = session_options(1)
+    options.enable_profiling, options.profile_file_prefix = True, str(tmp / "ort-profile")
+    session = onnxruntime.InferenceSession(str(model_path), options, providers=["CPUExecutionProvider"])
+    for _ in range(reps):
+        session.run(outputs, feeds)
+    events = json.loads(Path(session.end_profiling()).read_text())
+    per_op: dict[str, float] = {}
+    nodes = set()
+    for event in events:
+        if event.get("cat") == "Node" and event["name"].endswith("_kernel_time"):
+            per_op[event["args"]["op_name"]] = per_op.get(event["args"]["op_name"], 0.0) + event["dur"] / reps
+            nodes.add(event["name"])
+    total = sum(per_op.values())
+    top = sorted(per_op.items(), key=lambda kv: -kv[1])[:10]
+    return {"elements": n_elements, "median_ms_by_optimization_level": levels, "nodes_executed": len(nodes),
+            "kernel_us_per_run": total, "top_ops_us": {op: round(us, 1) for op, us in top}}
+
+
+async def end_to_end(agent: Agent, episodes: int) -> dict:
+    per_task: dict[str, list[RunResult]] = {}
+    for task in E2E_TASKS:
+        async with await AsyncWebEnv.create(f"miniwob:{task}") as env:
+            runs = []
+            for seed in range(episodes):
+                obs, _ = await env.reset(seed=seed)
+                runs.append(await agent.arun(obs.goal, env.page, task=env.task, max_steps=6, max_repeats=3))
+            per_task[task] = runs
+    out = {}
+    for task, runs in per_task.items():
+        steps = [s.timings for r in runs for s in r.steps]
+        out[task] = {part: float(statistics.median(getattr(t, part) for t in steps))
+                     for part in ("observe_ms", "featurize_ms", "infer_ms", "act_ms", "total_ms")}
+        out[task]["steps"] = len(steps)
+    everything = [s.timings for runs in per_task.values() for r in runs for s in r.steps]
+    out["all"] = {part: float(statistics.median(getattr(t, part) for t in everything))
+                  for part in ("observe_ms", "featurize_ms", "infer_ms", "act_ms", "total_ms")}
+    out["all"]["steps"] = len(everything)
+    out["all"]["p95_total_ms"] = float(np.percentile([t.total_ms for t in everything], 95))
+    return out
+
+
+def machine_info() -> dict:
+    return {"python": platform.python_version(), "platform": platform.platform(), "cpus": os.cpu_count(),
+            "load_average_1m": os.getloadavg()[0], "onnxruntime": onnxruntime.__version__,
+            "torch": torch.__version__, "threads": 1}
+
+
+def markdown(forwards: list[dict], e2e: dict, info: dict) -> str:
+    lines = ["# Inference latency: ONNX Runtime vs torch eager (same DOMnet, batch 1, 1 thread)", "",
+             "| elements | ONNX median ms | ONNX p95 ms | torch median ms | torch p95 ms | torch / ONNX | featurize median ms |",
+             "|---:|---:|---:|---:|---:|---:|---:|"]
+    for f in forwards:
+        lines.append(f"| {f['elements']} | {f['onnx_ms']['median']:.3f} | {f['onnx_ms']['p95']:.3f} | "
+                     f"{f['torch_ms']['median']:.3f} | {f['torch_ms']['p95']:.3f} | {f['speedup_median']:.1f}x | "
+                     f"{f['featurize_ms']['median']:.3f} |")
+    lines += ["", "# End-to-end step on MiniWoB pages (Agent.arun, medians in ms)", "",
+              "| task | steps | observe | featurize | infer | act | total |", "|---|---:|---:|---:|---:|---:|---:|"]
+    for task, t in e2e.items():
+        lines.append(f"| {task} | {t['steps']} | {t['observe_ms']:.2f} | {t['featurize_ms']:.2f} | {t['infer_ms']:.2f} | "
+                     f"{t['act_ms']:.2f} | {t['total_ms']:.2f} |")
+    lines += ["", f"Goals: {json.dumps(GOALS)}", "", f"Machine: `{json.dumps(info)}`", "", f"Reproduce: `{COMMAND}`", ""]
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--reps", type=int, default=200)
+    parser.add_argument("--episodes", type=int, default=8)
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    torch.manual_seed(0)
+    policy = NeuralPolicy(greedy=True)
+    policy.model.eval()
+    with tempfile.TemporaryDirectory() as tmp:
+        manifest = export_policy(policy, "bench", models_dir=Path(tmp), policies_dir=Path(tmp))
+        onnx = OnnxPolicy.load(manifest, threads=1)
+        forwards = [time_forwards(onnx, policy.model, n, args.reps) for n in SIZES]
+        profile = profile_onnx(onnx, onnx.manifest.model_path(manifest), 200, args.reps, Path(tmp))
+        e2e = asyncio.run(end_to_end(Agent(onnx), args.episodes))
+    info = machine_info()
+    for f in forwards:
+        print(f"{f['elements']:>4} elements  onnx {f['onnx_ms']['median']:.3f} ms (p95 {f['onnx_ms']['p95']:.3f})  "
+              f"torch {f['torch_ms']['median']:.3f} ms (p95 {f['torch_ms']['p95']:.3f})  "
+              f"x{f['speedup_median']:.1f}  featurize {f['featurize_ms']['median']:.3f} ms")
+    for task, t in e2e.items():
+        print(f"{task:>18}  {t['steps']:>3} steps  observe {t['observe_ms']:.2f}  featurize {t['featurize_ms']:.2f}  "
+              f"infer {t['infer_ms']:.2f}  act {t['act_ms']:.2f}  total {t['total_ms']:.2f} ms")
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    print(f"profile at 200 elements: {json.dumps(profile)}")
+    result = {"forwards": forwards, "onnx_profile": profile, "end_to_end": e2e, "goals": GOALS, "machine": info, "command": COMMAND,
+              "argv": sys.argv[1:]}
+    (RESULTS / "inference.json").write_text(json.dumps(result, indent=2) + "\n")
+    (RESULTS / "inference.md").write_text(markdown(forwards, e2e, info) + "\nONNX profile at 200 elements: `"
+                                          + json.dumps(profile) + "`\n")
+
+
+if __name__ == "__main__":
+    main()

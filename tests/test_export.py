@@ -1,0 +1,167 @@
+"""Export: DOMnet -> ONNX + policy manifest, and ONNX-vs-torch parity on real MiniWoB observations."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from webagent.core import Click, Observation, Type
+from webagent.export import ExportError, PolicyNameError, check_parity, export_policy
+from webagent.export.onnx_export import onnx_bytes
+from webagent.policies.domnet import OUTPUT_NAMES, to_tensors
+from webagent.policies.featurize import collate, decode_action
+from webagent.policies.manifest import ManifestError, load_manifest, sha256_of
+from webagent.policies.neural_policy import NeuralPolicy
+from webagent.runtime.inference import OnnxPolicy
+from webagent.tasks import AsyncWebEnv
+
+SHARED = Path(os.environ.get("WEBAGENT_SHARED", Path(__file__).parents[1].parent / "shared"))
+DEMOS = SHARED / "demos" / "miniwob" / "2017-10-16_second-turk"
+PARITY_TASKS = ("click-button", "login-user", "click-checkboxes", "email-inbox", "enter-text", "click-tab-2")
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory: pytest.TempPathFactory) -> tuple[NeuralPolicy, Path]:
+    torch.manual_seed(0)  # parity needs no training: a fixed random initialisation
+    policy = NeuralPolicy(greedy=True)
+    root = tmp_path_factory.mktemp("export")
+    manifest = export_policy(policy, "parity", models_dir=root / "models", policies_dir=root / "policies",
+                             provenance={"task": "miniwob:click-button"}, metrics={"test_success": 0.25})
+    return policy, manifest
+
+
+def test_manifest_describes_the_model(exported: tuple[NeuralPolicy, Path]) -> None:
+    policy, path = exported
+    manifest = load_manifest(path)
+    model = manifest.model_path(path)
+    assert manifest.model.path == "../models/parity.onnx" and model.is_file()
+    assert manifest.model.sha256 == sha256_of(model)
+    assert manifest.featurizer == policy.featurizer.config
+    assert manifest.goal_kind == "structured" and manifest.limits.max_steps == 10
+    assert manifest.limits.allowed_origins == ()  # same origin only unless the exporter says more
+    assert manifest.metrics == {"test_success": 0.25}
+    assert manifest.provenance["task"] == "miniwob:click-button"
+    assert manifest.provenance["network"] == policy.model.config.model_dump()
+    assert manifest.workflows is None
+
+
+def test_manifest_errors_name_the_file(tmp_path: Path, exported: tuple[NeuralPolicy, Path]) -> None:
+    with pytest.raises(ManifestError, match="no such policy manifest"):
+        load_manifest(tmp_path / "absent.json")
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json")
+    with pytest.raises(ManifestError, match="bad.json: not a readable JSON"):
+        load_manifest(bad)
+    data = json.loads(exported[1].read_text())
+    data["model"]["sha256"] = "xyz"
+    bad.write_text(json.dumps(data))
+    with pytest.raises(ManifestError, match="model.sha256"):
+        load_manifest(bad)
+    bad.write_text(json.dumps({**data, "format_version": 99}))
+    with pytest.raises(ManifestError, match="version 99"):
+        load_manifest(bad)
+
+
+def test_bad_policy_name_is_refused(tmp_path: Path) -> None:
+    with pytest.raises(PolicyNameError):
+        export_policy(NeuralPolicy(), "../escape", models_dir=tmp_path, policies_dir=tmp_path)
+
+
+def test_parity_check_catches_a_different_network() -> None:
+    torch.manual_seed(1)
+    one, other = NeuralPolicy(), NeuralPolicy()
+    with pytest.raises(ExportError, match="differ"):
+        check_parity(other.model, onnx_bytes(one.model))
+
+
+def _random_action(obs: Observation, rng: np.random.Generator) -> Click | Type:
+    targets = obs.leaves()
+    element = targets[int(rng.integers(len(targets)))]
+    values = list(obs.goal.fields.values())
+    if element.is_typeable and values:
+        return Type(ref=element.ref, text=values[int(rng.integers(len(values)))])
+    return Click(ref=element.ref)
+
+
+async def _collect(browser, task: str, n: int, seed: int) -> list[Observation]:
+    """``n`` real observations from a MiniWoB task, driven by uniformly random actions (new episode when done)."""
+    rng, out = np.random.default_rng(seed), []
+    async with await AsyncWebEnv.create(f"miniwob:{task}", browser=browser, max_steps=6) as env:
+        episode = 0
+        while len(out) < n:
+            obs, _ = await env.reset(seed=seed * 1000 + episode)
+            episode += 1
+            done = False
+            while not done and len(out) < n and obs.leaves():
+                out.append(obs)
+                obs, _, terminated, truncated, _ = await env.step(_random_action(obs, rng))
+                done = terminated or truncated
+    return out
+
+
+@pytest.fixture(scope="module")
+def real_observations(run, browser) -> list[Observation]:
+    async def collect_all() -> list[list[Observation]]:
+        return await asyncio.gather(*[_collect(browser, t, 36, i) for i, t in enumerate(PARITY_TASKS)])
+
+    observations = [o for per_task in run(collect_all()) for o in per_task]
+    if DEMOS.is_dir():  # real human demos too, where the shared data is present
+        from webagent.demos import import_miniwob_file
+
+        for task in PARITY_TASKS[:4]:
+            for path in sorted((DEMOS / task).glob("*.json*"))[:3]:
+                observations.extend(demo.observation for demo in import_miniwob_file(path).steps)
+    return observations
+
+
+@pytest.mark.browser
+def test_onnx_matches_torch_on_real_observations(exported: tuple[NeuralPolicy, Path],
+                                                 real_observations: list[Observation]) -> None:
+    policy, manifest = exported
+    onnx = OnnxPolicy.load(manifest)
+    assert len(real_observations) >= 200
+    assert len({o.url.split("/")[-1] for o in real_observations if o.url}) >= len(PARITY_TASKS)
+    worst = 0.0
+    for obs in real_observations:
+        features = onnx.featurizer.featurize(obs)
+        got = onnx.infer(features)
+        with torch.no_grad():
+            want = policy.model.run(to_tensors(collate([features])))
+        for name in OUTPUT_NAMES:
+            g, w = got[name], getattr(want, name)[0].numpy()
+            assert g.shape == w.shape, name
+            np.testing.assert_array_equal(np.isneginf(g), np.isneginf(w), err_msg=name)
+            finite = np.isfinite(w)
+            worst = max(worst, float(np.abs(g[finite] - w[finite]).max(initial=0.0)))
+        # the greedy choice from each network's outputs (what NeuralActor and the runtime each do)
+        torch_outputs = {name: getattr(want, name)[0].numpy() for name in OUTPUT_NAMES}
+        assert decode_action(got, features)[0] == decode_action(torch_outputs, features)[0]
+    for obs in real_observations[::25]:  # and the runtime's own path (featurize + fetch only decoding outputs)
+        assert onnx.decide(obs).action == policy.start(obs.goal, np.random.default_rng(0)).act(obs)
+    assert worst <= 1e-4, worst
+
+
+def test_export_cli_writes_a_loadable_policy(tmp_path: Path) -> None:
+    from typer.testing import CliRunner
+
+    from webagent.cli.main import app
+
+    torch.manual_seed(0)
+    NeuralPolicy().save(tmp_path / "run" / "best.pt")
+    (tmp_path / "run" / "summary.json").write_text(json.dumps({"task": "miniwob:login-user", "metrics": {"test": 0.9}}))
+    args = ["export", str(tmp_path / "run"), "--name", "cli", "--models-dir", str(tmp_path / "models"),
+            "--policies-dir", str(tmp_path / "policies"), "--max-steps", "7"]
+    done = CliRunner().invoke(app, args)
+    assert done.exit_code == 0, done.output
+    manifest = load_manifest(tmp_path / "policies" / "cli.json")
+    assert manifest.limits.max_steps == 7 and manifest.metrics == {"test": 0.9}
+    assert manifest.provenance["task"] == "miniwob:login-user"
+    assert OnnxPolicy.load(tmp_path / "policies" / "cli.json").manifest.name == "cli"
+    missing = CliRunner().invoke(app, ["export", str(tmp_path / "nothing"), "--name", "x"])
+    assert missing.exit_code != 0 and "neither a policy checkpoint" in missing.output

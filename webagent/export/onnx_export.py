@@ -1,0 +1,86 @@
+"""DOMnet -> ONNX: trace the network with dynamic element / goal-unit / piece axes, then prove the file computes
+what torch computes (ONNX Runtime vs torch on pages of sizes the trace never saw) before anyone relies on it."""
+
+from __future__ import annotations
+
+import io
+import os
+import warnings
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from webagent.core.errors import WebAgentError
+from webagent.core.files import atomic_write_bytes
+from webagent.export.example import example_pages, synthetic_page
+from webagent.policies.domnet import DYNAMIC_AXES, ONNX_OPSET, OUTPUT_NAMES, DOMnet, to_tensors
+from webagent.policies.featurize import INPUT_NAMES, Featurizer, collate
+
+# Largest |onnx - torch| allowed on finite log-probabilities when an export is checked.
+PARITY_ATOL = 1e-4
+
+
+class ExportError(WebAgentError):
+    """An export that failed or whose ONNX graph does not reproduce the torch network."""
+
+
+def onnx_bytes(model: DOMnet) -> bytes:
+    """The serialised graph. Traced with the legacy exporter (``dynamo=False``): the dynamo exporter cannot
+    express DOMnet's scatter-max over dynamic sizes."""
+    featurizer = Featurizer(model.featurizer_config)
+    example = to_tensors(collate([featurizer.featurize(o) for o in example_pages()]))
+    buffer = io.BytesIO()
+    was_training = model.training
+    model.eval()
+    try:
+        with warnings.catch_warnings(), torch.no_grad():
+            warnings.simplefilter("ignore")  # the legacy exporter's deprecation and tracer notices
+            torch.onnx.export(
+                model, tuple(example[n] for n in INPUT_NAMES), buffer, input_names=list(INPUT_NAMES),
+                output_names=list(OUTPUT_NAMES), dynamic_axes=DYNAMIC_AXES, opset_version=ONNX_OPSET, dynamo=False,
+            )  # fmt: skip
+    except Exception as error:  # the exporter raises many unrelated types; name the step that failed
+        raise ExportError(f"torch.onnx.export of DOMnet failed: {error}") from error
+    finally:
+        model.train(was_training)
+    return buffer.getvalue()
+
+
+def check_parity(model: DOMnet, graph: bytes, atol: float = PARITY_ATOL) -> float:
+    """Run the graph in ONNX Runtime and torch on pages the trace did not see (other element and unit counts,
+    batch 1 and 2); return the largest difference, raise ExportError above ``atol`` or on a -inf mismatch."""
+    import onnxruntime as ort
+
+    featurizer = Featurizer(model.featurizer_config)
+    options = ort.SessionOptions()
+    options.log_severity_level = 3  # the scatter-max buffer's symbolic shape makes ORT warn on every run
+    session = ort.InferenceSession(graph, options, providers=["CPUExecutionProvider"])
+    pages = [featurizer.featurize(synthetic_page(n)) for n in (3, 41)]
+    worst = 0.0
+    was_training = model.training
+    model.eval()
+    try:
+        for batch_pages in ([pages[0]], pages):
+            batch = collate(batch_pages)
+            got = session.run(list(OUTPUT_NAMES), {n: batch[n] for n in INPUT_NAMES})
+            with torch.no_grad():
+                want = model.run(to_tensors(batch))
+            for name, g, w in zip(OUTPUT_NAMES, got, want, strict=True):
+                w = w.numpy()
+                if g.shape != w.shape or not np.array_equal(np.isneginf(g), np.isneginf(w)):
+                    raise ExportError(f"ONNX output {name}: shape or masking differs from torch ({g.shape} vs {w.shape})")
+                finite = np.isfinite(w)
+                worst = max(worst, float(np.abs(g[finite] - w[finite]).max(initial=0.0)))
+    finally:
+        model.train(was_training)
+    if worst > atol:
+        raise ExportError(f"ONNX outputs differ from torch by {worst:.2e} > {atol:.0e}")
+    return worst
+
+
+def export_onnx(model: DOMnet, path: str | os.PathLike[str]) -> Path:
+    """Write ``model`` to ``path`` as ONNX (atomically) after checking it against torch."""
+    graph = onnx_bytes(model)
+    check_parity(model, graph)
+    return atomic_write_bytes(path, graph)

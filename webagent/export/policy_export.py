@@ -1,0 +1,82 @@
+"""``export_policy``: a trained pi_n (and optionally pi_w) -> models/NAME.onnx + policies/NAME.json."""
+
+from __future__ import annotations
+
+import os
+import re
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+from webagent.core.errors import WebAgentError
+from webagent.export.onnx_export import export_onnx
+from webagent.policies.domnet import ONNX_OPSET, OUTPUT_NAMES
+from webagent.policies.featurize import INPUT_NAMES
+from webagent.policies.manifest import (
+    ActionLimits,
+    GoalKind,
+    LearnedWorkflows,
+    ModelFile,
+    PolicyManifest,
+    sha256_of,
+)
+from webagent.policies.neural_policy import NeuralPolicy
+from webagent.workflows.policy import WorkflowPolicy
+from webagent.workflows.render import render_workflows
+
+_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
+
+
+class PolicyNameError(WebAgentError, ValueError):
+    """A policy name that cannot be a file name (it becomes models/NAME.onnx and policies/NAME.json)."""
+
+
+def infer_goal_kind(workflows: WorkflowPolicy | None) -> GoalKind:
+    """Structured when the demos' goals had fields (what MiniWoB's field extractors give), else language."""
+    if workflows is not None and not any(lattice.goal.fields for lattice in workflows.lattices):
+        return "language"
+    return "structured"
+
+
+def export_policy(
+    policy: NeuralPolicy,
+    name: str,
+    *,
+    models_dir: Path,
+    policies_dir: Path,
+    workflows: WorkflowPolicy | None = None,
+    provenance: dict[str, Any] | None = None,
+    metrics: dict[str, Any] | None = None,
+    goal_kind: GoalKind | None = None,
+    limits: ActionLimits | None = None,
+) -> Path:
+    """Write ``models_dir/NAME.onnx`` (checked against torch) and ``policies_dir/NAME.json``; return the manifest
+    path. The manifest names the model by a path relative to itself, so the two folders can move together."""
+    if not _NAME.match(name):
+        raise PolicyNameError(f"policy name {name!r}: use letters, digits, '.', '_' or '-' (it becomes a file name)")
+    model_path = export_onnx(policy.model, Path(models_dir) / f"{name}.onnx")
+    manifest_path = Path(policies_dir) / f"{name}.json"
+    manifest = PolicyManifest(
+        name=name,
+        model=ModelFile(
+            path=Path(os.path.relpath(model_path.resolve(), manifest_path.parent.resolve())).as_posix(),
+            sha256=sha256_of(model_path), opset=ONNX_OPSET, input_names=INPUT_NAMES, output_names=OUTPUT_NAMES,
+        ),
+        goal_kind=goal_kind or infer_goal_kind(workflows),
+        featurizer=policy.featurizer.config,
+        limits=limits or ActionLimits(),
+        workflows=None if workflows is None else LearnedWorkflows(
+            rendered=render_workflows(workflows), n_demos=len(workflows.lattices), scores=workflows.scores_json(),
+        ),
+        provenance={**(provenance or {}), "network": policy.model.config.model_dump()},
+        metrics=metrics or {},
+        created=datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        webagent_version=_version(),
+    )
+    return manifest.save(manifest_path)
+
+
+def _version() -> str:
+    from webagent import __version__
+
+    return __version__

@@ -1,0 +1,163 @@
+"""``Agent``: run an exported policy on a web page, with onnxruntime + numpy + Playwright only (no torch).
+
+    agent = Agent.load("policies/login-user.json")      # checks the model's sha256 and that it loads
+    result = agent.run("Enter ashlea and k0UQp", url="http://...", fields=lambda u: {...})
+    result = await agent.arun(goal, page=my_playwright_async_page)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from playwright.async_api import Page as AsyncPage
+from playwright.sync_api import Page as SyncPage
+from rich.console import Console
+
+from webagent.browser import Browser, BrowserPage
+from webagent.browser.sync import SyncBrowserPage, shared_loop
+from webagent.core.actions import Action
+from webagent.core.errors import WebAgentError
+from webagent.core.goal import Goal
+from webagent.core.observation import Observation
+from webagent.policies.manifest import PolicyManifest
+from webagent.runtime.drivers import AsyncDriver, SyncPlaywrightDriver, drive_async, drive_sync, wrap_async_page
+from webagent.runtime.episode import RunOptions, as_goal, check_goal, episode
+from webagent.runtime.inference import OnnxPolicy
+from webagent.runtime.log import StepLog
+from webagent.runtime.result import RunResult
+from webagent.tasks.base import Task
+
+GoalLike = str | dict[str, str] | Goal
+
+
+class RunSetupError(WebAgentError, ValueError):
+    """A run that cannot start: no page and no URL, or a page of a kind this call cannot drive."""
+
+
+class _GreedyActor:
+    def __init__(self, policy: OnnxPolicy) -> None:
+        self.policy = policy
+
+    def act(self, obs: Observation) -> Action:
+        return self.policy.decide(obs).action
+
+
+class Agent:
+    def __init__(self, policy: OnnxPolicy) -> None:
+        self.policy = policy
+
+    @classmethod
+    def load(cls, manifest_path: str | os.PathLike[str], *, threads: int = 1) -> Agent:
+        """Read the manifest, verify the model file (exists, sha256, loads as a DOMnet graph). Raises
+        ManifestError / ModelMissingError / ModelIntegrityError / ModelLoadError, never touching a page."""
+        return cls(OnnxPolicy.load(manifest_path, threads=threads))
+
+    @property
+    def manifest(self) -> PolicyManifest:
+        return self.policy.manifest
+
+    @property
+    def name(self) -> str:
+        return self.policy.manifest.name
+
+    # --- as a core Policy (so evaluation code can roll it out like any other policy) ---------------------------
+
+    def start(self, goal: Goal, rng: np.random.Generator) -> _GreedyActor:
+        return _GreedyActor(self.policy)
+
+    def act(self, obs: Observation) -> Action:
+        return self.policy.decide(obs).action
+
+    # --- runs -----------------------------------------------------------------------------------------------
+
+    def _prepare(self, goal: GoalLike, options: dict[str, Any], log: Path | None, console: Console | None
+                 ) -> tuple[Goal, RunOptions, StepLog]:
+        run_options = RunOptions(**options)
+        checked = check_goal(as_goal(goal), self.policy, can_parse=run_options.fields is not None)
+        step_log = StepLog(console, log)
+        user_hook = run_options.on_step
+
+        def on_step(record: Any) -> None:
+            step_log.step(record)
+            if user_hook is not None:
+                user_hook(record)
+
+        return checked, dataclasses.replace(run_options, on_step=on_step), step_log
+
+    @staticmethod
+    def _finish(result: RunResult, step_log: StepLog, trace: Path | None, log: Path | None) -> RunResult:
+        result = result.model_copy(update={"trace": None if trace is None else str(trace),
+                                           "log": None if log is None else str(log)})
+        step_log.end(result)
+        return result
+
+    async def arun(
+        self, goal: GoalLike, page: BrowserPage | AsyncPage | None = None, *, url: str | None = None,
+        task: Task | None = None, trace: str | os.PathLike[str] | None = None,
+        log: str | os.PathLike[str] | None = None, console: Console | None = None, headed: bool = False,
+        **options: Any,
+    ) -> RunResult:
+        """Run on ``page`` (a BrowserPage or a Playwright async Page; opened at ``url`` if given), or on a browser
+        of its own at ``url``. ``task``: a site/MiniWoB task whose outcome ends the run. ``options``: RunOptions."""
+        trace_path, log_path = _path(trace), _path(log)
+        checked, run_options, step_log = self._prepare(goal, options, log_path, console)
+        if page is None and url is None:
+            raise RunSetupError("arun: give a page or a url to open")
+        if isinstance(page, SyncBrowserPage | SyncPage):
+            raise RunSetupError("arun: this is a sync page; call agent.run(...) instead")
+        own_browser = await Browser.launch(headless=not headed) if page is None else None
+        try:
+            browser_page = (await own_browser.new_page() if own_browser is not None
+                            else page if isinstance(page, BrowserPage) else wrap_async_page(page))
+            driver = AsyncDriver(browser_page, task)
+            if url is not None:
+                await driver.goto(url)
+            if trace_path is not None:
+                await driver.start_trace()
+            try:
+                result = await drive_async(episode(self.policy, checked, run_options, browser_page.url), driver)
+            finally:
+                if trace_path is not None:
+                    await driver.stop_trace(trace_path)
+        finally:
+            if own_browser is not None:
+                await own_browser.close()
+        return self._finish(result, step_log, trace_path, log_path)
+
+    def run(
+        self, goal: GoalLike, page: SyncPage | SyncBrowserPage | None = None, *, url: str | None = None,
+        trace: str | os.PathLike[str] | None = None, log: str | os.PathLike[str] | None = None,
+        console: Console | None = None, headed: bool = False, **options: Any,
+    ) -> RunResult:
+        """Blocking run on a Playwright sync Page, a webagent SyncBrowserPage, or (page None) a browser of its own
+        opened at ``url``. Same options as ``arun``."""
+        if isinstance(page, AsyncPage | BrowserPage):
+            raise RunSetupError("run: this is an async page; use `await agent.arun(...)` instead")
+        if not isinstance(page, SyncPage):
+            inner = page.page if isinstance(page, SyncBrowserPage) else None
+            return shared_loop().run(self.arun(goal, inner, url=url, trace=trace, log=log, console=console,
+                                               headed=headed, **options))
+        trace_path, log_path = _path(trace), _path(log)
+        checked, run_options, step_log = self._prepare(goal, options, log_path, console)
+        driver = SyncPlaywrightDriver(page)
+        if url is not None:
+            driver.goto(url)
+        if trace_path is not None:
+            driver.start_trace()
+        try:
+            result = drive_sync(episode(self.policy, checked, run_options, page.url), driver)
+        finally:
+            if trace_path is not None:
+                driver.stop_trace(trace_path)
+        return self._finish(result, step_log, trace_path, log_path)
+
+
+def _path(value: str | os.PathLike[str] | None) -> Path | None:
+    return None if value is None else Path(value)
+
+
+__all__ = ["Agent", "RunSetupError"]

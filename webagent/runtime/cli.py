@@ -1,0 +1,55 @@
+"""``run_cli``: what ``webagent run`` does, so the command itself stays a thin typer wrapper.
+
+Loads the policy (checks first), opens ``url`` (or a ``site:``/``miniwob:`` task, whose own goal and outcome are
+used), prints each action and the outcome, and returns the RunResult (exit code: 0 on success)."""
+
+from __future__ import annotations
+
+import asyncio
+import os
+from pathlib import Path
+
+from rich.console import Console
+
+from webagent.browser import Browser
+from webagent.core.goal import Goal
+from webagent.runtime.agent import Agent, RunSetupError
+from webagent.runtime.result import RunResult
+from webagent.tasks.factory import make_task
+
+
+def run_cli(
+    goal: str | None, policy: str | os.PathLike[str], url: str | None = None, *, task: str | None = None,
+    headed: bool = False, trace: Path | None = None, log: Path | None = None, screenshots: Path | None = None,
+    max_steps: int | None = None, dry_run: bool = False, allowed_origins: tuple[str, ...] | None = None,
+    success: str | None = None, fields: str | None = None, seed: int | None = None,
+    console: Console | None = None,
+) -> RunResult:
+    """``task``: ``site:examples/webmail/task.json`` (the goal's fields come from the site's parse_goal, success
+    from its check) or ``miniwob:NAME`` (the task draws the goal for ``seed``; ``goal`` must be None)."""
+    console = console or Console()
+    agent = Agent.load(policy)
+    console.print(f"policy [bold]{agent.name}[/bold] ({agent.manifest.goal_kind} goals)", highlight=False)
+    options = dict(max_steps=max_steps, dry_run=dry_run, allowed_origins=allowed_origins, success=success,
+                   fields=fields, screenshots=screenshots)
+    if task is None:
+        if url is None or not goal:
+            raise RunSetupError("give a goal and a url (or a task)")
+        return agent.run(goal, url=url, headed=headed, trace=trace, log=log, console=console, **options)
+    return asyncio.run(_run_task(agent, goal, task, seed, headed, trace, log, console, options))
+
+
+async def _run_task(agent: Agent, goal: str | None, spec: str, seed: int | None, headed: bool, trace: Path | None,
+                    log: Path | None, console: Console, options: dict) -> RunResult:
+    browser = await Browser.launch(headless=not headed)
+    try:
+        page = await browser.new_page()
+        kwargs = {"goal": Goal(utterance=goal)} if goal and not spec.startswith("miniwob:") else {}
+        if goal and spec.startswith("miniwob:"):
+            raise RunSetupError("a miniwob: task draws its own goal; leave the goal out and pick a --seed")
+        the_task = make_task(spec, page, **kwargs)
+        drawn = await the_task.reset(seed)  # opens the page; a site task turns the utterance into fields
+        console.print(f"goal: {drawn}", highlight=False)
+        return await agent.arun(drawn, page, task=the_task, trace=trace, log=log, console=console, **options)
+    finally:
+        await browser.close()

@@ -1,0 +1,90 @@
+"""An exported DOMnet in ONNX Runtime: verify the file, then observation -> featurize -> infer -> greedy action.
+
+Uses exactly the training featurizer (``webagent.policies.featurize``, numpy only) with the settings stored in the
+manifest, so the network sees the arrays it was trained on. No torch anywhere on this path.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import onnxruntime as ort
+
+from webagent.core.actions import Action
+from webagent.core.observation import Observation
+from webagent.policies.featurize import Featurizer, Features, collate, decode_action
+from webagent.policies.manifest import PolicyManifest, load_manifest, sha256_of
+from webagent.runtime.errors import ModelIntegrityError, ModelLoadError, ModelMissingError
+
+# Outputs decoding needs, per goal kind (the critic and the other typed-value head are never fetched).
+_DECODE_OUTPUTS = {False: ("element_logp", "type_logp", "field_logp"), True: ("element_logp", "type_logp", "span_logp")}
+
+
+@dataclass(frozen=True)
+class Decision:
+    action: Action
+    features: Features
+    featurize_s: float
+    infer_s: float  # ONNX Runtime plus decoding the outputs into an action
+
+
+def session_options(threads: int) -> ort.SessionOptions:
+    """One thread by default: a step is a small graph where thread hand-offs cost more than they save, and the
+    machine running the browser has few cores to spare."""
+    options = ort.SessionOptions()
+    options.intra_op_num_threads = threads
+    options.inter_op_num_threads = 1
+    options.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
+    options.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+    options.log_severity_level = 3  # the exported scatter-max buffer has a symbolic shape ORT warns about per run
+    return options
+
+
+class OnnxPolicy:
+    """``OnnxPolicy.load(manifest)``: checks existence, sha256 and loadability before returning."""
+
+    def __init__(self, manifest: PolicyManifest, manifest_path: Path, session: ort.InferenceSession) -> None:
+        self.manifest, self.manifest_path, self.session = manifest, manifest_path, session
+        self.featurizer = Featurizer(manifest.featurizer)
+
+    @classmethod
+    def load(cls, manifest_path: str | os.PathLike[str], threads: int = 1) -> OnnxPolicy:
+        manifest_path = Path(manifest_path)
+        manifest = load_manifest(manifest_path)
+        model_path = manifest.model_path(manifest_path)
+        if not model_path.is_file():
+            raise ModelMissingError(model_path, f"model file named by {manifest_path} does not exist")
+        digest = sha256_of(model_path)
+        if digest != manifest.model.sha256:
+            raise ModelIntegrityError(
+                model_path, f"sha256 {digest[:12]}... does not match {manifest.model.sha256[:12]}... in {manifest_path}"
+            )
+        try:
+            session = ort.InferenceSession(str(model_path), session_options(threads), providers=["CPUExecutionProvider"])
+        except Exception as error:  # onnxruntime raises its own unexported exception types
+            raise ModelLoadError(model_path, f"ONNX Runtime cannot load it ({str(error).splitlines()[0][:200]})") from error
+        inputs = tuple(i.name for i in session.get_inputs())
+        outputs = {o.name for o in session.get_outputs()}
+        if inputs != manifest.model.input_names or not outputs.issuperset(_DECODE_OUTPUTS[False] + _DECODE_OUTPUTS[True]):
+            raise ModelLoadError(model_path, f"graph inputs/outputs {inputs} / {sorted(outputs)} are not a DOMnet's")
+        return cls(manifest, manifest_path, session)
+
+    def infer(self, features: Features, outputs: tuple[str, ...] | None = None) -> dict[str, np.ndarray]:
+        """Network outputs for one page, without the batch axis (all of them unless ``outputs`` names some)."""
+        batch = collate([features])
+        names = list(outputs or self.manifest.model.output_names)
+        values = self.session.run(names, {name: batch[name] for name in self.manifest.model.input_names})
+        return {name: value[0] for name, value in zip(names, values, strict=True)}
+
+    def decide(self, obs: Observation) -> Decision:
+        """The greedy action for ``obs`` and how long featurising and inference took."""
+        start = time.perf_counter()
+        features = self.featurizer.featurize(obs)
+        featurized = time.perf_counter()
+        outputs = self.infer(features, _DECODE_OUTPUTS[features.is_language])
+        action, _ = decode_action(outputs, features)
+        return Decision(action, features, featurized - start, time.perf_counter() - featurized)
