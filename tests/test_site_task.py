@@ -48,7 +48,7 @@ def test_wrong_action_ends_the_episode_with_failure(run, env) -> None:
     delete = next(e for e in obs.leaves() if e.id == "delete")
     _, reward, terminated, _, info = run(env.step(Click(ref=delete.ref)))
     assert (reward, terminated) == (-1.0, True)
-    assert info["reason"] == "episode over without success"
+    assert info["reason"] == f"deleted {other.text}'s message (not the goal)"
 
 
 def test_a_users_language_goal_gets_its_fields_from_the_site(run, browser) -> None:

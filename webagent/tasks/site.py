@@ -41,6 +41,7 @@ class SiteSpec(BaseModel):
     parse_goal: str | None = Field(default=None, description="JS expression turning `utterance` into fields")
     success: str = Field(description="JS boolean expression: the goal was achieved")
     done: str | None = Field(default=None, description="JS boolean expression: the episode is over either way")
+    describe: str | None = Field(default=None, description="JS expression saying what was done, for the outcome")
     max_steps: int = Field(default=10, ge=1)
     max_time_s: float = Field(default=30.0, gt=0)
 
@@ -109,18 +110,24 @@ class SiteTask:
             return goal
         return Goal(utterance=goal.utterance, fields={str(k): str(v) for k, v in fields.items()})
 
-    async def _holds(self, expression: str) -> bool:
-        assert self.goal is not None
-        arg = {"utterance": self.goal.utterance, "fields": self.goal.fields}
-        return bool(await self.page.evaluate(f"(goal) => Boolean({expression})", arg))
+    def _outcome_js(self) -> str:
+        """One page call per step: success, done and (once over) what happened."""
+        spec = self.spec
+        done = f"Boolean({spec.done})" if spec.done else "false"
+        describe = spec.describe or "null"
+        return (f"(goal) => {{ const success = goal.fields && Object.keys(goal.fields).length > 0 && Boolean({spec.success});"
+                f" const over = success || {done};"
+                f" return {{success, over, describe: over ? ({describe}) : null}}; }}")
 
     async def outcome(self) -> TaskOutcome | None:
         if self.goal is None:
             return None
-        if self.goal.fields and await self._holds(self.spec.success):
-            return TaskOutcome(reward=1.0, done=True, reason="success check passed")
-        if self.spec.done and await self._holds(self.spec.done):
-            return TaskOutcome(reward=-1.0, done=True, reason="episode over without success")
+        state = await self.page.evaluate(self._outcome_js(), {"utterance": self.goal.utterance, "fields": self.goal.fields})
+        if state["success"]:
+            return TaskOutcome(reward=1.0, done=True, reason=state["describe"] or "success check passed")
+        if state["over"]:
+            return TaskOutcome(reward=-1.0, done=True,
+                               reason=f"{state['describe'] or 'episode over'} (not the goal)")
         if time.monotonic() - self._started > self.max_time_s:
             return TaskOutcome(reward=-1.0, done=True, reason="timed out")
         return None
