@@ -22,6 +22,24 @@ from webagent.cli import demos as _demos  # noqa: E402 - sub-commands register a
 
 app.add_typer(_demos.app, name="demos")
 
+from webagent.cli import export_cmd as _export_cmd  # noqa: E402
+
+app.command("export")(_export_cmd.export)
+
+from webagent.cli import train as _train  # noqa: E402
+
+app.command("train")(_train.train_command)
+app.command("eval")(_train.eval_command)
+app.command()(_demos.record)
+
+from webagent.cli import run_cmd as _run_cmd  # noqa: E402
+
+app.command("run")(_run_cmd.run)
+
+from webagent.cli import workflows_cmd as _workflows_cmd  # noqa: E402
+
+app.command("workflows")(_workflows_cmd.workflows)
+
 
 @app.command()
 def tasks(as_json: bool = typer.Option(False, "--json", help="Print a JSON list instead of a table.")) -> None:

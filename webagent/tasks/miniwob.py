@@ -17,6 +17,15 @@ STATE_LEAKING_PREFIXES = ("choose-date", "scroll-text", "search-engine", "use-au
 # One page call: end any running episode, seed, set the split, start, and report readiness + instruction.
 _RESET_JS = """([seed, split]) => {
   core.endEpisode(0);
+  // An observation taken after the previous episode ended marked body/containers with refs under the *next*
+  // episode id while the ref counter ran on; startEpisodeReal resets the counter to 1, so those stale marks
+  // would collide with the new episode's refs (duplicate refs, parent cycles). Start every episode unmarked.
+  document.querySelectorAll('[data-wob_ref]').forEach((el) => { delete el.dataset.wob_ref; delete el.dataset.wob_eps; });
+  // Nor may focus or click marks leak from whatever the page did before: an episode's first observation must
+  // depend only on its seed, or runs (and resumed runs) are not repeatable.
+  document.querySelectorAll('[data-webagent_tampered]').forEach((el) => el.removeAttribute('data-webagent_tampered'));
+  document.querySelectorAll('[data-tampered]').forEach((el) => { delete el.dataset.tampered; });
+  if (document.activeElement && document.activeElement !== document.body) document.activeElement.blur();
   if (seed === null) Math.seedrandom(); else Math.seedrandom(seed);
   core.setDataMode(split);
   core.startEpisodeReal();

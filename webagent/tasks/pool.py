@@ -41,9 +41,11 @@ class EnvPool:
 
     async def run(self, policy: Policy, seeds: list[int], split: Split = "train",
                   rng: np.random.Generator | None = None,
-                  on_episode: Callable[[Episode], None] | None = None) -> list[Episode]:
+                  on_episode: Callable[[Episode], None] | None = None,
+                  episode_rng: Callable[[int], np.random.Generator] | None = None) -> list[Episode]:
         """One episode per seed, in the order of ``seeds``. ``rng`` (default: seeded by the first seed) is
-        shared by all actors; ``on_episode`` is called as each episode finishes."""
+        shared by all actors; ``on_episode`` is called as each episode finishes. ``episode_rng(seed)``, when
+        given, makes each episode's own generator instead, so a run does not depend on which page finishes first."""
         rng = rng if rng is not None else np.random.default_rng(seeds[0] if seeds else None)
         queue: asyncio.Queue[tuple[int, int]] = asyncio.Queue()
         for index, seed in enumerate(seeds):
@@ -55,7 +57,8 @@ class EnvPool:
                 index, seed = queue.get_nowait()
                 for attempt in range(MAX_EPISODE_RETRIES + 1):
                     try:
-                        episode = await rollout(env, policy, seed=seed, split=split, rng=rng)
+                        episode_generator = episode_rng(seed) if episode_rng is not None else rng
+                        episode = await rollout(env, policy, seed=seed, split=split, rng=episode_generator)
                         break
                     except RECOVERABLE_ERRORS:
                         if attempt == MAX_EPISODE_RETRIES:

@@ -1,0 +1,144 @@
+"""MiniWoB++ success rates from 10 human demos: BC+RL vs pi_w only vs WGE (ours), beside the paper's numbers.
+
+Per task: the first 10 files (sorted by name) of shared/demos/miniwob/2017-10-16_second-turk/<task> with
+rawReward >= 1 (recorded in the results), one training run per mode of the same loop (webagent.training.wge) with
+the same seed and budget, then success on --test-episodes fresh test-mode episodes (disjoint seeds) with a 95%
+Wilson interval, training wall-clock and training episodes. Paper numbers: shared/reference/published-results.json.
+Resumable: tasks already in the results file are skipped unless --force.
+
+    python benchmarks/miniwob_success.py                                   # every task, 10 minutes per mode
+    python benchmarks/miniwob_success.py --tasks login-user,click-button --minutes 1 --test-episodes 500
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from webagent.core.errors import WebAgentError
+from webagent.core.files import atomic_write_text
+from webagent.training.demo_source import select_demos
+from webagent.training.wge import TrainConfig, train
+
+ROOT = Path(__file__).resolve().parents[1]
+SHARED = Path(os.environ.get("WEBAGENT_SHARED", ROOT.parent / "shared"))
+DEMO_DIR = SHARED / "demos" / "miniwob" / "2017-10-16_second-turk"
+PUBLISHED = SHARED / "reference" / "published-results.json"
+RESULTS = ROOT / "benchmarks" / "results"
+EXTRA_TASKS = ["login-user", "enter-text", "click-button", "click-link", "click-dialog", "click-option", "choose-list",
+               "click-tab", "focus-text", "enter-date", "enter-time", "choose-date-nodelay", "use-autocomplete-nodelay",
+               "book-flight-nodelay", "email-inbox-forward-nl", "email-inbox-forward-nl-turk"]
+MODES = {"bc_rl": "BC+RL", "workflow_only": "pi_w only", "wge": "WGE (ours)"}
+
+
+def paper_numbers() -> dict[str, dict[str, Any]]:
+    return json.loads(PUBLISHED.read_text())["wge_paper"] if PUBLISHED.exists() else {}
+
+
+def all_tasks() -> list[str]:
+    """Every task of the paper's table that has demos here, then the extra list."""
+    with_demos = [t for t in paper_numbers() if (DEMO_DIR / t).is_dir()]
+    return list(dict.fromkeys(with_demos + EXTRA_TASKS))
+
+
+def run_task(task: str, args: argparse.Namespace, runs_dir: Path) -> dict[str, Any]:
+    selection = select_demos(DEMO_DIR / task, limit=args.demos, min_reward=1.0)
+    row: dict[str, Any] = {"task": task, "demos": [Path(f).name for f in selection.files],
+                           "skipped_files": selection.skipped, "modes": {}}
+    for mode in args.modes:
+        config = TrainConfig(task=f"miniwob:{task}", mode=mode, seed=args.seed, pages=args.pages,
+                             max_minutes=args.minutes, test_episodes=args.test_episodes)
+        started = time.perf_counter()
+        result = train(config, selection.demos, runs_dir / task / mode, show_progress=not args.quiet)
+        assert result.test is not None
+        row["modes"][mode] = {
+            "success": result.test.success_rate, "ci95": [result.test.ci_low, result.test.ci_high],
+            "test_episodes": result.test.episodes, "mean_reward": result.test.mean_reward,
+            "training_seconds": round(result.counters.seconds, 1), "training_episodes": result.counters.episodes,
+            "best_validation": result.counters.best_validation, "wall_seconds": round(time.perf_counter() - started, 1)}
+        print(f"  {task} {mode}: {result.test}", flush=True)
+    return row
+
+
+def cell(mode_result: dict[str, Any] | None) -> str:
+    if mode_result is None:
+        return "-"
+    low, high = mode_result["ci95"]
+    return f"{mode_result['success']:.2f} [{low:.2f}, {high:.2f}]"
+
+
+def markdown(results: dict[str, Any]) -> str:
+    paper = paper_numbers()
+    lines = [
+        "# MiniWoB++ success from 10 human demos (test-mode episodes, 95% Wilson interval)", "",
+        f"Command: `{results['command']}`  ", f"Machine: {results['machine']}", "",
+        "| task | demos | BC+RL | pi_w only | WGE (ours) | WGE / BC+RL | WGE train s / episodes | paper BC+RL | "
+        "paper pi_w | paper WGE |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for task, row in results["tasks"].items():
+        modes = row["modes"]
+        wge, bc = modes.get("wge"), modes.get("bc_rl")
+        ratio = f"{wge['success'] / bc['success']:.2f}" if wge and bc and bc["success"] > 0 else "-"
+        spent = f"{wge['training_seconds']:.0f} / {wge['training_episodes']}" if wge else "-"
+        ref = paper.get(task, {})
+        lines.append(f"| {task} | {len(row['demos'])} | {cell(bc)} | {cell(modes.get('workflow_only'))} | {cell(wge)} | "
+                     f"{ratio} | {spent} | {ref.get('bc_rl', '-')} | {ref.get('pi_w_only', '-')} | {ref.get('wge', '-')} |")
+    return "\n".join(lines) + "\n"
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--tasks", help="comma-separated task names (default: the full list)")
+    parser.add_argument("--modes", default="bc_rl,workflow_only,wge")
+    parser.add_argument("--minutes", type=float, default=10.0, help="training budget per task and mode")
+    parser.add_argument("--test-episodes", type=int, default=500)
+    parser.add_argument("--demos", type=int, default=10)
+    parser.add_argument("--pages", type=int, default=4)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--runs-dir", type=Path, default=Path(tempfile.gettempdir()) / "webagent-miniwob-success")
+    parser.add_argument("--results", type=Path, default=RESULTS / "miniwob_success.json")
+    parser.add_argument("--force", action="store_true", help="re-run tasks already in the results file")
+    parser.add_argument("--quiet", action="store_true")
+    args = parser.parse_args()
+    args.modes = [m for m in args.modes.split(",") if m]
+    if not DEMO_DIR.is_dir():
+        print(f"no demos at {DEMO_DIR} (set WEBAGENT_SHARED)", file=sys.stderr)
+        return 2
+    tasks = args.tasks.split(",") if args.tasks else all_tasks()
+    results: dict[str, Any] = json.loads(args.results.read_text()) if args.results.exists() else {"tasks": {}}
+    results.update(
+        command="python " + " ".join([Path(sys.argv[0]).as_posix(), *sys.argv[1:]]),
+        machine=f"{platform.machine()}, {os.cpu_count()} cores, {platform.python_version()}, torch {torch.__version__}",
+        settings={"minutes_per_mode": args.minutes, "test_episodes": args.test_episodes, "pages": args.pages,
+                  "seed": args.seed, "demo_source": str(DEMO_DIR.relative_to(SHARED)), "demos_per_task": args.demos})
+    for task in tasks:
+        if task in results["tasks"] and not args.force:
+            print(f"{task}: already in {args.results.name}, skipped (--force to re-run)")
+            continue
+        if not (DEMO_DIR / task).is_dir():
+            print(f"{task}: no demos in {DEMO_DIR}, skipped", file=sys.stderr)
+            continue
+        print(f"{task} ...", flush=True)
+        try:
+            results["tasks"][task] = run_task(task, args, args.runs_dir)
+        except WebAgentError as error:
+            print(f"{task}: FAILED {error}", file=sys.stderr)
+            continue
+        atomic_write_text(args.results, json.dumps(results, indent=2))  # after every task: resumable
+        atomic_write_text(args.results.with_suffix(".md"), markdown(results))
+    print(markdown(results))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

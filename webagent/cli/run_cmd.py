@@ -1,0 +1,59 @@
+"""``webagent run GOAL``: drive a page with a trained policy (ONNX, no torch).
+
+With no ``--url``/``--task`` it runs on the embedded default: our example webmail app (examples/webmail), served
+locally, with the shipped policy policies/webmail.json.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+DEFAULT_SITE = REPO_ROOT / "examples" / "webmail" / "task.json"
+DEFAULT_GOAL = "Forward Bob's message to Alice"
+
+
+def default_policy(task: str) -> Path:
+    """policies/<name>.json for a task: ``webmail`` for site:.../webmail/task.json, ``miniwob-NAME`` for miniwob:NAME.
+    Looked up in ./policies, then in the repository's policies/."""
+    if task.startswith("miniwob:"):
+        name = "miniwob-" + task.removeprefix("miniwob:")
+    else:
+        name = Path(task.removeprefix("site:")).parent.name
+    for folder in (Path.cwd() / "policies", REPO_ROOT / "policies"):
+        if (folder / f"{name}.json").is_file():
+            return folder / f"{name}.json"
+    raise typer.BadParameter(f"no policy given and no policies/{name}.json found: pass --policy", param_hint="--policy")
+
+
+def run(
+    goal: str | None = typer.Argument(None, help=f"What to do, e.g. {DEFAULT_GOAL!r} (MiniWoB tasks bring their own)."),
+    policy: Path | None = typer.Option(None, help="Policy manifest (policies/NAME.json); default: the task's."),
+    url: str | None = typer.Option(None, help="Start page (any site); default: the embedded webmail app."),
+    task: str | None = typer.Option(None, help="site:SPEC.json or miniwob:NAME instead of a URL."),
+    seed: int | None = typer.Option(None, help="Seed for a site/MiniWoB task (default: its unseeded page)."),
+    headed: bool = typer.Option(False, help="Show the browser window."),
+    trace: Path | None = typer.Option(None, help="Write a Playwright trace.zip here."),
+    log: Path | None = typer.Option(None, help="Write a JSONL step log here."),
+    screenshots: Path | None = typer.Option(None, help="Save a screenshot per step in this folder."),
+    max_steps: int | None = typer.Option(None, min=1, help="Step limit (default: the policy's)."),
+    dry_run: bool = typer.Option(False, "--dry-run", help="Print the intended action without acting."),
+    allow_origin: list[str] = typer.Option([], help="Also allow navigating to this origin (repeatable)."),
+    success: str | None = typer.Option(None, help="JS expression that is true once the goal is reached (--url)."),
+) -> None:
+    """Run a trained policy on a page and print each action and the outcome."""
+    from webagent.runtime.cli import run_cli
+
+    if url is None and task is None:
+        task = f"site:{DEFAULT_SITE}"
+        goal = goal or DEFAULT_GOAL
+    policy_path = (policy or default_policy(task or "")) if url is None else policy
+    if policy_path is None:
+        raise typer.BadParameter("a --url run needs --policy", param_hint="--policy")
+    result = run_cli(goal, policy_path, url, task=task, headed=headed, trace=trace, log=log, screenshots=screenshots,
+                     max_steps=max_steps, dry_run=dry_run, allowed_origins=tuple(allow_origin) or None,
+                     success=success, seed=seed)
+    if not result.success and not dry_run:
+        raise typer.Exit(1)

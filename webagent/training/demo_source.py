@@ -1,0 +1,69 @@
+"""The demos a training run starts from: a folder of webagent demos, or raw MiniWoB++ recordings imported on the fly.
+
+A file is raw when its JSON has ``states`` and no ``schema_name``. Only successful demos are used (reward > 0,
+or no reward recorded, as with demos a person just recorded); files are taken in sorted order up to ``limit``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from webagent.core.errors import WebAgentError
+from webagent.demos.errors import DemoLoadError
+from webagent.demos.format import Demo
+from webagent.demos.io import demo_files, demo_from_json, read_json
+from webagent.demos.miniwob_import import convert_recording, task_name_for
+
+
+class TrainingDemosError(WebAgentError, ValueError):
+    """No usable demos, or demos of several tasks in one folder."""
+
+
+@dataclass
+class DemoSelection:
+    demos: list[Demo]
+    files: list[str]  # the files the demos came from, in order
+    skipped: list[str] = field(default_factory=list)  # "file: reason"
+
+    @property
+    def task(self) -> str | None:
+        """The task the demos were recorded on (all must agree)."""
+        tasks = {d.task for d in self.demos if d.task}
+        if len(tasks) > 1:
+            raise TrainingDemosError(f"the demos come from several tasks ({', '.join(sorted(tasks))}): pass --task")
+        return next(iter(tasks), None)
+
+
+def is_raw_miniwob(data: object) -> bool:
+    return isinstance(data, dict) and "states" in data and "schema_name" not in data
+
+
+def load_one(path: Path) -> Demo:
+    data = read_json(path)
+    if is_raw_miniwob(data):
+        return convert_recording(data, task_name_for(path), path)
+    return demo_from_json(data, path)
+
+
+def select_demos(directory: str | Path, limit: int | None = None, min_reward: float = 0.0) -> DemoSelection:
+    """The first ``limit`` successful demos under ``directory`` (sorted by file name; reward > 0 and >= ``min_reward``,
+    or no reward recorded); bad files are skipped with their reason. Raises TrainingDemosError when none is usable."""
+    selection = DemoSelection([], [])
+    for path in demo_files(directory):
+        if limit is not None and len(selection.demos) >= limit:
+            break
+        try:
+            demo = load_one(path)
+        except DemoLoadError as error:
+            selection.skipped.append(f"{path.name}: {error.reason}")
+            continue
+        if demo.reward is not None and (demo.reward <= 0 or demo.reward < min_reward):
+            selection.skipped.append(f"{path.name}: unsuccessful demo (reward {demo.reward})")
+            continue
+        selection.demos.append(demo)
+        selection.files.append(str(path))
+    if not selection.demos:
+        detail = "; ".join(selection.skipped[:3]) or "no .json / .json.gz files"
+        raise TrainingDemosError(f"{directory}: no usable demos ({detail})")
+    return selection

@@ -1,0 +1,468 @@
+"""Workflow-guided exploration (Liu et al. 2018, figure 1), and its two baselines as modes of the same loop.
+
+Preprocessing: induce one workflow lattice per demo; pi_w = WorkflowPolicy over them.
+Every control step (mode ``wge``):
+  1. pi_w explores one episode per page; each episode updates pi_w (REINFORCE, tabular baseline), and the
+     ones that earned +1 go into the replay buffer.
+  2. every ``neural_explore_every`` steps DOMnet rolls out one episode per page on-policy: an A2C update
+     (advantage G_t - V(s_t), critic loss (V - G_t)^2, gamma 1) and its +1 episodes into the buffer too.
+  3. every ``replay_every`` steps, ``replay_updates`` gradient steps on ``replay_batch`` buffer episodes each:
+     REINFORCE with a constant baseline, which on +1-only episodes is supervised learning on successes.
+  4. every ``eval_every`` steps DOMnet (greedy) plays the validation seeds in test mode; the best network is
+     kept, and training stops early once validation success reaches ``early_stop_success``.
+Mode ``bc_rl``: cross-entropy on the demos' own actions until validation stops improving, then on-policy A2C.
+Mode ``workflow_only``: step 1 alone; pi_w is evaluated greedily.
+
+Seeds: training episodes use seeds from ``train_seed0`` up (train mode); validation always the same
+``eval_episodes`` seeds from ``validation_seed0``; the final test ``test_episodes`` seeds from ``test_seed0``
+(both test mode). The ranges are disjoint, and per-episode random generators make a run repeatable.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import torch
+from pydantic import BaseModel, ConfigDict, Field
+
+from webagent.core.episode import Episode
+from webagent.core.errors import WebAgentError
+from webagent.core.files import atomic_write_text
+from webagent.core.policy import Policy
+from webagent.demos.format import Demo
+from webagent.policies.domnet import action_log_probs
+from webagent.policies.featurize import ActionIndex, ActionNotRepresentableError, Features, encode_action, \
+    stack_action_indices
+from webagent.policies.neural_policy import NeuralPolicy
+from webagent.training.checkpoint import CheckpointError, file_bytes, from_file_bytes, load_checkpoint, \
+    restore_rng, rng_state, save_checkpoint
+from webagent.training.evaluate import EvalResult, evaluate_on
+from webagent.training.metrics import MetricsLog, plot_curve
+from webagent.training.progress import Progress
+from webagent.training.rollouts import EnvPoolBackend, RolloutBackend, TracingPolicy
+from webagent.training.step_limits import default_max_steps
+from webagent.workflows.buffer import ReplayBuffer
+from webagent.workflows.induction import induce_lattice
+from webagent.workflows.policy import WorkflowActor, WorkflowPolicy, WorkflowPolicyConfig
+
+Mode = Literal["wge", "bc_rl", "workflow_only"]
+
+
+class TrainConfig(BaseModel):
+    """Every hyperparameter of a run. Defaults follow the authors' code unless the comment says otherwise."""
+
+    model_config = ConfigDict(frozen=True)
+
+    task: str = Field(description="miniwob:NAME, site:path/task.json or a URL")
+    mode: Mode = "wge"
+    seed: int = 0
+    pages: int = Field(default=4, ge=1, description="parallel pages (authors: 6 browsers; 4 suit a 2-core machine)")
+    max_steps: int | None = Field(default=None, description="episode step limit; None = the task's default")
+    # budgets: whichever is reached first ends training
+    max_control_steps: int = 50_000
+    max_episodes: int | None = Field(default=None, description="training episodes (pi_w + DOMnet), not evaluation")
+    max_minutes: float | None = None
+    # pi_w (paper section 4)
+    workflow_learning_rate: float = 0.8
+    workflow_baseline_alpha: float = 0.1
+    # replay buffer
+    buffer_max_per_group: int = 1000
+    buffer_min_group: int = Field(default=10, description="episodes a goal-key group needs before it is sampled "
+                                                          "(authors: 100; 10 lets short runs start learning sooner)")
+    # DOMnet updates
+    learning_rate: float = 1e-3  # Adam
+    grad_clip_norm: float | None = None  # authors: effectively off
+    replay_every: int = 5
+    replay_updates: int = 30
+    replay_batch: int = 5
+    replay_baseline: float = 0.1  # constant REINFORCE baseline on replayed (+1) episodes
+    neural_explore_every: int = 10
+    neural_onpolicy_update: bool = Field(default=True, description="A2C on DOMnet's own episodes (paper figure 1; "
+                                                                   "the authors' released config turns it off)")
+    critic_weight: float = 1.0
+    # bc_rl baseline
+    bc_batch_demos: int = 5
+    bc_updates_per_step: int = 10
+    bc_patience: int = Field(default=3, description="evaluations without improvement before BC switches to RL")
+    # evaluation and checkpoints
+    eval_every: int = 20
+    eval_episodes: int = 50
+    early_stop_success: float = 1.0
+    test_episodes: int = 500
+    train_seed0: int = 0
+    validation_seed0: int = 1_000_000
+    test_seed0: int = 2_000_000
+    checkpoint_every: int = 20
+    torch_threads: int = 1
+
+    @property
+    def step_limit(self) -> int:
+        return self.max_steps or default_max_steps(self.task)
+
+
+class TrainError(WebAgentError, ValueError):
+    """A run that cannot start: no demos for a mode that needs them, a checkpoint of another run..."""
+
+
+@dataclass
+class Counters:
+    """Everything about a run's progress that a checkpoint must bring back."""
+
+    step: int = 0
+    episodes: int = 0  # training episodes (pi_w and DOMnet)
+    successes: int = 0
+    eval_episodes: int = 0
+    next_train_seed: int = 0
+    seconds: float = 0.0  # training wall-clock so far, across resumes
+    best_validation: float = -1.0
+    best_step: int = 0
+    evals_without_improvement: int = 0
+    phase: str = "explore"  # bc_rl: "bc" then "rl"
+    last_validation: float | None = None
+
+
+@dataclass
+class TrainResult:
+    config: TrainConfig
+    neural: NeuralPolicy | None  # None in workflow_only mode
+    workflows: WorkflowPolicy
+    counters: Counters
+    test: EvalResult | None
+    out_dir: Path
+    exported: Path | None = None
+    metrics: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def policy(self) -> Policy:
+        """The policy the run produced: greedy DOMnet, or greedy pi_w in workflow_only mode."""
+        if self.neural is not None:
+            return self.neural
+        return self.workflows.greedy()
+
+
+# ------------------------------------------------------------------------------------------------ losses
+
+
+def a2c_loss(policy: NeuralPolicy, episodes: Sequence[Episode], critic_weight: float) -> torch.Tensor | None:
+    """Actor: -(G_t - V(s_t)) log pi(a_t|s_t); critic: (V(s_t) - G_t)^2. Rewards come only at the end and
+    gamma is 1, so G_t is the episode's reward at every step. Steps DOMnet cannot express are left out."""
+    features: list[Features] = []
+    indices: list[ActionIndex] = []
+    returns: list[float] = []
+    for episode in episodes:
+        for step in episode.steps:
+            page = policy.featurizer.featurize(step.observation)
+            try:
+                indices.append(encode_action(step.action, page))
+            except ActionNotRepresentableError:
+                continue
+            features.append(page)
+            returns.append(episode.reward)
+    if not features:
+        return None
+    out = policy.forward(features)  # one forward for the actor and the critic
+    targets = {k: torch.as_tensor(v) for k, v in stack_action_indices(indices).items()}
+    log_probs = action_log_probs(out, targets, torch.tensor([f.is_language for f in features]))
+    g = torch.tensor(returns, dtype=torch.float32)
+    advantage = (g - out.value).detach()
+    return -(advantage * log_probs).mean() + critic_weight * ((out.value - g) ** 2).mean()
+
+
+def replay_loss(policy: NeuralPolicy, episodes: Sequence[Episode], baseline: float) -> torch.Tensor | None:
+    """REINFORCE with a constant baseline over whole replayed episodes."""
+    result = policy.episode_log_probs(episodes)
+    if sum(result.steps) == 0:
+        return None
+    rewards = torch.tensor([e.reward for e in episodes], dtype=torch.float32)
+    return -((rewards - baseline) * result.log_probs).mean()
+
+
+def demo_examples(policy: NeuralPolicy, demos: Sequence[Demo]) -> list[list[tuple[Features, ActionIndex]]]:
+    """Per demo, its steps in network coordinates (behavioural cloning targets); unexpressible steps skipped."""
+    out = []
+    for demo in demos:
+        rows = []
+        for step in demo.steps:
+            page = policy.featurizer.featurize(step.observation)
+            try:
+                rows.append((page, encode_action(step.action, page)))  # type: ignore[arg-type]
+            except ActionNotRepresentableError:
+                continue  # Unresolved placeholders, text not from the goal
+        out.append(rows)
+    return out
+
+
+def bc_loss(policy: NeuralPolicy, rows: Sequence[tuple[Features, ActionIndex]]) -> torch.Tensor:
+    return -policy.log_probs_from_features([r[0] for r in rows], [r[1] for r in rows]).mean()
+
+
+def gradient_step(loss: torch.Tensor, optimizer: torch.optim.Optimizer, policy: NeuralPolicy,
+                  clip: float | None) -> float:
+    optimizer.zero_grad()
+    loss.backward()
+    if clip is not None:
+        torch.nn.utils.clip_grad_norm_(policy.model.parameters(), clip)
+    optimizer.step()
+    return float(loss.detach())
+
+
+# ------------------------------------------------------------------------------------------------ the loop
+
+
+async def train_async(
+    config: TrainConfig,
+    demos: Sequence[Demo],
+    out_dir: str | Path,
+    *,
+    resume: bool = False,
+    show_progress: bool = True,
+    backend: RolloutBackend | None = None,
+    on_step: Callable[[dict[str, Any]], None] | None = None,
+    export_name: str | None = None,
+    provenance: dict[str, Any] | None = None,
+) -> TrainResult:
+    """Train on ``config.task`` from ``demos``; everything the run writes goes to ``out_dir``:
+    ``checkpoint.pt`` (last), ``best.pt`` / ``best_workflow_scores.json``, ``metrics.jsonl``, ``curve.png``,
+    ``policy.pt``, ``workflow_scores.json``, ``summary.json``. ``on_step(record)`` sees every metrics record."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    torch.set_num_threads(config.torch_threads)
+    if config.mode in ("wge", "workflow_only", "bc_rl") and not demos:
+        raise TrainError(f"mode {config.mode!r} needs at least one demo")
+
+    # --- preprocessing: workflow lattices, pi_w, DOMnet, buffer --------------------------------------------------
+    torch.manual_seed(config.seed)
+    rng = np.random.default_rng([config.seed, 7])  # replay sampling and BC batches
+    workflows = WorkflowPolicy([induce_lattice(d) for d in demos], WorkflowPolicyConfig(
+        learning_rate=config.workflow_learning_rate, baseline_alpha=config.workflow_baseline_alpha))
+    neural = None if config.mode == "workflow_only" else NeuralPolicy()
+    greedy_neural = None
+    optimizer = None
+    if neural is not None:
+        optimizer = torch.optim.Adam(neural.model.parameters(), lr=config.learning_rate)
+        greedy_neural = NeuralPolicy(neural.featurizer.config, neural.model.config, greedy=True, model=neural.model)
+    buffer = ReplayBuffer(max_per_group=config.buffer_max_per_group)
+    counters = Counters(next_train_seed=config.train_seed0, phase="bc" if config.mode == "bc_rl" else "explore")
+    bc_rows = demo_examples(neural, demos) if config.mode == "bc_rl" and neural is not None else []
+    metrics = MetricsLog(out / "metrics.jsonl")
+    checkpoint_path = out / "checkpoint.pt"
+
+    def checkpoint_state() -> dict[str, Any]:
+        return {
+            "config": config.model_dump(), "counters": vars(counters).copy(), "rng": rng_state(rng),
+            "model": neural.model.state_dict() if neural is not None else None,
+            "optimizer": optimizer.state_dict() if optimizer is not None else None,
+            "workflow_scores": file_bytes(workflows.save_scores, ".json"),
+            "buffer": file_bytes(buffer.save, ".json.gz"),
+        }
+
+    if resume and checkpoint_path.exists():
+        state = load_checkpoint(checkpoint_path)
+        saved = TrainConfig(**state["config"])
+        if (saved.task, saved.mode, saved.seed) != (config.task, config.mode, config.seed):
+            raise CheckpointError(f"{checkpoint_path}: a {saved.mode} run on {saved.task} (seed {saved.seed}), "
+                                  f"not {config.mode} on {config.task} (seed {config.seed})")
+        counters = Counters(**state["counters"])
+        restore_rng(rng, state["rng"])
+        if neural is not None and optimizer is not None:
+            neural.model.load_state_dict(state["model"])
+            optimizer.load_state_dict(state["optimizer"])
+        from_file_bytes(workflows.load_scores, state["workflow_scores"], ".json")
+        buffer = from_file_bytes(ReplayBuffer.load, state["buffer"], ".json.gz")
+        metrics.truncate_after(counters.step)  # drop what the interrupted run logged after its checkpoint
+    elif metrics.path.exists():
+        metrics.path.unlink()  # a fresh run in an old folder starts a fresh record
+
+    if backend is None:
+        backend = await EnvPoolBackend.create(config.task, config.pages, config.step_limit, config.seed)
+    pi_w = TracingPolicy(workflows)
+    validation_policy: Policy = greedy_neural if greedy_neural is not None else workflows.greedy()
+    started = time.perf_counter() - counters.seconds
+
+    def elapsed() -> float:
+        return time.perf_counter() - started
+
+    def budget_left() -> bool:
+        if counters.step >= config.max_control_steps:
+            return False
+        if config.max_episodes is not None and counters.episodes >= config.max_episodes:
+            return False
+        if config.max_minutes is not None and elapsed() >= 60 * config.max_minutes:
+            return False
+        return counters.best_validation < config.early_stop_success
+
+    def train_seeds(n: int) -> list[int]:
+        seeds = list(range(counters.next_train_seed, counters.next_train_seed + n))
+        counters.next_train_seed += n
+        return seeds
+
+    def count(episodes: list[Episode]) -> None:
+        counters.episodes += len(episodes)
+        counters.successes += sum(e.success for e in episodes)
+
+    def save_best() -> None:
+        if neural is not None:
+            neural.save(out / "best.pt")
+        workflows.save_scores(out / "best_workflow_scores.json")
+
+    title = f"{config.mode} {config.task}"
+    try:
+        with Progress(title, enabled=show_progress) as progress:
+            while budget_left():
+                counters.step += 1
+                step_started = time.perf_counter()
+                record: dict[str, Any] = {"kind": "step", "step": counters.step}
+                explored: list[Episode] = []
+
+                # 1. pi_w explores one episode per page and learns from each (not in bc_rl)
+                if config.mode in ("wge", "workflow_only"):
+                    episodes = await backend.run(pi_w, train_seeds(config.pages), "train")
+                    for episode in episodes:  # seed order: the update order does not depend on page timing
+                        actor = pi_w.actor_of(episode)
+                        if isinstance(actor, WorkflowActor):
+                            workflows.update(actor.trace, episode.reward)
+                        buffer.add(episode)
+                    pi_w.clear()
+                    count(episodes)
+                    explored += episodes
+
+                # 2. DOMnet on-policy: every few steps in wge, every step in the RL phase of bc_rl
+                neural_turn = (config.mode == "wge" and counters.step % config.neural_explore_every == 0) or \
+                              (config.mode == "bc_rl" and counters.phase == "rl")
+                if neural is not None and optimizer is not None and neural_turn:
+                    episodes = await backend.run(neural, train_seeds(config.pages), "train")
+                    if config.mode == "wge":
+                        for episode in episodes:
+                            buffer.add(episode)
+                    count(episodes)
+                    explored += episodes
+                    record["neural_success"] = sum(e.success for e in episodes) / len(episodes)
+                    if config.neural_onpolicy_update or config.mode == "bc_rl":
+                        loss = a2c_loss(neural, episodes, config.critic_weight)
+                        if loss is not None:
+                            record["a2c_loss"] = gradient_step(loss, optimizer, neural, config.grad_clip_norm)
+
+                # 3. off-policy: replayed successes (wge), or the demos themselves (bc phase of bc_rl)
+                if neural is not None and optimizer is not None:
+                    if config.mode == "wge" and counters.step % config.replay_every == 0:
+                        losses = []
+                        for _ in range(config.replay_updates):
+                            batch = buffer.sample(config.replay_batch, rng, min_group_size=config.buffer_min_group)
+                            loss = replay_loss(neural, batch, config.replay_baseline) if batch else None
+                            if loss is None:
+                                break
+                            losses.append(gradient_step(loss, optimizer, neural, config.grad_clip_norm))
+                        if losses:
+                            record["replay_loss"] = float(np.mean(losses))
+                    if config.mode == "bc_rl" and counters.phase == "bc":
+                        usable = [rows for rows in bc_rows if rows]
+                        losses = []
+                        for _ in range(config.bc_updates_per_step if usable else 0):
+                            picks = rng.choice(len(usable), size=min(config.bc_batch_demos, len(usable)), replace=False)
+                            rows = [row for k in picks for row in usable[int(k)]]
+                            losses.append(gradient_step(bc_loss(neural, rows), optimizer, neural, config.grad_clip_norm))
+                        if losses:
+                            record["bc_loss"] = float(np.mean(losses))
+
+                # 4. bookkeeping: metrics line, progress, validation, checkpoint
+                record.update(
+                    episodes=counters.episodes, successes=counters.successes, buffer=len(buffer),
+                    explore_success=sum(e.success for e in explored) / len(explored) if explored else 0.0,
+                    seconds=round(elapsed(), 3), step_seconds=round(time.perf_counter() - step_started, 4),
+                    phase=counters.phase)
+                metrics.write(record)
+                if on_step is not None:
+                    on_step(record)
+                progress.update(step=counters.step, episodes=counters.episodes, successes=counters.successes,
+                                buffer=len(buffer), validation=counters.last_validation,
+                                episodes_per_s=counters.episodes / max(elapsed(), 1e-9), phase=counters.phase)
+
+                if counters.step % config.eval_every == 0 or not budget_left():
+                    result = await evaluate_on(backend, validation_policy, config.task, config.eval_episodes,
+                                               config.validation_seed0)
+                    counters.eval_episodes += result.episodes
+                    counters.last_validation = result.success_rate
+                    improved = result.success_rate > counters.best_validation
+                    if improved:
+                        counters.best_validation, counters.best_step = result.success_rate, counters.step
+                        counters.evals_without_improvement = 0
+                        save_best()
+                    else:
+                        counters.evals_without_improvement += 1
+                    if counters.phase == "bc" and counters.evals_without_improvement >= config.bc_patience:
+                        counters.phase = "rl"  # BC has stopped helping: continue with on-policy RL
+                    eval_record = {"kind": "eval", "step": counters.step, "episodes": counters.episodes,
+                                   "seconds": round(elapsed(), 3), "success_rate": result.success_rate,
+                                   "ci_low": result.ci_low, "ci_high": result.ci_high,
+                                   "mean_reward": result.mean_reward, "best": counters.best_validation,
+                                   "improved": improved}
+                    metrics.write(eval_record)
+                    if on_step is not None:
+                        on_step(eval_record)
+                    progress.update(force_line=True, validation=result.success_rate, best=counters.best_validation)
+
+                counters.seconds = elapsed()
+                if counters.step % config.checkpoint_every == 0 or not budget_left():
+                    save_checkpoint(checkpoint_path, checkpoint_state())
+            counters.seconds = elapsed()
+            save_checkpoint(checkpoint_path, checkpoint_state())
+
+            # --- the result: the best network (or pi_w) on fresh test seeds --------------------------------------
+            if neural is not None and (out / "best.pt").exists():
+                best = NeuralPolicy.load(out / "best.pt")
+                neural.model.load_state_dict(best.model.state_dict())
+            if config.mode == "workflow_only" and (out / "best_workflow_scores.json").exists():
+                workflows.load_scores(out / "best_workflow_scores.json")
+            test = None
+            if config.test_episodes > 0:
+                test = await evaluate_on(backend, validation_policy, config.task, config.test_episodes,
+                                         config.test_seed0)
+                progress.log(f"test: {test}")
+    finally:
+        await backend.close()
+
+    if neural is not None:
+        neural.save(out / "policy.pt")
+    workflows.save_scores(out / "workflow_scores.json")
+    records = metrics.read()
+    if test is not None:
+        metrics.write({"kind": "test", "step": counters.step, **test.model_dump()})
+    plot_curve(records, out / "curve.png", f"{config.mode} on {config.task}")
+    summary = {"config": config.model_dump(), "counters": vars(counters), "demos": len(demos),
+               "test": test.model_dump() if test is not None else None}
+    atomic_write_text(out / "summary.json", json.dumps(summary, indent=2))
+    result = TrainResult(config, neural, workflows, counters, test, out, metrics=summary)
+    if neural is not None and export_name is not None:
+        result.exported = export_trained(result, export_name, provenance or {})
+    return result
+
+
+def export_trained(result: TrainResult, name: str, provenance: dict[str, Any]) -> Path | None:
+    """Hand the trained policy to ``webagent.export`` (ONNX + manifest) when that layer is installed."""
+    try:
+        from webagent.export import export_policy  # type: ignore[attr-defined]
+    except ImportError:
+        print("webagent.export is not available: the trained network is in "
+              f"{result.out_dir / 'policy.pt'}, export it once webagent.export exists")
+        return None
+    assert result.neural is not None
+    test = result.test
+    metrics = {"mode": result.config.mode, "task": result.config.task, "training_episodes": result.counters.episodes,
+               "training_seconds": round(result.counters.seconds, 1), "best_validation": result.counters.best_validation,
+               **({"test_success": test.success_rate, "test_ci95": [test.ci_low, test.ci_high],
+                   "test_episodes": test.episodes} if test is not None else {})}
+    return export_policy(result.neural, name, models_dir=result.out_dir / "models",
+                         policies_dir=result.out_dir / "policies", workflows=result.workflows,
+                         provenance={"config": result.config.model_dump(), **provenance}, metrics=metrics)
+
+
+def train(config: TrainConfig, demos: Sequence[Demo], out_dir: str | Path, **kwargs: Any) -> TrainResult:
+    """Blocking ``train_async``."""
+    return asyncio.run(train_async(config, demos, out_dir, **kwargs))
