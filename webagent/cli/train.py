@@ -37,6 +37,9 @@ def train_command(
     resume: bool = typer.Option(False, "--resume", help="Continue from the run folder's last checkpoint."),
     test_episodes: int = typer.Option(200, "--test-episodes", help="Final test episodes (test-mode seeds)."),
     name: Optional[str] = typer.Option(None, "--name", help="Exported policy name (default: the task's name)."),
+    neural_goal: str = typer.Option("as_given", "--neural-goal",
+                                    help="as_given | language: DOMnet learns from the utterance alone (pi_w still "
+                                         "uses fields); the policy then takes goals in words"),
 ) -> None:
     """Train a policy from demonstrations with workflow-guided exploration (or a baseline)."""
     from webagent.core.errors import WebAgentError
@@ -56,7 +59,8 @@ def train_command(
             console.print(f"  skipped {line}", highlight=False)
         console.print(f"training {mode} on {spec} from {len(selection.demos)} demos", highlight=False)
         config = TrainConfig(task=spec, mode=mode, seed=seed, pages=workers, max_minutes=minutes,  # type: ignore[arg-type]
-                             max_episodes=episodes, test_episodes=test_episodes)
+                             max_episodes=episodes, test_episodes=test_episodes,
+                             neural_goal=neural_goal)  # type: ignore[arg-type]
         run_dir = out or Path("runs") / f"{_slug(spec)}-{mode}"
         result = train(config, selection.demos, run_dir, resume=resume, export_name=name or _slug(spec),
                        provenance={"demos": selection.files})

@@ -80,6 +80,11 @@ class FeaturizerConfig(BaseModel):
     on_overflow: Literal["error", "truncate"] = Field(
         default="error", description="more elements/units than the caps: raise, or keep the first ones in order"
     )
+    goal_view: Literal["as_given", "language"] = Field(
+        default="as_given",
+        description="'language': the network sees only the utterance even when fields are known (the paper's "
+                    "email-inbox-nl setting: pi_w explores with fields, DOMnet learns from words alone)",
+    )
 
 
 class ActionIndex(NamedTuple):
@@ -226,6 +231,13 @@ def spatial_neighbours(
 # Goal units and matching
 
 
+def goal_view(goal: Goal, config: FeaturizerConfig) -> Goal:
+    """The goal as the network sees it (see ``FeaturizerConfig.goal_view``)."""
+    if config.goal_view == "language" and goal.fields and goal.utterance:
+        return Goal(utterance=goal.utterance)
+    return goal
+
+
 def goal_units(goal: Goal, config: FeaturizerConfig) -> tuple[list[str], list[str], list[tuple[int, int]]]:
     """(keys, unit texts, char spans): one unit per field for structured goals, per utterance token otherwise."""
     if goal.kind == "structured":
@@ -284,7 +296,8 @@ class Featurizer:
     def featurize(self, obs: Observation) -> Features:
         cfg = self.config
         leaf_index, leaves = self._leaves(obs)
-        keys, unit_texts, spans = goal_units(obs.goal, cfg)
+        goal = goal_view(obs.goal, cfg)
+        keys, unit_texts, spans = goal_units(goal, cfg)
         spatial_idx, spatial_mask = spatial_neighbours(leaf_index, obs, cfg)
         scale = cfg.position_scale
         arrays: dict[str, np.ndarray] = {
@@ -309,12 +322,12 @@ class Featurizer:
             "unit_value_pieces": _pad_rows([self._pieces(t) for t in unit_texts]),
             "unit_mask": np.ones(len(unit_texts), dtype=bool),
             "match": match_features(leaves, unit_texts),
-            "goal_is_language": np.array(obs.goal.kind == "language"),
+            "goal_is_language": np.array(goal.kind == "language"),
         }
         return Features(
             arrays=arrays,
             refs=np.array([e.ref for e in leaves], dtype=np.int64),
-            goal=obs.goal,
+            goal=goal,
             unit_texts=tuple(unit_texts),
             token_char_spans=tuple(spans),
         )

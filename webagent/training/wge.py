@@ -38,8 +38,8 @@ from webagent.core.files import atomic_write_text
 from webagent.core.policy import Policy
 from webagent.demos.format import Demo
 from webagent.policies.domnet import action_log_probs
-from webagent.policies.featurize import ActionIndex, ActionNotRepresentableError, Features, encode_action, \
-    stack_action_indices
+from webagent.policies.featurize import ActionIndex, ActionNotRepresentableError, Features, FeaturizerConfig, \
+    encode_action, stack_action_indices
 from webagent.policies.neural_policy import NeuralPolicy
 from webagent.training.checkpoint import CheckpointError, file_bytes, from_file_bytes, load_checkpoint, \
     restore_rng, rng_state, save_checkpoint
@@ -62,6 +62,9 @@ class TrainConfig(BaseModel):
 
     task: str = Field(description="miniwob:NAME, site:path/task.json or a URL")
     mode: Mode = "wge"
+    neural_goal: Literal["as_given", "language"] = Field(
+        default="as_given", description="'language': DOMnet sees only the utterance (pi_w still uses the fields), "
+                                        "as in the paper's email-inbox-nl; the exported policy takes language goals")
     seed: int = 0
     pages: int = Field(default=4, ge=1, description="parallel pages (authors: 6 browsers; 4 suit a 2-core machine)")
     max_steps: int | None = Field(default=None, description="episode step limit; None = the task's default")
@@ -242,7 +245,8 @@ async def train_async(
     rng = np.random.default_rng([config.seed, 7])  # replay sampling and BC batches
     workflows = WorkflowPolicy([induce_lattice(d) for d in demos], WorkflowPolicyConfig(
         learning_rate=config.workflow_learning_rate, baseline_alpha=config.workflow_baseline_alpha))
-    neural = None if config.mode == "workflow_only" else NeuralPolicy()
+    neural = (None if config.mode == "workflow_only"
+              else NeuralPolicy(FeaturizerConfig(goal_view="language" if config.neural_goal == "language" else "as_given")))
     greedy_neural = None
     optimizer = None
     if neural is not None:
@@ -460,6 +464,7 @@ def export_trained(result: TrainResult, name: str, provenance: dict[str, Any]) -
                    "test_episodes": test.episodes} if test is not None else {})}
     return export_policy(result.neural, name, models_dir=result.out_dir / "models",
                          policies_dir=result.out_dir / "policies", workflows=result.workflows,
+                         goal_kind="language" if result.config.neural_goal == "language" else None,
                          provenance={"config": result.config.model_dump(), **provenance}, metrics=metrics)
 
 
