@@ -4,7 +4,7 @@ Per task: the first 10 files (sorted by name) of shared/demos/miniwob/2017-10-16
 rawReward >= 1 (recorded in the results), one training run per mode of the same loop (webagent.training.wge) with
 the same seed and budget, then success on --test-episodes fresh test-mode episodes (disjoint seeds) with a 95%
 Wilson interval, training wall-clock and training episodes. Paper numbers: shared/reference/published-results.json.
-Resumable: tasks already in the results file are skipped unless --force.
+Resumable: (task, mode) pairs already in the results file are skipped unless --force.
 
     python benchmarks/miniwob_success.py                                   # every task, 10 minutes per mode
     python benchmarks/miniwob_success.py --tasks login-user,click-button --minutes 1 --test-episodes 500
@@ -20,6 +20,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from collections.abc import Callable
 from typing import Any
 
 import torch
@@ -50,11 +51,16 @@ def all_tasks() -> list[str]:
     return list(dict.fromkeys(with_demos + EXTRA_TASKS))
 
 
-def run_task(task: str, args: argparse.Namespace, runs_dir: Path) -> dict[str, Any]:
+def run_task(task: str, args: argparse.Namespace, runs_dir: Path, row: dict[str, Any] | None,
+             save: Callable[[dict[str, Any]], None]) -> dict[str, Any]:
+    """Train and test each mode not yet in ``row`` (a task's earlier results), saving after every mode."""
     selection = select_demos(DEMO_DIR / task, limit=args.demos, min_reward=1.0)
-    row: dict[str, Any] = {"task": task, "demos": [Path(f).name for f in selection.files],
-                           "skipped_files": selection.skipped, "modes": {}}
+    row = row or {"task": task, "modes": {}}
+    row.update(demos=[Path(f).name for f in selection.files], skipped_files=selection.skipped)
     for mode in args.modes:
+        if mode in row["modes"] and not args.force:
+            print(f"  {task} {mode}: already measured, skipped (--force to re-run)")
+            continue
         config = TrainConfig(task=f"miniwob:{task}", mode=mode, seed=args.seed, pages=args.pages,
                              max_minutes=args.minutes, test_episodes=args.test_episodes)
         started = time.perf_counter()
@@ -64,8 +70,10 @@ def run_task(task: str, args: argparse.Namespace, runs_dir: Path) -> dict[str, A
             "success": result.test.success_rate, "ci95": [result.test.ci_low, result.test.ci_high],
             "test_episodes": result.test.episodes, "mean_reward": result.test.mean_reward,
             "training_seconds": round(result.counters.seconds, 1), "training_episodes": result.counters.episodes,
-            "best_validation": result.counters.best_validation, "wall_seconds": round(time.perf_counter() - started, 1)}
+            "best_validation": result.counters.best_validation, "wall_seconds": round(time.perf_counter() - started, 1),
+            "budget_minutes": args.minutes}
         print(f"  {task} {mode}: {result.test}", flush=True)
+        save(row)
     return row
 
 
@@ -107,7 +115,7 @@ def main() -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--runs-dir", type=Path, default=Path(tempfile.gettempdir()) / "webagent-miniwob-success")
     parser.add_argument("--results", type=Path, default=RESULTS / "miniwob_success.json")
-    parser.add_argument("--force", action="store_true", help="re-run tasks already in the results file")
+    parser.add_argument("--force", action="store_true", help="re-run (task, mode) pairs already in the results file")
     parser.add_argument("--quiet", action="store_true")
     args = parser.parse_args()
     args.modes = [m for m in args.modes.split(",") if m]
@@ -121,21 +129,20 @@ def main() -> int:
         machine=f"{platform.machine()}, {os.cpu_count()} cores, {platform.python_version()}, torch {torch.__version__}",
         settings={"minutes_per_mode": args.minutes, "test_episodes": args.test_episodes, "pages": args.pages,
                   "seed": args.seed, "demo_source": str(DEMO_DIR.relative_to(SHARED)), "demos_per_task": args.demos})
+    def save(row: dict[str, Any]) -> None:  # after every mode: an interrupted benchmark resumes where it stopped
+        results["tasks"][row["task"]] = row
+        atomic_write_text(args.results, json.dumps(results, indent=2))
+        atomic_write_text(args.results.with_suffix(".md"), markdown(results))
+
     for task in tasks:
-        if task in results["tasks"] and not args.force:
-            print(f"{task}: already in {args.results.name}, skipped (--force to re-run)")
-            continue
         if not (DEMO_DIR / task).is_dir():
             print(f"{task}: no demos in {DEMO_DIR}, skipped", file=sys.stderr)
             continue
         print(f"{task} ...", flush=True)
         try:
-            results["tasks"][task] = run_task(task, args, args.runs_dir)
+            run_task(task, args, args.runs_dir, results["tasks"].get(task), save)
         except WebAgentError as error:
             print(f"{task}: FAILED {error}", file=sys.stderr)
-            continue
-        atomic_write_text(args.results, json.dumps(results, indent=2))  # after every task: resumable
-        atomic_write_text(args.results.with_suffix(".md"), markdown(results))
     print(markdown(results))
     return 0
 

@@ -8,7 +8,7 @@ import typer
 from rich.console import Console
 
 app = typer.Typer(help="Show, validate, import and replay demonstrations.", no_args_is_help=True)
-console = Console()
+console = Console(soft_wrap=True)  # long file names and reasons stay on one line (greppable)
 
 
 @app.command()

@@ -1,0 +1,62 @@
+"""The ``webagent`` command line, run as a user runs it (a subprocess), on real files and a real browser."""
+
+from __future__ import annotations
+
+import gzip
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).parents[1]
+WEBMAIL_DEMOS = ROOT / "examples" / "webmail" / "demos"
+
+
+def webagent(*args: str, timeout: float = 120) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "webagent.cli.main", *args], capture_output=True, text=True,
+                          timeout=timeout, cwd=ROOT)
+
+
+def test_help_lists_every_command() -> None:
+    out = webagent("--help").stdout
+    for command in ("tasks", "doctor", "demos", "record", "workflows", "train", "eval", "export", "run"):
+        assert command in out
+
+
+def test_tasks_lists_the_miniwob_pages() -> None:
+    names = json.loads(webagent("tasks", "--json").stdout)
+    assert {"login-user", "click-checkboxes", "email-inbox-forward-nl", "flight.AA"} <= set(names)
+    assert len(names) > 100
+
+
+def test_doctor_finds_the_browser_and_opens_a_page() -> None:
+    result = webagent("doctor")
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "can_open_page" in result.stdout and "True" in result.stdout
+
+
+def test_demos_validate_names_bad_files_and_keeps_the_good(tmp_path: Path) -> None:
+    good = sorted(WEBMAIL_DEMOS.glob("*.json.gz"))[:2]
+    for path in good:
+        (tmp_path / path.name).write_bytes(path.read_bytes())
+    (tmp_path / "truncated.json.gz").write_bytes(gzip.compress(b'{"schema_name": "webagent.demo"')[:20])
+    (tmp_path / "broken.json").write_text("{not json")
+    result = webagent("demos", "validate", str(tmp_path))
+    assert result.returncode == 1
+    assert "2 demos (2 successful)" in result.stdout and "2 bad files" in result.stdout
+    assert "truncated.json.gz" in result.stdout and "broken.json" in result.stdout
+
+
+def test_demos_show_summarises_goal_actions_and_outcome() -> None:
+    out = webagent("demos", "show", str(WEBMAIL_DEMOS)).stdout
+    assert "Forward" in out and "Click <button> 'Send'" in out and "reward 1 (success)" in out
+
+
+@pytest.mark.skipif(not (Path(__file__).parents[2] / "shared" / "demos").is_dir(), reason="no shared demos")
+def test_workflows_prints_the_papers_login_workflow() -> None:
+    demos = Path(__file__).parents[2] / "shared" / "demos" / "miniwob" / "2017-10-16_second-turk" / "login-user"
+    out = webagent("workflows", str(demos), "--limit", "1").stdout
+    assert 'Type(Tag("input_text"),Field("username"))' in out
+    assert 'Type(Tag("input_password"),Field("password"))' in out
