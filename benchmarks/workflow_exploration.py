@@ -22,6 +22,7 @@ import os
 import platform
 import sys
 import time
+from dataclasses import asdict
 from pathlib import Path
 
 from webagent.core.errors import WebAgentError
@@ -31,7 +32,7 @@ from webagent.tasks.pool import EnvPool
 from webagent.workflows.baseline import UniformRandomPolicy
 from webagent.workflows.buffer import ReplayBuffer
 from webagent.workflows.explore import explore
-from webagent.workflows.induction import induce_lattice
+from webagent.workflows.induction import InductionConfig, induce_lattice
 from webagent.workflows.policy import WorkflowPolicy
 from webagent.workflows.render import best_workflow
 
@@ -117,6 +118,27 @@ def markdown(rows: list[dict], args: argparse.Namespace) -> str:
     return "\n".join(lines)
 
 
+def write_results(rows: list[dict], args: argparse.Namespace) -> tuple[str, str]:
+    split_total = {k: sum(r["explore"]["time_split_s"][k] for r in rows) for k in ("observe", "act", "policy", "other")}
+    report = {
+        "benchmark": "workflow_exploration", "command": "python " + " ".join(sys.argv),
+        "machine": {"platform": platform.platform(), "python": platform.python_version(), "cpus": os.cpu_count()},
+        "settings": vars(args), "induction": asdict(InductionConfig()), "demo_source": str(DEMO_DIR), "rows": rows,
+        "explore_time_split_s": split_total,
+    }
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    (RESULTS / f"{args.out}.json").write_text(json.dumps(report, indent=1))
+    table = markdown(rows, args)
+    total = sum(split_total.values()) or 1.0
+    split_line = ", ".join(f"{k} {v / total:.0%}" for k, v in split_total.items())
+    (RESULTS / f"{args.out}.md").write_text(
+        f"# Workflow exploration\n\n`{report['command']}` on {report['machine']['platform']}, "
+        f"{report['machine']['cpus']} CPUs, {args.pages} pages.\nDemos: first {args.demos} files (sorted) with "
+        f"rawReward >= 1 from 2017-10-16_second-turk (listed in the JSON).\n\n{table}\n\n"
+        f"Exploration time (summed over pages): {split_line}.\n")
+    return table, split_line
+
+
 async def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--tasks", default=",".join(TASKS))
@@ -130,24 +152,10 @@ async def main() -> None:
     if not DEMO_DIR.is_dir():
         sys.exit(f"demos not found at {DEMO_DIR} (set WEBAGENT_SHARED)")
     paper = json.loads((SHARED / "reference" / "published-results.json").read_text())["wge_paper"]
-    rows = [await run_task(task, args, paper) for task in args.tasks.split(",")]
-    split_total = {k: sum(r["explore"]["time_split_s"][k] for r in rows) for k in ("observe", "act", "policy", "other")}
-    report = {
-        "benchmark": "workflow_exploration", "command": "python " + " ".join(sys.argv),
-        "machine": {"platform": platform.platform(), "python": platform.python_version(), "cpus": os.cpu_count()},
-        "settings": vars(args), "demo_source": str(DEMO_DIR), "rows": rows,
-        "explore_time_split_s": split_total,
-    }
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / f"{args.out}.json").write_text(json.dumps(report, indent=1))
-    table = markdown(rows, args)
-    total = sum(split_total.values()) or 1.0
-    split_line = ", ".join(f"{k} {v / total:.0%}" for k, v in split_total.items())
-    (RESULTS / f"{args.out}.md").write_text(
-        f"# Workflow exploration\n\n`{report['command']}` on {report['machine']['platform']}, "
-        f"{report['machine']['cpus']} CPUs, {args.pages} pages.\nDemos: first {args.demos} files (sorted) with "
-        f"rawReward >= 1 from 2017-10-16_second-turk (listed in the JSON).\n\n{table}\n\n"
-        f"Exploration time (summed over pages): {split_line}.\n")
+    rows: list[dict] = []
+    for task in args.tasks.split(","):
+        rows.append(await run_task(task, args, paper))
+        table, split_line = write_results(rows, args)  # after every task: a later crash keeps the finished rows
     print(table)
     print("explore time split:", split_line)
 

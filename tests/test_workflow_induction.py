@@ -8,11 +8,11 @@ import pytest
 from webagent.core import Click, DOMElement, Episode, EpisodeStep, Goal, Observation, Terminate, Type
 from webagent.demos.format import Demo, DemoStep, Provenance, Unresolved
 from webagent.workflows.buffer import ReplayBuffer, ReplayBufferError
-from webagent.workflows.constraints import ClickStep, Field, Tag, TypeStep
-from webagent.workflows.induction import InductionConfig, candidate_steps, induce_lattice
+from webagent.workflows.constraints import ClickStep, Field, Lit, Tag, TypeStep
+from webagent.workflows.induction import InductionConfig, candidate_steps, induce_lattice, time_of_day
 from webagent.workflows.lattice import dom_diff
 from webagent.workflows.parse import parse_step
-from webagent.workflows.policy import WorkflowPolicy, WorkflowScoresError, goal_similarity_weights
+from webagent.workflows.policy import WorkflowPolicy, WorkflowPolicyConfig, WorkflowScoresError, goal_similarity_weights
 from webagent.workflows.render import render_workflows
 from webagent.workflows.scene import scene_of
 
@@ -53,8 +53,15 @@ def test_pruning_keeps_the_best_and_sets_init_logits() -> None:
     edges = induce_lattice(demo, config).edges[0]
     assert len(edges) == 5
     # Tag("button"), Text("Login"), Like("Login") select only the button; the rest select more.
-    assert [e.init_logit for e in edges] == [1.0, 1.0, 1.0, 0.0, 0.0]
     assert {str(e.step) for e in edges[:3]} == {'Click(Tag("button"))', 'Click(Text("Login"))', 'Click(Like("Login"))'}
+    sizes = [len(e.step.actions(login_page())) for e in edges]
+    assert sizes[:3] == [1, 1, 1] and min(sizes[3:]) > 1
+    # Authors' initialisation (size_prior 0): 1 for the smallest sets, 0 for the others.
+    authors = induce_lattice(demo, InductionConfig(max_candidates=5, size_prior=0.0)).edges[0]
+    assert [e.init_logit for e in authors] == [1.0, 1.0, 1.0, 0.0, 0.0]
+    # Ours: additionally size_prior * log(1/|z(s)|): a step that picks the demonstrated action 1 time in 3 starts lower.
+    prior = config.size_prior
+    assert prior > 0 and [e.init_logit for e in edges] == pytest.approx([1.0] * 3 + [-prior * np.log(s) for s in sizes[3:]])
 
 
 def test_no_op_click_gets_a_skip_edge_and_a_shortcut() -> None:
@@ -190,3 +197,90 @@ def test_replay_buffer_groups_caps_and_round_trips(tmp_path) -> None:
 def test_parsed_paper_step_evaluates() -> None:
     step = parse_step('Type(Near(Like("Username")),Field("username"))')
     assert step.actions(login_page()) == [Type(ref=4, text="bob")]
+
+
+# ---------------------------------------------------------------- fixes found on the real demos
+
+
+def test_time_of_day_reads_goal_and_input_formats() -> None:
+    assert time_of_day("10:38PM") == (22, 38) == time_of_day("22:38") == time_of_day("10:38 pm")
+    assert time_of_day("12:05AM") == (0, 5) and time_of_day("12:05PM") == (12, 5)
+    assert time_of_day("13:00PM") is None and time_of_day("25:00") is None and time_of_day("hello") is None
+
+
+def test_type_into_a_time_input_reads_the_goal_field() -> None:
+    # The importer records the value the time input took ("22:38"); the goal says "10:38PM". The step must type
+    # Field("target") (which sets the same time on a fresh goal), not the literal "22:38".
+    goal = Goal(utterance="Enter 10:38 PM as the time and press submit.", fields={"target": "10:38PM"})
+    page = Observation(goal=goal, elements=(
+        DOMElement(ref=1, tag="body", is_leaf=False, width=160, height=210),
+        DOMElement(ref=2, parent=1, tag="input_time", left=5, top=60, width=120, height=20, depth=2),
+        DOMElement(ref=3, parent=1, tag="button", text="Submit", left=5, top=100, width=50, height=20, depth=2),
+    ))
+    steps = dict(candidate_steps(page, [Type(ref=2, text="22:38")], InductionConfig()))
+    assert TypeStep(Tag("input_time"), Field("target")) in steps
+    assert not any(isinstance(s, TypeStep) and isinstance(s.string, Lit) for s in steps)
+
+
+def _checkbox_page(checked: tuple[bool, bool], goal: Goal, first_text_ref: int) -> Observation:
+    """Two labelled checkboxes in a container div; text pseudo-elements get fresh refs per snapshot, as in real ones."""
+    elements = [DOMElement(ref=1, tag="body", is_leaf=False, width=160, height=210),
+                DOMElement(ref=2, parent=1, tag="div", is_leaf=False, left=0, top=50, width=160, height=60, depth=2)]
+    for k, word in enumerate(("lIGSrIb", "kVaC")):
+        label, box, top = 10 + 2 * k, 11 + 2 * k, 55 + 25 * k
+        elements += [DOMElement(ref=label, parent=2, tag="label", is_leaf=False, left=5, top=top, width=80, height=20, depth=3),
+                     DOMElement(ref=box, parent=label, tag="input_checkbox", checked=checked[k], left=5, top=top,
+                                width=13, height=13, depth=4),
+                     DOMElement(ref=first_text_ref - k, parent=label, tag="t", text=word, left=20, top=top,
+                                width=50, height=16, depth=4)]
+    elements.append(DOMElement(ref=20, parent=1, tag="button", text="Submit", left=5, top=150, width=50, height=20, depth=2))
+    return Observation(goal=goal, elements=tuple(elements))
+
+
+CHECKBOX_GOAL = Goal(utterance="Select lIGSrIb, kVaC and click Submit.",
+                     fields={"target 0": "lIGSrIb", "target 1": "kVaC", "button": "submit"})
+
+
+def test_dom_diff_matches_renumbered_text_pseudo_elements() -> None:
+    a = _checkbox_page((False, False), CHECKBOX_GOAL, first_text_ref=-3)
+    assert dom_diff(a, _checkbox_page((False, False), CHECKBOX_GOAL, first_text_ref=-19)) == []
+    assert dom_diff(a, _checkbox_page((True, False), CHECKBOX_GOAL, first_text_ref=-19)) == [11]
+
+
+def test_unresolved_container_clicks_follow_what_the_page_did() -> None:
+    # Real recording (click-checkboxes ..._d6): a click on label 0 (flips checkbox 11), a click on the container
+    # div (changes nothing), a click on checkbox 13, Submit.
+    pages = [_checkbox_page(c, CHECKBOX_GOAL, r) for c, r in
+             (((False, False), -3), ((True, False), -19), ((True, False), -31), ((True, True), -43))]
+    actions = [Unresolved(reason="click on non-leaf <label>", ref=10), Unresolved(reason="click on non-leaf <div>", ref=2),
+               Click(ref=13), Click(ref=20)]
+    demo = Demo(task="miniwob:click-checkboxes", goal=CHECKBOX_GOAL, reward=1.0, final_observation=pages[-1],
+                steps=tuple(DemoStep(observation=o, action=a) for o, a in zip(pages, actions)),
+                provenance=Provenance(recorder="hand-built test"))
+    lattice = induce_lattice(demo)
+    label_click = [e.step for e in lattice.edges[0] if e.target == 1 and not e.is_skip]
+    assert label_click and all(s.contains(scene_of(pages[0]), Click(ref=11)) for s in label_click)
+    # The container click did nothing: a skip, not a click on one of its leaves (that would untick a box).
+    assert [(e.kind, e.target) for e in lattice.edges[1] if e.target == 2] == [("skip", 2)]
+    # A page word that spells a goal value is the goal value: Field("target 0"), never the literal "lIGSrIb".
+    steps = {str(s) for s in label_click}
+    assert 'Click(Near(Text(Field("target 0"))))' in steps and not any('"lIGSrIb"' in s for s in steps)
+
+
+def test_exploration_samples_only_steps_that_can_act() -> None:
+    # On a page whose button says "Sign in", Click(Text("Login")) selects nothing: the authors' pi_w would end the
+    # episode there when it samples it; ours samples among executable steps, and its update stays finite.
+    demo = make_demo([(login_page(), Click(ref=5))], login_page(tampered_button=True))
+    lattice = induce_lattice(demo)
+    renamed = Observation(goal=GOAL, elements=tuple(
+        e.model_copy(update={"text": "Sign in"}) if e.ref == 5 else e for e in login_page().elements))
+    assert any(e.step is not None and e.step.size(scene_of(renamed)) == 0 for e in lattice.edges[0])
+    rng = np.random.default_rng(0)
+    for executable_only, expect_terminate in ((True, False), (False, True)):
+        policy = WorkflowPolicy([lattice], WorkflowPolicyConfig(executable_only=executable_only))
+        actors = [policy.start(GOAL, rng) for _ in range(200)]
+        first = [a.act(renamed) for a in actors]
+        assert any(isinstance(x, Terminate) for x in first) == expect_terminate
+        for actor in actors[:20]:
+            policy.update(actor.trace, -1.0)
+        assert all(np.isfinite(v).all() for v in policy.logits[0])

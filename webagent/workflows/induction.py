@@ -8,6 +8,8 @@ level of Near/SameRow/SameCol with an optional Class filter, as in the authors' 
 
 from __future__ import annotations
 
+import math
+import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
@@ -49,7 +51,15 @@ class InductionConfig:
     max_leaf_expansion: int = 8  # a click on a non-leaf becomes a click on any of at most 8 leaves under it
     max_utterance_span: int = 6  # After(anchor, n) for typed text of up to 6 utterance tokens (e-mail addresses)
     diff_tampered: bool = True  # count the 'tampered' flag as a DOM change (authors' diff)
-    best_logit: float = 1.0  # initial logit of the candidates with the smallest action set; others get 0
+    best_logit: float = 1.0  # initial logit bonus of the candidates with the smallest action set (authors: 1, others 0)
+    # Our addition: every candidate also starts at -size_prior * log|z(s_demo)|, i.e. pi(z) ∝ p(a_demo | z)^size_prior,
+    # the chance that the step reproduces the demonstrated action. With the authors' flat 0 for every non-minimal
+    # candidate, the ~45 broad steps (Type(SameCol(Tag("div")),Field(*))) hold most of the mass at every vertex
+    # and most exploration episodes pick one wrong step somewhere. 0 restores the authors' initialisation.
+    # Measured (first 100 pi_w episodes, 10 demos): login-user 44/63/76 and click-checkboxes 59/64/72 successes
+    # at size_prior 1/2/3; click-checkboxes-soft (right step: any checkbox, a broad one) fell 8/4/2 at 0/1/3 until
+    # WorkflowPolicyConfig.executable_only stopped its empty literal steps from ending episodes (52 at 2).
+    size_prior: float = 2.0
     skip_logit: float = 1.0
     # Never skip the demo's last action: a recording's final snapshot is taken as the episode ends, so the page's
     # answer to the final submit (the reward) is not in the DOM and "nothing changed" is no evidence of a no-op.
@@ -88,7 +98,10 @@ def string_pool(scene: Scene, config: InductionConfig) -> list[StringExpr]:
         for n in range(1, config.max_ngram + 1):
             for k in range(len(tokens) - n + 1):
                 literals[" ".join(tokens[k : k + n])] = None
-    pool += [Lit(s) for s in literals]
+    # A page literal that spells a goal value ("lIGSrIb" when the goal says "Select lIGSrIb") is that goal value, not
+    # a fixed part of the page: Field(k) already expresses it and the literal would only match the demo's goal.
+    goal_values = {normalize_text(v) for v in goal.fields.values()}
+    pool += [Lit(s) for s in literals if normalize_text(s) not in goal_values]
     if goal.kind == "language":
         page_text = "\n".join(scene.norm_text)
         for n in range(1, config.max_ngram + 1):
@@ -106,6 +119,38 @@ def base_sets(scene: Scene, config: InductionConfig) -> list[ElementSet]:
     for string in string_pool(scene, config):
         out += [Text(string), Like(string)]
     return out
+
+
+_TIME_12H = re.compile(r"^\s*(\d{1,2}):(\d{2})\s*([AaPp])\.?\s*[Mm]?\.?\s*$")
+_TIME_24H = re.compile(r"^\s*(\d{1,2}):(\d{2})(?::\d{2}(?:\.\d+)?)?\s*$")
+
+
+def time_of_day(text: str) -> tuple[int, int] | None:
+    """(hour 0-23, minute) of "10:38PM", "10:38 pm" or "22:38" (what an <input type=time> holds); else None."""
+    if m := _TIME_12H.match(text):
+        hour, minute, half = int(m[1]), int(m[2]), m[3].lower()
+        if not 1 <= hour <= 12 or minute > 59:
+            return None
+        return (hour % 12 + (12 if half == "p" else 0), minute)
+    if m := _TIME_24H.match(text):
+        hour, minute = int(m[1]), int(m[2])
+        return (hour, minute) if hour <= 23 and minute <= 59 else None
+    return None
+
+
+def goal_value_for_typed(goal: Goal, text: str, tag: str) -> str | None:
+    """The goal field value a demo's Type meant when the input stores it in its own format.
+
+    The importer records what a time input held ("22:38": the browser's value, not the keystrokes), while the goal
+    says "10:38PM". Typing the goal's "10:38PM" into the time input sets the same value (the browser layer types
+    key by key and the input parses the hour, minutes and AM/PM), so the demo's Type is ``Type(.., Field(k))``.
+    """
+    if text in goal.fields.values() or tag != "input_time":
+        return None
+    wanted = time_of_day(text)
+    if wanted is None:
+        return None
+    return next((v for v in goal.fields.values() if time_of_day(v) == wanted), None)
 
 
 def typed_strings(goal: Goal, text: str, config: InductionConfig) -> list[Lit | Field | After | AnyField]:
@@ -170,6 +215,8 @@ def candidate_steps(obs: Observation, actions: Sequence[DemoAction], config: Ind
         k = scene.index_of.get(a.ref)
         if k is None or not scene.typeable[k]:
             continue
+        meant = goal_value_for_typed(scene.goal, a.text, scene.elements[k].tag)
+        a = a if meant is None else Type(ref=a.ref, text=meant)
         target = scene.empty_mask()
         target[k] = True
         strings = typed_strings(scene.goal, a.text, config)
@@ -229,7 +276,12 @@ def _edges(obs: Observation, actions: Sequence[DemoAction], target: int, kind: E
     if not ranked:
         return []
     best = ranked[0][1]
-    return [Edge(target, step, config.best_logit if size == best else 0.0, kind) for step, size in ranked]
+    return [Edge(target, step, initial_logit(size, best, config), kind) for step, size in ranked]
+
+
+def initial_logit(size: int, best: int, config: InductionConfig) -> float:
+    """Authors: best_logit for the smallest action sets, 0 otherwise; plus our prior -size_prior * log(size)."""
+    return (config.best_logit if size == best else 0.0) - config.size_prior * math.log(max(size, 1))
 
 
 def induce_lattice(demo: Demo, config: InductionConfig = InductionConfig()) -> WorkflowLattice:
@@ -239,10 +291,15 @@ def induce_lattice(demo: Demo, config: InductionConfig = InductionConfig()) -> W
     for i, demo_step in enumerate(demo.steps):
         obs = demo_step.observation
         actions = equivalent_actions(obs, demo_step.action, config)
-        if not actions and isinstance(demo_step.action, Unresolved) and i + 1 < len(states):
-            changed = dom_diff(obs, states[i + 1], config.diff_tampered)  # e.g. a hotkey that changed one input
+        if isinstance(demo_step.action, Unresolved) and i + 1 < len(states):
+            # What the page did says more than the leaves under a non-leaf target: a click on a <label> that flipped
+            # one checkbox is a click on that checkbox, and one that changed nothing (a click on a container
+            # <div>) is no action at all, not a click on any of its leaves (which would toggle a checkbox).
+            # Also a hotkey that changed one input becomes a Type of its new value.
+            changed = dom_diff(obs, states[i + 1], config.diff_tampered)
             single = _action_from_diff(obs, states[i + 1], changed[0]) if len(changed) == 1 else None
-            actions = [single] if single is not None else []
+            if single is not None or not changed:
+                actions = [single] if single is not None else []
         out = _edges(obs, actions, i + 1, "step", config)
         last = n - 1 if config.keep_last_action else n  # shortcuts and skips may end at vertex `last` at most
         unchanged = i + 1 <= last and i + 1 < len(states) and not dom_diff(obs, states[i + 1], config.diff_tampered)

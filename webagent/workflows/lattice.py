@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
+from webagent.core.dom import DOMElement
 from webagent.core.goal import Goal
 from webagent.core.observation import Observation
 from webagent.workflows.constraints import WorkflowStep
@@ -49,19 +50,32 @@ class WorkflowLattice:
         return sum(len(out) for out in self.edges)
 
 
-def element_signature(obs: Observation, with_tampered: bool) -> dict[int, tuple[object, ...]]:
-    """What counts as a change: text, value/checked, size, classes, tag, colours (and tampered); not position/focus."""
-    out: dict[int, tuple[object, ...]] = {}
+def _diff_key(element: DOMElement, text_rank: dict[int | None, int]) -> object:
+    """Elements keep their ref across snapshots, but text pseudo-elements are numbered afresh in every snapshot
+    (refs -3, then -19, then -31 for the same line): they are matched by (parent, order under the parent)."""
+    if not element.is_text:
+        return element.ref
+    rank = text_rank.get(element.parent, 0)
+    text_rank[element.parent] = rank + 1
+    return ("t", element.parent, rank)
+
+
+def element_signature(obs: Observation, with_tampered: bool) -> dict[object, tuple[int, tuple[object, ...]]]:
+    """What counts as a change: text, value/checked, size, classes, tag, colours (and tampered); not position/focus.
+    Keyed by ``_diff_key``; values are (ref, signature)."""
+    out: dict[object, tuple[int, tuple[object, ...]]] = {}
+    text_rank: dict[int | None, int] = {}
     for e in obs.elements:
         sig: tuple[object, ...] = (e.tag, e.text, e.value, e.checked, e.width, e.height, e.classes, e.fg_color, e.bg_color)
-        out[e.ref] = sig + (e.tampered,) if with_tampered else sig
+        out[_diff_key(e, text_rank)] = (e.ref, sig + (e.tampered,) if with_tampered else sig)
     return out
 
 
 def dom_diff(before: Observation, after: Observation, with_tampered: bool = True) -> list[int]:
-    """Refs of elements that appeared, disappeared or changed between two states, in ``before``-then-new order."""
+    """Refs of elements that appeared, disappeared or changed between two states, in ``before``-then-new order
+    (a changed text pseudo-element is named by its ref in ``before``)."""
     a = element_signature(before, with_tampered)
     b = element_signature(after, with_tampered)
-    changed = [ref for ref, sig in a.items() if b.get(ref) != sig]
-    changed += [ref for ref in b if ref not in a]
+    changed = [ref for key, (ref, sig) in a.items() if key not in b or b[key][1] != sig]
+    changed += [ref for key, (ref, _) in b.items() if key not in a]
     return changed

@@ -37,6 +37,10 @@ class WorkflowPolicyConfig:
     learning_rate: float = 0.8  # authors' value
     baseline_alpha: float = 0.1  # EMA rate of the per-(demo, vertex) return baseline
     min_action_prob: float = 1e-5  # p(a|z) = max(1/|z(s)|, this) when a is in z(s)
+    # Ours: sample only among edges that can act on the current page (skips always can). The authors end the
+    # episode when the sampled step selects nothing, which on a fresh goal is what over-specific literal steps
+    # ("click near 'flames'") do; greedy mode already skips such steps. The update uses the same restricted pi.
+    executable_only: bool = True
     greedy: bool = False
 
 
@@ -47,6 +51,7 @@ class TraceStep:
     vertex: int
     chosen: int
     likelihood: np.ndarray
+    allowed: np.ndarray | None = None  # edges pi was restricted to (executable_only); None = all
 
 
 @dataclass
@@ -64,7 +69,10 @@ def goal_similarity_weights(goal: Goal, demo_goals: Sequence[Goal]) -> np.ndarra
     return weights / weights.sum()
 
 
-def softmax(logits: np.ndarray) -> np.ndarray:
+def softmax(logits: np.ndarray, allowed: np.ndarray | None = None) -> np.ndarray:
+    """softmax(logits), restricted to ``allowed`` (a boolean mask with at least one True) when given."""
+    if allowed is not None:
+        logits = np.where(allowed, logits, -np.inf)
     z = np.exp(logits - logits.max())
     return z / z.sum()
 
@@ -95,15 +103,19 @@ class WorkflowActor:
         scene = scene_of(obs)
         while not self.done and self.cursor < self.lattice.n_steps:
             edges = self.lattice.edges[self.cursor]
-            probs = softmax(self.policy.logits[self.trace.demo][self.cursor])
+            allowed = None
+            if self.policy.config.executable_only and not self.greedy:
+                allowed = np.array([e.step is None or e.step.size(scene) > 0 for e in edges])
+                allowed = allowed if allowed.any() else None
+            probs = softmax(self.policy.logits[self.trace.demo][self.cursor], allowed)
             k = self._choose(obs, probs)
             edge = edges[k]
             actions = [] if edge.step is None else edge.step.actions(obs)
             if edge.step is not None and not actions:
-                self.trace.steps.append(TraceStep(self.cursor, k, np.eye(len(edges))[k]))
+                self.trace.steps.append(TraceStep(self.cursor, k, np.eye(len(edges))[k], allowed))
                 break
             if edge.step is None:
-                self.trace.steps.append(TraceStep(self.cursor, k, np.eye(len(edges))[k]))
+                self.trace.steps.append(TraceStep(self.cursor, k, np.eye(len(edges))[k], allowed))
                 self.cursor = edge.target
                 continue
             action = actions[int(self.rng.integers(len(actions)))]
@@ -111,7 +123,7 @@ class WorkflowActor:
             for j, other in enumerate(edges):
                 if other.step is not None and other.step.contains(scene, action):
                     likelihood[j] = max(1.0 / other.step.size(scene), self.policy.config.min_action_prob)
-            self.trace.steps.append(TraceStep(self.cursor, k, likelihood))
+            self.trace.steps.append(TraceStep(self.cursor, k, likelihood, allowed))
             self.cursor = edge.target
             return action
         self.done = True
@@ -153,7 +165,7 @@ class WorkflowPolicy:
         lr, alpha = self.config.learning_rate, self.config.baseline_alpha
         for step in trace.steps:
             logits = self.logits[trace.demo][step.vertex]
-            pi = softmax(logits)
+            pi = softmax(logits, step.allowed)
             joint = step.likelihood * pi
             posterior = joint / joint.sum() if joint.sum() > 0 else np.eye(len(pi))[step.chosen]
             advantage = episode_return - self.baseline[trace.demo][step.vertex]
