@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # One-step set-up on a fresh machine: a virtual environment in .venv with webagent (training, tests and the
-# Selenium baseline included) and a Chromium for Playwright to drive. Safe to re-run.
+# Selenium baseline and the Ray backend included) and a Chromium for Playwright to drive. Safe to re-run.
 set -euo pipefail
 cd "$(dirname "$0")"
 
@@ -12,7 +12,7 @@ PY=.venv/bin/python
 "$PY" -m pip install -q --upgrade pip >/dev/null
 # torch is pinned to the CPU build that installs offline here; a plain "torch" would pull a multi-GB CUDA build.
 "$PY" -m pip install -q "torch==2.13.0"
-"$PY" -m pip install -q -e ".[train,test,baseline]"
+"$PY" -m pip install -q -e ".[train,test,baseline,distributed]"
 
 # A browser: keep one that webagent already finds; else Debian's chromium when we are root with apt,
 # else Playwright's own download.

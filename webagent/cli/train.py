@@ -2,17 +2,33 @@
 
 from __future__ import annotations
 
+import asyncio
 import json
 import re
 from pathlib import Path
-from typing import Optional
+from typing import TYPE_CHECKING, Optional
 
 import typer
 from rich.console import Console
 
+if TYPE_CHECKING:  # imported lazily below: --help stays instant and local runs never import Ray
+    from webagent.policies.neural_policy import NeuralPolicy
+    from webagent.training.evaluate import EvalResult
+    from webagent.training.ray_backend import RayBackendConfig
+
 console = Console()
 
 MODES = ("wge", "bc_rl", "workflow_only")
+BACKENDS = ("local", "ray")
+
+# Shared by train and eval: where the episodes run.
+BACKEND_OPTION = typer.Option("local", "--backend", help="local: pages of one Chromium on this machine; ray: Ray "
+                                                         "workers, each with its own Chromium (the 'distributed' "
+                                                         "extra)")
+ADDRESS_OPTION = typer.Option(None, "--address", help="--backend ray: join this Ray cluster ('auto', HOST:6379); "
+                                                      "default: start a local Ray")
+PAGES_PER_WORKER_OPTION = typer.Option(1, "--pages-per-worker", help="--backend ray: pages in each worker's Chromium")
+CPUS_PER_WORKER_OPTION = typer.Option(1.0, "--cpus-per-worker", help="--backend ray: CPUs Ray reserves per worker")
 
 
 def _slug(task: str) -> str:
@@ -20,6 +36,18 @@ def _slug(task: str) -> str:
     name = task.removeprefix("miniwob:").removeprefix("site:")
     name = Path(name).stem if name.endswith(".json") else name
     return re.sub(r"[^A-Za-z0-9._-]+", "-", name).strip("-.") or "policy"
+
+
+def _ray_config(backend: str, workers: int, pages_per_worker: int, cpus_per_worker: float,
+                address: Optional[str]) -> RayBackendConfig | None:
+    if backend not in BACKENDS:
+        raise typer.BadParameter(f"--backend must be one of {', '.join(BACKENDS)}, not {backend!r}")
+    if backend == "local":
+        return None
+    from webagent.training.ray_backend import RayBackendConfig
+
+    return RayBackendConfig(workers=workers, pages_per_worker=pages_per_worker, cpus_per_worker=cpus_per_worker,
+                            address=address)
 
 
 def train_command(
@@ -30,7 +58,7 @@ def train_command(
     demos_limit: int = typer.Option(10, "--demos-limit", help="Use at most this many successful demos (sorted by name)."),
     minutes: Optional[float] = typer.Option(10.0, "--minutes", help="Training wall-clock budget."),
     episodes: Optional[int] = typer.Option(None, "--episodes", help="Training episode budget."),
-    workers: int = typer.Option(4, "--workers", help="Parallel browser pages."),
+    workers: int = typer.Option(4, "--workers", help="Parallel browser pages (--backend ray: Ray workers)."),
     seed: int = typer.Option(0, "--seed"),
     mode: str = typer.Option("wge", "--mode", help="wge | bc_rl | workflow_only"),
     out: Optional[Path] = typer.Option(None, "--out", help="Run folder (default: runs/<task>-<mode>)."),
@@ -40,6 +68,10 @@ def train_command(
     neural_goal: str = typer.Option("as_given", "--neural-goal",
                                     help="as_given | language: DOMnet learns from the utterance alone (pi_w still "
                                          "uses fields); the policy then takes goals in words"),
+    backend: str = BACKEND_OPTION,
+    address: Optional[str] = ADDRESS_OPTION,
+    pages_per_worker: int = PAGES_PER_WORKER_OPTION,
+    cpus_per_worker: float = CPUS_PER_WORKER_OPTION,
 ) -> None:
     """Train a policy from demonstrations with workflow-guided exploration (or a baseline)."""
     from webagent.core.errors import WebAgentError
@@ -58,12 +90,25 @@ def train_command(
         for line in selection.skipped:
             console.print(f"  skipped {line}", highlight=False)
         console.print(f"training {mode} on {spec} from {len(selection.demos)} demos", highlight=False)
-        config = TrainConfig(task=spec, mode=mode, seed=seed, pages=workers, max_minutes=minutes,  # type: ignore[arg-type]
+        ray_config = _ray_config(backend, workers, pages_per_worker, cpus_per_worker, address)
+        pages = ray_config.pages if ray_config is not None else workers  # one episode per page per step
+        config = TrainConfig(task=spec, mode=mode, seed=seed, pages=pages, max_minutes=minutes,  # type: ignore[arg-type]
                              max_episodes=episodes, test_episodes=test_episodes,
                              neural_goal=neural_goal)  # type: ignore[arg-type]
         run_dir = out or Path("runs") / f"{_slug(spec)}-{mode}"
-        result = train(config, selection.demos, run_dir, resume=resume, export_name=name or _slug(spec),
-                       provenance={"demos": selection.files})
+        rollouts = None
+        if ray_config is not None:
+            from webagent.training.ray_backend import RayBackend
+
+            rollouts = RayBackend.start(spec, config.step_limit, config.seed, ray_config)
+            console.print(f"rollouts on {ray_config.workers} Ray workers x {ray_config.pages_per_worker} pages",
+                          highlight=False)
+        try:
+            result = train(config, selection.demos, run_dir, resume=resume, export_name=name or _slug(spec),
+                           provenance={"demos": selection.files}, backend=rollouts)
+        finally:
+            if rollouts is not None:  # the loop closes it; this covers a run that failed before its loop started
+                asyncio.run(rollouts.close())
     except WebAgentError as error:
         console.print(f"[red]error:[/red] {error}", highlight=False)
         raise typer.Exit(1) from None
@@ -79,8 +124,12 @@ def eval_command(
     task: Optional[str] = typer.Option(None, "--task", help="Task spec (default: the run folder's task)."),
     episodes: int = typer.Option(500, "--episodes"),
     seed0: int = typer.Option(2_000_000, "--seed0", help="First seed (test-mode seeds)."),
-    workers: int = typer.Option(4, "--workers"),
+    workers: int = typer.Option(4, "--workers", help="Parallel browser pages (--backend ray: Ray workers)."),
     as_json: bool = typer.Option(False, "--json"),
+    backend: str = BACKEND_OPTION,
+    address: Optional[str] = ADDRESS_OPTION,
+    pages_per_worker: int = PAGES_PER_WORKER_OPTION,
+    cpus_per_worker: float = CPUS_PER_WORKER_OPTION,
 ) -> None:
     """Success rate (with a 95% interval) of a trained policy on fresh test-mode episodes."""
     from webagent.core.errors import WebAgentError
@@ -92,9 +141,28 @@ def eval_command(
         task = json.loads((policy / "summary.json").read_text())["config"]["task"]
     if task is None:
         raise typer.BadParameter("pass --task (only a run folder knows its task)")
+    ray_config = _ray_config(backend, workers, pages_per_worker, cpus_per_worker, address)
     try:
-        result = evaluate(NeuralPolicy.load(weights, greedy=True), task, episodes, seed0, pages=workers)
+        trained = NeuralPolicy.load(weights, greedy=True)
+        if ray_config is None:
+            result = evaluate(trained, task, episodes, seed0, pages=workers)
+        else:
+            result = asyncio.run(_evaluate_on_ray(trained, task, episodes, seed0, ray_config))
     except WebAgentError as error:
         console.print(f"[red]error:[/red] {error}", highlight=False)
         raise typer.Exit(1) from None
     typer.echo(result.model_dump_json() if as_json else str(result))
+
+
+async def _evaluate_on_ray(policy: NeuralPolicy, task: str, episodes: int, seed0: int,
+                           ray_config: RayBackendConfig) -> EvalResult:
+    """``evaluate`` with the episodes spread over Ray workers (same seeds and episode generators)."""
+    from webagent.training.evaluate import evaluate_on
+    from webagent.training.ray_backend import RayBackend
+    from webagent.training.step_limits import default_max_steps
+
+    backend = RayBackend.start(task, default_max_steps(task), seed0, ray_config)
+    try:
+        return await evaluate_on(backend, policy, task, episodes, seed0)
+    finally:
+        await backend.close()

@@ -50,7 +50,7 @@ from webagent.training.rollouts import EnvPoolBackend, RolloutBackend, TracingPo
 from webagent.training.step_limits import default_max_steps
 from webagent.workflows.buffer import ReplayBuffer
 from webagent.workflows.induction import induce_lattice
-from webagent.workflows.policy import WorkflowActor, WorkflowPolicy, WorkflowPolicyConfig
+from webagent.workflows.policy import WorkflowPolicy, WorkflowPolicyConfig, WorkflowTrace
 
 Mode = Literal["wge", "bc_rl", "workflow_only"]
 
@@ -87,8 +87,9 @@ class TrainConfig(BaseModel):
     replay_batch: int = 5
     replay_baseline: float = 0.1  # constant REINFORCE baseline on replayed (+1) episodes
     neural_explore_every: int = 10
-    neural_onpolicy_update: bool = Field(default=True, description="A2C on DOMnet's own episodes (paper figure 1; "
-                                                                   "the authors' released config turns it off)")
+    neural_onpolicy_update: bool = Field(default=False, description="A2C on DOMnet's own episodes in wge mode "
+                                         "(paper figure 1). Off by default, as in the authors' released config: on "
+                                         "the webmail task it drove validation success from 0.74 down to 0.42")
     critic_weight: float = 1.0
     # bc_rl baseline
     bc_batch_demos: int = 5
@@ -329,9 +330,9 @@ async def train_async(
                 if config.mode in ("wge", "workflow_only"):
                     episodes = await backend.run(pi_w, train_seeds(config.pages), "train")
                     for episode in episodes:  # seed order: the update order does not depend on page timing
-                        actor = pi_w.actor_of(episode)
-                        if isinstance(actor, WorkflowActor):
-                            workflows.update(actor.trace, episode.reward)
+                        trace = pi_w.trace_of(episode)  # from this process's actor or sent back by a worker
+                        if isinstance(trace, WorkflowTrace):
+                            workflows.update(trace, episode.reward)
                         buffer.add(episode)
                     pi_w.clear()
                     count(episodes)
