@@ -162,6 +162,10 @@
     return { doc: DOC_ID, url: location.href, rows: ctx.out, miniwob: miniwobStatus() };
   }
 
+  // The same observation as one JSON string: Playwright's own value serialisation (in the page, in its driver
+  // and in Python, value by value) costs ~3 ms per observation of a few hundred rows; a string crosses for free.
+  const observeJSON = () => JSON.stringify(observe());
+
   // Find the element behind `ref` from the last observation, scroll it into view, return its centre in
   // viewport coordinates (where a real mouse click must land).
   function locate(ref, doc, forTyping) {
@@ -190,7 +194,7 @@
     return { status: 'ok', x: r.left + r.width / 2, y: r.top + r.height / 2 };
   }
 
-  const api = { observe, locate, miniwobStatus, docId: DOC_ID };
+  const api = { observe, observeJSON, locate, miniwobStatus, docId: DOC_ID };
   Object.defineProperty(window, '__webagent', { value: api, enumerable: false });
   return api;
 })()

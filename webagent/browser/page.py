@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import json
 from collections.abc import Awaitable, Callable
 from pathlib import Path
 from typing import Any, TypeVar
@@ -30,6 +31,18 @@ EXTRACT_JS = EXTRACT_JS_PATH.read_text(encoding="utf-8")
 # document that missed it (e.g. opened before the init script was added) gets the whole source once.
 OBSERVE_JS = "() => window.__webagent ? window.__webagent.observe() : null"
 INSTALL_AND_OBSERVE_JS = f"() => ({EXTRACT_JS}\n).observe()"
+# The same, as one JSON string (see observeJSON in extract_dom.js): what BrowserPage uses.
+OBSERVE_JSON_JS = "() => window.__webagent ? window.__webagent.observeJSON() : null"
+INSTALL_AND_OBSERVE_JSON_JS = f"() => ({EXTRACT_JS}\n).observeJSON()"
+# Run a caller's (synchronous) function and observe right after it, in the same page call: one round trip
+# instead of two. Not while an image is still loading (its box changes when it arrives, which a separate,
+# later observation would usually see): then no observation, and the caller observes in a call of its own.
+EVALUATE_THEN_OBSERVE_JS = """(arg) => {{
+  const result = ({js})(arg);
+  const settled = Array.prototype.every.call(document.images, (img) => img.complete);
+  const observation = settled && window.__webagent ? window.__webagent.observe() : null;
+  return JSON.stringify({{result, observation}});
+}}"""
 LOCATE_JS = "([ref, doc, typing]) => window.__webagent ? window.__webagent.locate(ref, doc, typing) : null"
 
 DEFAULT_TIMEOUT_S = 10.0
@@ -68,6 +81,11 @@ def row_to_element(row: list[Any]) -> DOMElement:
         classes=tuple(classes.split()), left=left, top=top, width=width, height=height,
         fg_color=tuple(fg), bg_color=tuple(bg), focused=focused, tampered=tampered, is_leaf=is_leaf, depth=depth,
     )
+
+
+def snapshot_from_json(text: str) -> PageSnapshot:
+    """The PageSnapshot of one ``observeJSON()`` result of extract_dom.js."""
+    return snapshot_from_data(json.loads(text))
 
 
 def snapshot_from_data(data: dict[str, Any]) -> PageSnapshot:
@@ -156,11 +174,27 @@ class BrowserPage:
     async def snapshot(self, timeout_s: float | None = None) -> PageSnapshot:
         """One page call: the visible elements, the URL, the document id and (on MiniWoB) the episode state."""
         what = f"observe {self.raw.url}"
-        data = await self._guard(what, self.raw.evaluate(OBSERVE_JS), timeout_s)
-        if data is None:
-            data = await self._guard(what, self.raw.evaluate(INSTALL_AND_OBSERVE_JS), timeout_s)
-        self._doc_id = data["doc"]
-        return snapshot_from_data(data)
+        text = await self._guard(what, self.raw.evaluate(OBSERVE_JSON_JS), timeout_s)
+        if text is None:
+            text = await self._guard(what, self.raw.evaluate(INSTALL_AND_OBSERVE_JSON_JS), timeout_s)
+        snapshot = snapshot_from_json(text)
+        self._doc_id = snapshot.doc_id
+        return snapshot
+
+    async def evaluate_then_snapshot(self, js: str, arg: Any = None, timeout_s: float | None = None
+                                     ) -> tuple[Any, PageSnapshot | None]:
+        """Evaluate the synchronous function ``js`` on ``arg`` and observe right after, in one page call.
+
+        The function's result must be JSON-serialisable. The snapshot is None on a document without our helper
+        or while images are loading (the caller then observes with ``snapshot()``).
+        """
+        text = await self._guard("evaluate", self.raw.evaluate(EVALUATE_THEN_OBSERVE_JS.format(js=js), arg), timeout_s)
+        data = json.loads(text)
+        if data["observation"] is None:
+            return data["result"], None
+        snapshot = snapshot_from_data(data["observation"])
+        self._doc_id = snapshot.doc_id
+        return data["result"], snapshot
 
     async def observe(self, timeout_s: float | None = None) -> list[DOMElement]:
         return list((await self.snapshot(timeout_s)).elements)

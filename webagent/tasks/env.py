@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -14,6 +14,7 @@ from webagent.browser import (
     BrowserPage,
     BrowserTimeoutError,
     PageCrashedError,
+    PageSnapshot,
 )
 from webagent.core import Action, Episode, EpisodeStep, Goal, Observation, Terminate, validate_action
 from webagent.core.errors import WebAgentError
@@ -31,6 +32,13 @@ RECOVERABLE_ERRORS = (PageCrashedError, BrowserCrashedError, BrowserTimeoutError
 
 class EnvStateError(WebAgentError, RuntimeError):
     """step() before reset(), or after the episode ended."""
+
+
+@runtime_checkable
+class ObservesOnReset(Protocol):
+    """Tasks whose reset already observed the page in the same page call (saves a round trip per episode)."""
+
+    def pop_reset_snapshot(self) -> PageSnapshot | None: ...
 
 
 class AsyncWebEnv:
@@ -99,10 +107,12 @@ class AsyncWebEnv:
             await self.browser.restart(if_generation=self._generation)
         await self._new_task()
 
-    async def _observe(self) -> tuple[Observation, TaskOutcome | None]:
-        """The observation and the task's outcome, in one page call where the task allows it."""
+    async def _observe(self, snapshot: PageSnapshot | None = None) -> tuple[Observation, TaskOutcome | None]:
+        """The observation and the task's outcome, in one page call where the task allows it (none at all when
+        ``snapshot`` was already taken)."""
         assert self.task is not None and self._goal is not None
-        snapshot = await self.page.snapshot()
+        if snapshot is None:
+            snapshot = await self.page.snapshot()
         obs = Observation(goal=self._goal, elements=snapshot.elements, url=snapshot.url, step=self._steps)
         if isinstance(self.task, SnapshotOutcome):
             return obs, self.task.outcome_from_snapshot(snapshot)
@@ -118,7 +128,8 @@ class AsyncWebEnv:
             try:
                 goal = self._goal = await self.task.reset(seed, split)
                 self._steps = 0
-                obs, _ = await self._observe()
+                taken = self.task.pop_reset_snapshot() if isinstance(self.task, ObservesOnReset) else None
+                obs, _ = await self._observe(taken)
                 break
             except RECOVERABLE_ERRORS:
                 if attempt == 1:

@@ -80,6 +80,7 @@ class MiniWoBTask:
         self.ready_timeout_s = ready_timeout_s
         self.max_time_s = 10.0
         self.goal: Goal | None = None
+        self._reset_snapshot: PageSnapshot | None = None
 
     def _page_is_loaded(self) -> bool:
         return self.page.url.split("?", 1)[0].split("#", 1)[0] == self.url
@@ -88,12 +89,14 @@ class MiniWoBTask:
         if self.reload_every_episode or not self._page_is_loaded():
             await self.page.goto(self.url)
             await self.page.evaluate(_PRELOAD_CSS_IMAGES_JS)
-        info = await self.page.evaluate(_RESET_JS, [seed, split])
+        # The episode's first observation comes back from the same page call (one round trip fewer).
+        info, self._reset_snapshot = await self.page.evaluate_then_snapshot(_RESET_JS, [seed, split])
         if info is None:
             raise MiniWoBTaskError(f"{self.url}: the page has no MiniWoB core.js")
         self.max_time_s = info["max_time_ms"] / 1000
         utterance = info["utterance"]
         if not info["ready"]:  # flight wrappers load their site in an iframe first
+            self._reset_snapshot = None  # taken before the site loaded: observe again once it is ready
             try:
                 await self.page.raw.wait_for_function("WOB_TASK_READY", timeout=self.ready_timeout_s * 1000)
             except Exception as exc:
@@ -101,6 +104,11 @@ class MiniWoBTask:
             utterance = await self.page.evaluate(_UTTERANCE_JS)
         self.goal = _goal(self.name, utterance)
         return self.goal
+
+    def pop_reset_snapshot(self) -> PageSnapshot | None:
+        """The observation taken with the last reset (once; None when it must be taken anew)."""
+        snapshot, self._reset_snapshot = self._reset_snapshot, None
+        return snapshot
 
     async def outcome(self) -> TaskOutcome | None:
         done, raw, reason = await self.page.evaluate(_STATUS_JS)
