@@ -60,3 +60,27 @@ def test_workflows_prints_the_papers_login_workflow() -> None:
     out = webagent("workflows", str(demos), "--limit", "1").stdout
     assert 'Type(Tag("input_text"),Field("username"))' in out
     assert 'Type(Tag("input_password"),Field("password"))' in out
+
+
+def test_the_readme_main_job_forwards_bobs_message_without_torch() -> None:
+    """``webagent run "Forward Bob's message to Alice"`` on the embedded default, with the shipped policy."""
+    code = (
+        "import sys\n"
+        "from webagent.cli.main import app\n"
+        "try:\n"
+        "    app(['run', \"Forward Bob's message to Alice\"])\n"
+        "except SystemExit as done:\n"
+        "    code = done.code\n"
+        "assert 'torch' not in sys.modules, 'webagent run imported torch'\n"
+        "sys.exit(code)\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "forwarded Bob's message to Alice" in result.stdout
+    assert "Click" in result.stdout and "Type" in result.stdout
+
+
+def test_run_with_a_policy_file_that_is_not_there_says_so(tmp_path: Path) -> None:
+    result = webagent("run", "Forward Bob's message to Alice", "--policy", str(tmp_path / "nope.json"))
+    assert result.returncode != 0
+    assert "nope.json" in result.stdout + result.stderr
