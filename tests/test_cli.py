@@ -82,5 +82,5 @@ def test_the_readme_main_job_forwards_bobs_message_without_torch() -> None:
 
 def test_run_with_a_policy_file_that_is_not_there_says_so(tmp_path: Path) -> None:
     result = webagent("run", "Forward Bob's message to Alice", "--policy", str(tmp_path / "nope.json"))
-    assert result.returncode != 0
-    assert "nope.json" in result.stdout + result.stderr
+    assert result.returncode == 2
+    assert "nope.json: no such policy manifest" in result.stderr and "Traceback" not in result.stderr

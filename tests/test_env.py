@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import time
+
 import pytest
 
 from tests.solvers import SOLVERS
 from webagent.core import Click, InvalidActionError, Terminate, Type
-from webagent.tasks import AsyncWebEnv, EnvPool, EnvStateError
+from webagent.tasks import AsyncWebEnv, EnvPool, EnvStateError, rollout
 
 pytestmark = pytest.mark.browser
 
@@ -63,3 +65,22 @@ def test_sync_gym_env():
         assert (reward, terminated, truncated) == (1.0, True, False)
     finally:
         env.close()
+
+
+def test_a_target_that_vanishes_ends_the_episode_as_a_failure(run, browser, local_url):
+    """rollout() records an action the page made impossible as the episode's failure instead of raising."""
+    class ArmThenClickVictim:
+        def act(self, obs):
+            by_id = {e.id: e for e in obs.elements}
+            if obs.step == 0:
+                return Click(ref=by_id["arm"].ref)
+            time.sleep(2.0)  # meanwhile the page removes the victim the observation still shows
+            return Click(ref=by_id["victim"].ref)
+
+    env = run(AsyncWebEnv.create(local_url("vanishing.html"), browser=browser, max_steps=3, success="false"))
+    try:
+        episode = run(rollout(env, ArmThenClickVictim()))
+    finally:
+        run(env.close())
+    assert episode.reward == -1.0 and len(episode.steps) == 2
+    assert episode.reason.startswith("action failed:") and "removed" in episode.reason

@@ -44,6 +44,7 @@ def run(
     success: str | None = typer.Option(None, help="JS expression that is true once the goal is reached (--url)."),
 ) -> None:
     """Run a trained policy on a page and print each action and the outcome."""
+    from webagent.core.errors import WebAgentError
     from webagent.runtime.cli import run_cli
 
     if url is None and task is None:
@@ -52,8 +53,12 @@ def run(
     policy_path = (policy or default_policy(task or "")) if url is None else policy
     if policy_path is None:
         raise typer.BadParameter("a --url run needs --policy", param_hint="--policy")
-    result = run_cli(goal, policy_path, url, task=task, headed=headed, trace=trace, log=log, screenshots=screenshots,
-                     max_steps=max_steps, dry_run=dry_run, allowed_origins=tuple(allow_origin) or None,
-                     success=success, seed=seed)
+    try:
+        result = run_cli(goal, policy_path, url, task=task, headed=headed, trace=trace, log=log,
+                         screenshots=screenshots, max_steps=max_steps, dry_run=dry_run,
+                         allowed_origins=tuple(allow_origin) or None, success=success, seed=seed)
+    except WebAgentError as error:  # bad policy files, goals the policy cannot take...: a message, not a traceback
+        typer.echo(f"error: {error}", err=True)
+        raise typer.Exit(2) from None
     if not result.success and not dry_run:
         raise typer.Exit(1)

@@ -13,8 +13,10 @@ from webagent.browser import (
     BrowserCrashedError,
     BrowserPage,
     BrowserTimeoutError,
+    NavigationError,
     PageCrashedError,
     PageSnapshot,
+    StaleRefError,
 )
 from webagent.core import Action, Episode, EpisodeStep, Goal, Observation, Terminate, validate_action
 from webagent.core.errors import WebAgentError
@@ -180,6 +182,10 @@ class AsyncWebEnv:
         await self.close()
 
 
+# Actions the page made impossible after it was observed (a dropdown item that vanished, a link that navigated):
+# rollout() records them as the episode's failure instead of raising, so one such step cannot stop a training run.
+ACTION_FAILURES = (StaleRefError, NavigationError)
+
 # An episode that hits max_steps without finishing is recorded as a failure.
 TRUNCATED_REWARD = -1.0
 
@@ -201,7 +207,11 @@ async def rollout(env: AsyncWebEnv, actor: EpisodeActor | Policy, seed: int | No
     for _ in range(limit):
         action = actor.act(obs)
         steps.append(EpisodeStep(observation=obs, action=action))
-        next_obs, step_reward, terminated, truncated, info = await env.step(action)
+        try:
+            next_obs, step_reward, terminated, truncated, info = await env.step(action)
+        except ACTION_FAILURES as error:  # the page changed under the agent: a failed episode, not a crash
+            reward, reason = TRUNCATED_REWARD, f"action failed: {error}"
+            break
         if terminated:
             reward, reason = step_reward, info["reason"]
             break
