@@ -36,7 +36,8 @@ from webagent.core.goal import Goal
 from webagent.core.policy import EpisodeActor, Policy
 from webagent.tasks.base import Split
 from webagent.tasks.env import RECOVERABLE_ERRORS
-from webagent.training.rollouts import EnvPoolBackend, TracingPolicy
+from webagent.core.policy import TracingPolicy
+from webagent.training.rollouts import EnvPoolBackend
 
 
 class RayBackendError(WebAgentError, RuntimeError):

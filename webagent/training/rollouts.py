@@ -9,14 +9,13 @@ first then changes nothing, and a run with the same seed repeats.
 
 from __future__ import annotations
 
-from typing import Any, Protocol, runtime_checkable
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 import torch
 
 from webagent.core.episode import Episode
-from webagent.core.goal import Goal
-from webagent.core.policy import EpisodeActor, Policy
+from webagent.core.policy import Policy, TracingPolicy  # noqa: F401 - TracingPolicy: re-exported for backends
 from webagent.tasks.base import Split
 from webagent.tasks.pool import EnvPool
 
@@ -56,39 +55,3 @@ class EnvPoolBackend:
 
     async def close(self) -> None:
         await self.pool.close()
-
-
-class TracingPolicy:
-    """Wraps a policy so each finished episode can be matched with the actor that played it (pi_w's update needs
-    the actor's trace). ``rollout`` keeps the goal object it started the actor on as ``Episode.goal``.
-
-    A backend that plays episodes in other processes (``ray_backend``) cannot match by object identity there: it
-    sends back each episode's trace with it and hands it over with ``attach_trace``; ``trace_of`` then finds it
-    the same way for both kinds of backend."""
-
-    def __init__(self, policy: Policy) -> None:
-        self.policy = policy
-        self._actors: dict[int, EpisodeActor] = {}
-        self._traces: dict[int, Any] = {}
-
-    def start(self, goal: Goal, rng: np.random.Generator) -> EpisodeActor:
-        actor = self.policy.start(goal, rng)
-        self._actors[id(goal)] = actor
-        return actor
-
-    def actor_of(self, episode: Episode) -> EpisodeActor | None:
-        return self._actors.pop(id(episode.goal), None)
-
-    def attach_trace(self, episode: Episode, trace: Any) -> None:
-        """Record the trace of an episode played elsewhere (the actor stayed in the worker process)."""
-        self._traces[id(episode.goal)] = trace
-
-    def trace_of(self, episode: Episode) -> Any | None:
-        """The ``trace`` of the actor that played ``episode`` (None when its actor keeps none)."""
-        if id(episode.goal) in self._traces:
-            return self._traces.pop(id(episode.goal))
-        return getattr(self.actor_of(episode), "trace", None)
-
-    def clear(self) -> None:
-        self._actors.clear()
-        self._traces.clear()

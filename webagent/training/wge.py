@@ -46,7 +46,8 @@ from webagent.training.checkpoint import CheckpointError, file_bytes, from_file_
 from webagent.training.evaluate import EvalResult, evaluate_on
 from webagent.training.metrics import MetricsLog, plot_curve
 from webagent.training.progress import Progress
-from webagent.training.rollouts import EnvPoolBackend, RolloutBackend, TracingPolicy
+from webagent.core.policy import TracingPolicy
+from webagent.training.rollouts import EnvPoolBackend, RolloutBackend
 from webagent.training.step_limits import default_max_steps
 from webagent.workflows.buffer import ReplayBuffer
 from webagent.workflows.induction import induce_lattice

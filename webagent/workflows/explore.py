@@ -18,9 +18,9 @@ from webagent.core.actions import Action
 from webagent.core.episode import Episode
 from webagent.core.goal import Goal
 from webagent.core.observation import Observation
-from webagent.core.policy import Policy
+from webagent.core.policy import Policy, TracingPolicy
 from webagent.workflows.buffer import ReplayBuffer
-from webagent.workflows.policy import WorkflowActor, WorkflowPolicy
+from webagent.workflows.policy import WorkflowPolicy
 
 
 @dataclass
@@ -73,23 +73,14 @@ class _TimedActor:
             self.split.policy += time.perf_counter() - started
 
 
-class _TracingPolicy:
-    """Hands out timed actors and remembers them by goal object, so each finished episode finds its trace.
-
-    ``rollout`` starts the actor on ``obs.goal`` and stores that same object as ``Episode.goal``.
-    """
+class _TimedPolicy:
+    """Hands out actors whose ``act`` time is added to the run's time split."""
 
     def __init__(self, policy: Policy, split: TimeSplit) -> None:
         self.policy, self.split = policy, split
-        self.actors: dict[int, Any] = {}
 
     def start(self, goal: Goal, rng: np.random.Generator) -> _TimedActor:
-        actor = self.policy.start(goal, rng)
-        self.actors[id(goal)] = actor
-        return _TimedActor(actor, self.split)
-
-    def finished(self, episode: Episode) -> Any:
-        return self.actors.pop(id(episode.goal), None)
+        return _TimedActor(self.policy.start(goal, rng), self.split)
 
 
 def _time_page_calls(pool: Any, split: TimeSplit) -> None:
@@ -124,16 +115,17 @@ async def explore(pool: Any, policy: Policy, n_episodes: int, buffer: ReplayBuff
     ``stop_at_target``). Seeds are ``seed, seed + 1, ...``.
     """
     stats = ExploreStats(buffer_target=buffer_target)
-    tracing = _TracingPolicy(policy, stats.time)
+    tracing = TracingPolicy(policy)  # remembers each episode's actor: pi_w's update needs its trace
+    timed = _TimedPolicy(tracing, stats.time)
     rng = np.random.default_rng(seed)
     started = time.perf_counter()
     page_seconds = 0.0
 
     def on_episode(episode: Episode) -> None:
         nonlocal page_seconds
-        actor = tracing.finished(episode)
-        if learn and isinstance(policy, WorkflowPolicy) and isinstance(actor, WorkflowActor):
-            policy.update(actor.trace, episode.reward)
+        trace = tracing.trace_of(episode)
+        if learn and isinstance(policy, WorkflowPolicy) and trace is not None:
+            policy.update(trace, episode.reward)
         stats.episodes += 1
         stats.successes += episode.success
         stats.rewards.append(episode.reward)
@@ -153,8 +145,8 @@ async def explore(pool: Any, policy: Policy, n_episodes: int, buffer: ReplayBuff
         _time_page_calls(pool, stats.time)
         seeds = list(range(next_seed, next_seed + min(batch, n_episodes - stats.episodes)))
         next_seed += len(seeds)
-        await pool.run(tracing, seeds, split=split, rng=rng, on_episode=on_episode)
-        tracing.actors.clear()  # actors of crashed-and-retried episodes
+        await pool.run(timed, seeds, split=split, rng=rng, on_episode=on_episode)
+        tracing.clear()  # actors of crashed-and-retried episodes
     stats.wall_seconds = time.perf_counter() - started
     t = stats.time
     t.other = max(0.0, page_seconds - t.observe - t.act - t.policy)
