@@ -55,7 +55,8 @@ def train_command(
                                                                "recordings (imported on the fly)."),
     task: Optional[str] = typer.Option(None, "--task", help="miniwob:NAME, site:path/task.json or a URL "
                                                            "(default: the task the demos were recorded on)."),
-    demos_limit: int = typer.Option(10, "--demos-limit", help="Use at most this many successful demos (sorted by name)."),
+    demos_limit: Optional[int] = typer.Option(None, "--demos-limit", help="Use at most this many successful demos "
+                                              "(sorted by name; default: all). The paper used 10."),
     minutes: Optional[float] = typer.Option(10.0, "--minutes", help="Training wall-clock budget."),
     episodes: Optional[int] = typer.Option(None, "--episodes", help="Training episode budget."),
     workers: int = typer.Option(4, "--workers", help="Parallel browser pages (--backend ray: Ray workers)."),
@@ -89,6 +90,10 @@ def train_command(
             raise typer.BadParameter("the demos do not name their task: pass --task")
         for line in selection.skipped:
             console.print(f"  skipped {line}", highlight=False)
+        if selection.left_out:
+            console.print(f"  [yellow]{selection.left_out} more demo files left out by --demos-limit "
+                          f"{demos_limit}[/yellow] (goals of kinds no demo shows will be explored blindly)",
+                          highlight=False)
         console.print(f"training {mode} on {spec} from {len(selection.demos)} demos", highlight=False)
         ray_config = _ray_config(backend, workers, pages_per_worker, cpus_per_worker, address)
         pages = ray_config.pages if ray_config is not None else workers  # one episode per page per step

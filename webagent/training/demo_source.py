@@ -25,6 +25,7 @@ class DemoSelection:
     demos: list[Demo]
     files: list[str]  # the files the demos came from, in order
     skipped: list[str] = field(default_factory=list)  # "file: reason"
+    left_out: int = 0  # demo files not read because ``limit`` was reached
 
     @property
     def task(self) -> str | None:
@@ -50,8 +51,10 @@ def select_demos(directory: str | Path, limit: int | None = None, min_reward: fl
     """The first ``limit`` successful demos under ``directory`` (sorted by file name; reward > 0 and >= ``min_reward``,
     or no reward recorded); bad files are skipped with their reason. Raises TrainingDemosError when none is usable."""
     selection = DemoSelection([], [])
-    for path in demo_files(directory):
+    files = demo_files(directory)
+    for index, path in enumerate(files):
         if limit is not None and len(selection.demos) >= limit:
+            selection.left_out = len(files) - index
             break
         try:
             demo = load_one(path)
