@@ -84,3 +84,12 @@ def test_run_with_a_policy_file_that_is_not_there_says_so(tmp_path: Path) -> Non
     result = webagent("run", "Forward Bob's message to Alice", "--policy", str(tmp_path / "nope.json"))
     assert result.returncode == 2
     assert "nope.json: no such policy manifest" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_eval_runs_an_exported_policy_through_onnx() -> None:
+    forward = ROOT / "examples" / "webmail" / "forward.json"
+    result = webagent("eval", "policies/webmail.json", "--task", f"site:{forward}", "--episodes", "6", "--workers",
+                      "2", "--json", timeout=300)
+    assert result.returncode == 0, result.stdout + result.stderr
+    report = json.loads(result.stdout.strip().splitlines()[-1])
+    assert report["episodes"] == 6 and report["success_rate"] >= 0.8

@@ -125,7 +125,8 @@ def train_command(
 
 
 def eval_command(
-    policy: Path = typer.Argument(..., help="A trained network (policy.pt / best.pt) or a run folder."),
+    policy: Path = typer.Argument(..., help="An exported policy (policies/NAME.json, run through ONNX), a trained "
+                                            "network (policy.pt / best.pt) or a run folder."),
     task: Optional[str] = typer.Option(None, "--task", help="Task spec (default: the run folder's task)."),
     episodes: int = typer.Option(500, "--episodes"),
     seed0: int = typer.Option(2_000_000, "--seed0", help="First seed (test-mode seeds)."),
@@ -148,7 +149,12 @@ def eval_command(
         raise typer.BadParameter("pass --task (only a run folder knows its task)")
     ray_config = _ray_config(backend, workers, pages_per_worker, cpus_per_worker, address)
     try:
-        trained = NeuralPolicy.load(weights, greedy=True)
+        if policy.suffix == ".json":  # an exported policy: evaluate exactly what `webagent run` would execute
+            from webagent.runtime import Agent
+
+            trained = Agent.load(policy)
+        else:
+            trained = NeuralPolicy.load(weights, greedy=True)
         if ray_config is None:
             result = evaluate(trained, task, episodes, seed0, pages=workers)
         else:
