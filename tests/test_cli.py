@@ -93,3 +93,11 @@ def test_eval_runs_an_exported_policy_through_onnx() -> None:
     assert result.returncode == 0, result.stdout + result.stderr
     report = json.loads(result.stdout.strip().splitlines()[-1])
     assert report["episodes"] == 6 and report["success_rate"] >= 0.8
+
+
+def test_run_on_a_miniwob_task_uses_its_own_instruction_and_shipped_policy() -> None:
+    result = webagent("run", "--task", "miniwob:email-inbox-forward-nl", "--seed", "7")
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "policy miniwob-email-inbox-forward-nl (language goals)" in result.stdout
+    assert "Give Othilie the message you received from Sarette" in result.stdout
+    assert "MiniWoB reward +1" in result.stdout
