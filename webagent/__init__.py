@@ -2,7 +2,9 @@
 
 Layers (imports flow downwards only, ``core`` at the bottom, ``cli`` at the top)::
 
-    cli -> runtime -> export -> training -> policies -> workflows -> demos -> tasks -> browser -> core
+    cli -> runtime -> training -> export -> policies -> workflows -> demos -> tasks -> browser -> core
+
+(the runtime needs only policies' numpy featurisation, tasks, browser and core: never torch, training or export).
 """
 
 from webagent.core import (
