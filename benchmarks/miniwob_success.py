@@ -38,6 +38,10 @@ RESULTS = ROOT / "benchmarks" / "results"
 EXTRA_TASKS = ["login-user", "enter-text", "click-button", "click-link", "click-dialog", "click-option", "choose-list",
                "click-tab", "focus-text", "enter-date", "enter-time", "choose-date-nodelay", "use-autocomplete-nodelay",
                "book-flight-nodelay", "email-inbox-forward-nl", "email-inbox-forward-nl-turk"]
+# Natural-language tasks: their test-mode goals carry no fields, so DOMnet must learn from the utterance alone
+# (pi_w still explores with the train-mode fields), as in the paper's email-inbox-nl setting.
+LANGUAGE_TASKS = {"email-inbox-nl-turk", "email-inbox-forward-nl", "email-inbox-forward-nl-turk"}
+
 MODES = {"bc_rl": "BC+RL", "workflow_only": "pi_w only", "wge": "WGE (ours)"}
 
 
@@ -62,7 +66,8 @@ def run_task(task: str, args: argparse.Namespace, runs_dir: Path, row: dict[str,
             print(f"  {task} {mode}: already measured, skipped (--force to re-run)")
             continue
         config = TrainConfig(task=f"miniwob:{task}", mode=mode, seed=args.seed, pages=args.pages,
-                             max_minutes=args.minutes, test_episodes=args.test_episodes)
+                             max_minutes=args.minutes, test_episodes=args.test_episodes,
+                             neural_goal="language" if task in LANGUAGE_TASKS else "as_given")
         started = time.perf_counter()
         result = train(config, selection.demos, runs_dir / task / mode, show_progress=not args.quiet)
         assert result.test is not None
