@@ -37,7 +37,8 @@ class StepLog:
     def end(self, result: RunResult) -> None:
         if self.console is not None:
             mark = {True: "[green]success[/green]", False: "[red]failed[/red]", None: "[yellow]stopped[/yellow]"}
-            self.console.print(f"{mark[result.success]} after {len(result.steps)} steps ({result.stop}): {result.reason}",
+            why = "" if result.stop == "success" else f" ({result.stop})"  # "success ... (success)" says it twice
+            self.console.print(f"{mark[result.success]} after {len(result.steps)} steps{why}: {result.reason}",
                                markup=True, highlight=False, soft_wrap=True)
         if self._file is not None:
             summary = result.model_dump(mode="json", exclude={"steps"})
