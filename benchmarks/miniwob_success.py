@@ -94,7 +94,7 @@ def markdown(results: dict[str, Any]) -> str:
     lines = [
         "# MiniWoB++ success from 10 human demos (test-mode episodes, 95% Wilson interval)", "",
         f"Command: `{results['command']}`  ", f"Machine: {results['machine']}", "",
-        "| task | demos | BC+RL | pi_w only | WGE (ours) | WGE / BC+RL | WGE train s / episodes | paper BC+RL | "
+        "| task | demos | BC+RL | pi_w only | WGE (ours) | WGE / BC+RL | WGE train s / episodes (budget) | paper BC+RL | "
         "paper pi_w | paper WGE |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
@@ -102,7 +102,8 @@ def markdown(results: dict[str, Any]) -> str:
         modes = row["modes"]
         wge, bc = modes.get("wge"), modes.get("bc_rl")
         ratio = f"{wge['success'] / bc['success']:.2f}" if wge and bc and bc["success"] > 0 else "-"
-        spent = f"{wge['training_seconds']:.0f} / {wge['training_episodes']}" if wge else "-"
+        spent = (f"{wge['training_seconds']:.0f} / {wge['training_episodes']} ({wge.get('budget_minutes', '?')} min)"
+                 if wge else "-")
         ref = paper.get(task, {})
         lines.append(f"| {task} | {len(row['demos'])} | {cell(bc)} | {cell(modes.get('workflow_only'))} | {cell(wge)} | "
                      f"{ratio} | {spent} | {ref.get('bc_rl', '-')} | {ref.get('pi_w_only', '-')} | {ref.get('wge', '-')} |")
