@@ -28,10 +28,9 @@ EXTRACT_JS_PATH = Path(__file__).with_name("extract_dom.js")
 EXTRACT_JS = EXTRACT_JS_PATH.read_text(encoding="utf-8")
 
 # Fast path: the init script already installed window.__webagent, so only a short call crosses the wire; a
-# document that missed it (e.g. opened before the init script was added) gets the whole source once.
-OBSERVE_JS = "() => window.__webagent ? window.__webagent.observe() : null"
-INSTALL_AND_OBSERVE_JS = f"() => ({EXTRACT_JS}\n).observe()"
-# The same, as one JSON string (see observeJSON in extract_dom.js): what BrowserPage uses.
+# document that missed it (e.g. opened before the init script was added) gets the whole source once. The
+# observation comes back as one JSON string (observeJSON in extract_dom.js): Playwright's value-by-value
+# conversion of the same object costs several ms.
 OBSERVE_JSON_JS = "() => window.__webagent ? window.__webagent.observeJSON() : null"
 INSTALL_AND_OBSERVE_JSON_JS = f"() => ({EXTRACT_JS}\n).observeJSON()"
 # Run a caller's (synchronous) function and observe right after it, in the same page call: one round trip

@@ -14,7 +14,7 @@ from playwright.async_api import Page as AsyncPage
 from playwright.sync_api import Page as SyncPage
 
 from webagent.browser import BrowserError, BrowserPage, NavigationError, PageSnapshot
-from webagent.browser.page import INSTALL_AND_OBSERVE_JS, LOCATE_JS, OBSERVE_JS, check_located, snapshot_from_data
+from webagent.browser.page import INSTALL_AND_OBSERVE_JSON_JS, LOCATE_JS, OBSERVE_JSON_JS, check_located, snapshot_from_json
 from webagent.core.actions import Type
 from webagent.core.errors import InvalidActionError
 from webagent.runtime.episode import Act, ActFailed, Evaluate, Observe, Request, Screenshot, TaskOutcome
@@ -129,14 +129,15 @@ class SyncPlaywrightDriver:
     def _observe(self) -> PageSnapshot:
         for attempt in range(OBSERVE_ATTEMPTS):
             try:
-                data = self.page.evaluate(OBSERVE_JS) or self.page.evaluate(INSTALL_AND_OBSERVE_JS)
+                text = self.page.evaluate(OBSERVE_JSON_JS) or self.page.evaluate(INSTALL_AND_OBSERVE_JSON_JS)
                 break
             except PlaywrightError as error:  # most likely a navigation under way: wait for the new document
                 if attempt == OBSERVE_ATTEMPTS - 1:
                     raise BrowserError(f"observe {self.page.url}: {str(error).splitlines()[0]}") from error
                 self._call("observe", self.page.wait_for_load_state, "load", timeout=self.timeout_ms)
-        self._doc = data["doc"]
-        return snapshot_from_data(data)
+        snapshot = snapshot_from_json(text)
+        self._doc = snapshot.doc_id
+        return snapshot
 
     def _act(self, request: Act) -> None:
         action, what = request.action, f"{request.action} on {self.page.url}"
