@@ -27,7 +27,8 @@ from webagent.policies.domnet import (
     DOMnet,
     DOMnetOutput,
     action_log_probs,
-    group_max,
+    gather_rows,
+    run_mean,
     to_tensors,
 )
 from webagent.policies.featurize import (
@@ -121,16 +122,59 @@ def test_padding_does_not_change_a_page(pages: list[Features]) -> None:
     torch.testing.assert_close(alone.value, padded.value[:1])
 
 
-def test_group_max_is_exact() -> None:
-    values = torch.randn(2, 6, 4, 3)
-    groups = torch.randint(-1, 3, (2, 6, 4))
-    out = group_max(values, groups)
+def test_run_mean_is_exact() -> None:
+    torch.manual_seed(0)
+    values = torch.randn(2, 6, 3)
+    start = torch.randint(0, 7, (2, 6, 4))
+    spans = torch.stack([start, start + torch.randint(0, 7, (2, 6, 4))], -1).clamp(max=6)
+    out = run_mean(values, spans)
     for b in range(2):
         for e in range(6):
             for k in range(4):
-                g = groups[b, e, k]
-                expected = values[b, groups[b, :, k] == g, k].max(0).values if g >= 0 else torch.zeros(3)
+                s, t = spans[b, e, k].tolist()
+                expected = values[b, s:t].mean(0) if t > s else torch.zeros(3)
                 torch.testing.assert_close(out[b, e, k], expected)
+
+
+def test_gather_rows_indexes_each_batch_row() -> None:
+    values = torch.randn(3, 5, 2)
+    index = torch.randint(0, 5, (3, 4, 2))
+    want = torch.stack([values[b][index[b]] for b in range(3)])
+    torch.testing.assert_close(gather_rows(values, index), want)
+
+
+def test_factored_projections_equal_the_direct_formulas(pages: list[Features]) -> None:
+    """The match embedding and the field/span queries are computed per goal unit, not per element; check them
+    against the wide per-element formulas they replace, on real-shaped pages of both goal kinds."""
+    torch.manual_seed(0)
+    model = DOMnet().eval()
+    c = model.config
+    captured: dict[str, torch.Tensor] = {}
+    model.action_type.register_forward_hook(lambda mod, args, out: captured.__setitem__("hidden", args[0]))
+    model.utterance_conv.register_forward_hook(lambda mod, args, out: captured.__setitem__("conv", out))
+    batch = to_tensors(collate(pages))
+    with torch.no_grad():
+        out = model.run(batch)
+        unit_mask = batch["unit_mask"].bool()
+        is_language = batch["goal_is_language"].float().view(-1, 1, 1)
+        units = model.unit_proj(torch.cat([model.key_bag(batch["unit_key_pieces"]),
+                                           model.unit_bag(batch["unit_value_pieces"])], -1)).relu()
+        units = units * unit_mask.unsqueeze(-1)
+        units = (units + is_language * captured["conv"].relu().transpose(1, 2)) * unit_mask.unsqueeze(-1)
+        n_batch, n_elements = batch["tag_ids"].shape
+        queries = model.value_queries(captured["hidden"]).reshape(n_batch, n_elements, 3, c.goal_dim)
+        field = torch.einsum("bed,bud->beu", queries[:, :, 0], units).masked_fill(~unit_mask.unsqueeze(1), -1e9)
+        want = torch.log_softmax(field, -1)
+        finite = torch.isfinite(out.field_logp)
+        torch.testing.assert_close(out.field_logp[finite], want[finite], atol=1e-5, rtol=1e-5)
+        span = torch.einsum("bed,bud->beu", queries[:, :, 1], units).unsqueeze(-1) + torch.einsum(
+            "bed,bud->beu", queries[:, :, 2], units).unsqueeze(-2)
+        ok = torch.isfinite(out.span_logp)  # start <= end, short enough, both real tokens
+        flat = span.masked_fill(~ok, -1e9).reshape(n_batch, n_elements, -1)
+        want_span = torch.log_softmax(flat, -1).reshape(span.shape)
+        rows = ok.flatten(2).any(-1)  # elements of language pages
+        torch.testing.assert_close(out.span_logp[ok], want_span[ok], atol=1e-4, rtol=1e-4)
+        assert rows.any()
 
 
 def test_gradients_reach_every_parameter() -> None:
@@ -150,7 +194,7 @@ def test_supervised_sanity_run_fits_demonstrations() -> None:
     features = policy.featurize([o for o, _ in DEMO_PAIRS])
     indices = [encode_action(a, f) for (_, a), f in zip(DEMO_PAIRS, features)]
     batch = to_tensors(collate(features))
-    targets = {k: torch.as_tensor(v) for k, v in stack_action_indices(indices).items()}
+    targets = {k: torch.as_tensor(v) for k, v in stack_action_indices(indices, features).items()}
     is_language = batch["goal_is_language"]
     optimizer = torch.optim.Adam(policy.model.parameters(), lr=3e-3)
     losses = []
@@ -164,6 +208,27 @@ def test_supervised_sanity_run_fits_demonstrations() -> None:
     rng = np.random.default_rng(0)
     for obs, action in DEMO_PAIRS:  # the greedy actor now reproduces every demonstrated action
         assert policy.start(obs.goal, rng).act(obs) == action
+
+
+def test_typed_text_at_several_spans_counts_every_span() -> None:
+    """"Kiley" occurs twice in the utterance: log pi(Type "Kiley") is the log of the summed probability of both
+    spans, so a policy typing it from the second place is not scored as if it typed something else."""
+    torch.manual_seed(0)
+    policy = NeuralPolicy()
+    obs = email_forward_page("Forward Kiley's email from Ilka to Kiley.")
+    page = policy.featurize([obs])[0]
+    index = encode_action(Type(ref=7, text="Kiley"), page)
+    targets = stack_action_indices([index], [page])
+    kiley = [i for i, t in enumerate(page.unit_texts) if t == "Kiley"]
+    assert len(kiley) == 2 and np.argwhere(targets["spans"][0]).tolist() == [[k, k] for k in kiley]
+    out = policy.forward([page])
+    span_logp = out.span_logp[0, index.element]
+    want = out.element_logp[0, index.element] + out.type_logp[0, index.element, 1] + torch.logsumexp(
+        torch.stack([span_logp[k, k] for k in kiley]), 0)
+    got = action_log_probs(out, {k: torch.as_tensor(v) for k, v in targets.items()}, torch.tensor([True]))
+    torch.testing.assert_close(got[0], want)
+    got[0].backward()  # and the gradient is finite
+    assert all(p.grad is None or torch.isfinite(p.grad).all() for p in policy.model.parameters())
 
 
 def test_onnx_export_matches_torch(tmp_path: Path, pages: list[Features]) -> None:

@@ -110,6 +110,23 @@ def test_tree_neighbours_are_pairs_with_deep_enough_lca(make) -> None:
         np.testing.assert_array_equal(f.tree_neighbour_mask(k), expected, err_msg=f"depth {k}")
 
 
+@pytest.mark.parametrize("make", ALL_PAGES, ids=lambda m: m.__name__)
+def test_element_list_order_does_not_change_the_features(make) -> None:
+    """Leaves are embedded in document order whatever order the observation lists them in (only siblings' order
+    matters), so tree runs stay contiguous: the same page listed level by level gives identical arrays."""
+    obs = make()
+
+    def depth(e: DOMElement) -> int:
+        return 1 if e.parent not in obs.by_ref else 1 + depth(obs.by_ref[e.parent])
+
+    level_order = obs.model_copy(update={"elements": tuple(sorted(obs.elements, key=depth))})
+    assert [e.ref for e in level_order.elements] != [e.ref for e in obs.elements]
+    a, b = Featurizer().featurize(obs), Featurizer().featurize(level_order)
+    np.testing.assert_array_equal(a.refs, b.refs)
+    for name in a.arrays:
+        np.testing.assert_array_equal(a.arrays[name], b.arrays[name], err_msg=name)
+
+
 def test_tree_neighbours_on_the_box_dom_by_hand() -> None:
     f = Featurizer().featurize(_box_dom())
     i = {r: f.index_of(r) for r in (10, 11, 12, 13, 14)}
@@ -193,7 +210,8 @@ def test_collate_pads_with_masks() -> None:
     for b, p in enumerate(pages):
         assert batch["element_mask"][b].sum() == p.n_elements and batch["unit_mask"][b].sum() == p.n_units
         assert not batch["target_mask"][b, p.n_elements :].any()
-        assert (batch["tree_groups"][b, p.n_elements :] == -1).all()
+        spans = batch["tree_spans"][b, p.n_elements :]
+        assert (spans[..., 0] == spans[..., 1]).all()  # padding has empty tree runs
         np.testing.assert_array_equal(batch["match"][b, : p.n_elements, : p.n_units], p.arrays["match"])
     assert batch["goal_is_language"].tolist() == [False, False, True, True]
     with pytest.raises(FeaturizationError):

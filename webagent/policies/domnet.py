@@ -4,14 +4,17 @@ Reads top to bottom as the paper describes it:
   1. base element embedding: text, value, tag, classes, checked state, flags, position, colours;
   2. goal units: structured fields = [key; value] bags, language goals = utterance tokens + a width-3 convolution
      for local word context; goal-matching embedding of each element from the featurizer's match features;
-  3. spatial neighbours (30 px rule): mean of neighbours' aligned base embeddings;
-  4. tree neighbours for LCA depth k = 3..6: one learned affine map, then max pooling over each element's depth-k
-     group (the paper's max; the reference code summed), done as a segment max so it costs O(E), not O(E^2);
+  3. neighbours see each other through one learned affine map of the aligned embedding (the paper's tree map, shared
+     so the wide aligned vectors are never gathered); spatial neighbours (30 px rule): the mean of their maps;
+  4. tree neighbours for LCA depth k = 3..6: mean pooling of the same map over each element's depth-k
+     group (the paper max-pools, the reference code summed). The featurizer orders elements in document order, so a
+     group is a contiguous run and its mean is two gathers from a cumulative sum: O(E), and no scatter, which ONNX
+     Runtime runs as a slow serial loop (it was the costliest node of the graph);
   5. DOM context: attention over elements queried by their max-pool;
   6. two goal contexts: sentinel attention over goal units (a learned NULL unit) queried by the DOM context;
   7. element selection: two attention heads queried by [goal ctx 1; goal ctx 2; DOM ctx], mixed by
      softmax(Linear(goal ctxs)), restricted to targets;
-  8. per element: ReLU(Linear([element; goal ctxs])) -> click/type, a field distribution (structured goals) and a
+  8. per element: ReLU(Linear(element) + Linear(goal ctxs)) -> click/type, a field distribution (structured goals) and a
      joint start <= end span distribution over utterance tokens (language goals);
   9. critic V(s) = Linear(query).
 
@@ -22,7 +25,7 @@ local word order where it matters (which utterance span to type).
 
 All outputs are normalised log-probabilities with -inf on impossible choices, so sampling, log-likelihoods and an
 exported graph share one definition. The forward has no data-dependent Python control flow: it traces to ONNX
-(opset 18, for ScatterElements with max reduction) with dynamic batch, element, unit and piece axes.
+(opset 18) with dynamic batch, element, unit and piece axes.
 """
 
 from __future__ import annotations
@@ -94,7 +97,7 @@ DYNAMIC_AXES: dict[str, dict[int, str]] = {
     "typeable_mask": {0: "batch", 1: _E},
     "spatial_idx": {0: "batch", 1: _E, 2: "neighbours"},
     "spatial_mask": {0: "batch", 1: _E, 2: "neighbours"},
-    "tree_groups": {0: "batch", 1: _E},
+    "tree_spans": {0: "batch", 1: _E},
     "unit_key_pieces": {0: "batch", 1: _U, 2: "key_pieces"},
     "unit_value_pieces": {0: "batch", 1: _U, 2: "unit_pieces"},
     "unit_mask": {0: "batch", 1: _U},
@@ -114,10 +117,17 @@ def masked_log_softmax(scores: Tensor, mask: Tensor, dim: int = -1) -> Tensor:
     return logp.masked_fill(~mask, float("-inf"))
 
 
+def scores_of(memory: Tensor, queries: Tensor) -> Tensor:
+    """Dot products of every memory row [B, N, D] with each query [B, Q, D]: [B, N, Q]. A batched MatMul:
+    ONNX Runtime's generic Einsum kernel is several times slower for these shapes."""
+    return torch.matmul(memory, queries.transpose(1, 2))
+
+
 def masked_attention(memory: Tensor, scores: Tensor, mask: Tensor) -> Tensor:
-    """Softmax-weighted sum of ``memory`` [B, N, D] by ``scores`` [B, N] over the True entries of ``mask``."""
-    weights = torch.softmax(scores.masked_fill(~mask, NEG), dim=-1) * mask
-    return torch.einsum("bn,bnd->bd", weights, memory)
+    """Softmax-weighted sums of ``memory`` [B, N, D], one per column of ``scores`` [B, N, Q], over the True
+    entries of ``mask`` [B, N]: [B, Q, D]."""
+    weights = torch.softmax(scores.masked_fill(~mask.unsqueeze(-1), NEG), dim=1) * mask.unsqueeze(-1)
+    return torch.matmul(weights.transpose(1, 2), memory)
 
 
 class PieceBag(nn.Module):
@@ -133,19 +143,22 @@ class PieceBag(nn.Module):
         return F.relu(self.proj(self.table(pieces).sum(-2) / count))
 
 
-def group_max(values: Tensor, groups: Tensor) -> Tensor:
-    """Per-group max, broadcast back: out[b, e, k] = max over e' with groups[b, e', k] == groups[b, e, k] >= 0 of
-    values[b, e', k]; 0 where groups is -1. values [B, E, K, D], groups [B, E, K] with ids in [-1, E)."""
-    b, e, k, d = values.shape
-    slots = e + 1  # slot e collects the -1 (no group) entries
-    slot = torch.where(groups < 0, torch.full_like(groups, e), groups)
-    offset = (torch.arange(b).view(b, 1, 1) * k + torch.arange(k).view(1, 1, k)) * slots
-    flat = (slot + offset).reshape(-1)
-    # A [B * K * slots, D] buffer built from ``values`` (not torch.full) so ONNX shape inference knows its rank.
-    pooled = torch.full_like(F.pad(values, (0, 0, 0, 0, 0, 1)).transpose(1, 2).reshape(-1, d), NEG)
-    pooled = pooled.scatter_reduce(0, flat.unsqueeze(1).expand(-1, d), values.reshape(-1, d), "amax")
-    out = pooled.index_select(0, flat).reshape(b, e, k, d)
-    return out * (groups >= 0).unsqueeze(-1).to(values.dtype)
+def gather_rows(values: Tensor, index: Tensor) -> Tensor:
+    """out[b, i...] = values[b, index[b, i...]] for values [B, N, D] and any integer index [B, ...]. Done as one
+    row gather on the flattened batch (ONNX Gather, a memcpy per row) rather than ``Tensor.gather`` with an index
+    expanded over D (GatherElements, element by element, several times slower in ONNX Runtime)."""
+    b, n, d = values.shape
+    offset = (torch.arange(b) * n).view(b, *([1] * (index.dim() - 1)))
+    return values.reshape(b * n, d).index_select(0, (index + offset).reshape(-1)).reshape(*index.shape, d)
+
+
+def run_mean(values: Tensor, spans: Tensor) -> Tensor:
+    """Mean of ``values`` [B, E, D] over element runs: out[b, e, k] = mean of values[b, start:end] for
+    (start, end) = spans[b, e, k], 0 for an empty run. spans [B, E, K, 2] with 0 <= start <= end <= E."""
+    prefix = F.pad(values.cumsum(1), (0, 0, 1, 0))  # [B, E + 1, D]; prefix[:, i] = sum of the first i rows
+    at = gather_rows(prefix, spans)  # [B, E, K, 2, D]
+    count = (spans[..., 1] - spans[..., 0]).clamp(min=1).unsqueeze(-1).to(values.dtype)
+    return (at[..., 1, :] - at[..., 0, :]) / count
 
 
 class DOMnet(nn.Module):
@@ -172,22 +185,21 @@ class DOMnet(nn.Module):
         self.match_proj = nn.Linear(n_match * c.goal_dim + c.match_dim, c.match_dim)
         aligned_dim = base_dim + c.match_dim
         # 3-4. neighbours
-        self.tree_affine = nn.Linear(aligned_dim, c.tree_dim)
-        self.element_proj = nn.Linear(2 * aligned_dim + len(TREE_DEPTHS) * c.tree_dim, c.hidden_dim)
+        self.neighbour_affine = nn.Linear(aligned_dim, c.tree_dim)
+        self.element_proj = nn.Linear(aligned_dim + (1 + len(TREE_DEPTHS)) * c.tree_dim, c.hidden_dim)
         # 5-6. contexts
         self.dom_query = nn.Linear(c.hidden_dim, c.hidden_dim, bias=False)
         self.goal_sentinel = nn.Parameter(torch.zeros(1, 1, c.goal_dim))
-        self.goal_queries = nn.ModuleList([nn.Linear(c.hidden_dim, c.goal_dim, bias=False) for _ in range(2)])
+        self.goal_queries = nn.Linear(c.hidden_dim, 2 * c.goal_dim, bias=False)  # two heads, one MatMul
         query_dim = 2 * c.goal_dim + c.hidden_dim
         # 7. element selection
-        self.select_queries = nn.ModuleList([nn.Linear(query_dim, c.hidden_dim, bias=False) for _ in range(2)])
+        self.select_queries = nn.Linear(query_dim, 2 * c.hidden_dim, bias=False)  # two heads, one MatMul
         self.select_mix = nn.Linear(2 * c.goal_dim, 2)
         # 8. per-element action heads
-        self.head = nn.Linear(c.hidden_dim + 2 * c.goal_dim, c.head_dim)
+        self.head = nn.Linear(c.hidden_dim, c.head_dim)
+        self.head_goal = nn.Linear(2 * c.goal_dim, c.head_dim, bias=False)  # once per page, not per element
         self.action_type = nn.Linear(c.head_dim, 2)
-        self.field_query = nn.Linear(c.head_dim, c.goal_dim)
-        self.start_query = nn.Linear(c.head_dim, c.goal_dim)
-        self.end_query = nn.Linear(c.head_dim, c.goal_dim)
+        self.value_queries = nn.Linear(c.head_dim, 3 * c.goal_dim)  # field, span start, span end
         # 9. critic
         self.critic = nn.Linear(query_dim, 1)
 
@@ -195,7 +207,7 @@ class DOMnet(nn.Module):
         self,
         text_pieces: Tensor, value_pieces: Tensor, tag_ids: Tensor, class_ids: Tensor, checked_ids: Tensor,
         flags: Tensor, geometry: Tensor, colors: Tensor, element_mask: Tensor, target_mask: Tensor,
-        typeable_mask: Tensor, spatial_idx: Tensor, spatial_mask: Tensor, tree_groups: Tensor,
+        typeable_mask: Tensor, spatial_idx: Tensor, spatial_mask: Tensor, tree_spans: Tensor,
         unit_key_pieces: Tensor, unit_value_pieces: Tensor, unit_mask: Tensor, match: Tensor,
         goal_is_language: Tensor,
     ) -> DOMnetOutput:  # fmt: skip
@@ -221,60 +233,67 @@ class DOMnet(nn.Module):
         context = F.relu(self.utterance_conv(units.transpose(1, 2))).transpose(1, 2)
         is_language = goal_is_language.to(units.dtype).view(batch, 1, 1)
         units = (units + is_language * context) * unit_mask.unsqueeze(-1)
-        #    goal matching: matched units' embeddings per channel, plus learned vectors by field index
+        #    goal matching: ReLU(match_proj([per channel, the sum of matched units' embeddings; the sum of learned
+        #    vectors by field index])). match_proj is linear, so it is applied to each (unit, channel) once per
+        #    page and the elements take match-weighted sums of those: [E, U*C] @ [U*C, D] instead of a wide
+        #    [E, C*D + D] projection per element.
+        n_channels = len(MATCH_CHANNELS)
         match = match * unit_mask.view(batch, 1, n_units, 1)
-        matched_units = torch.einsum("beuc,bud->becd", match, units).reshape(batch, n_elements, -1)
+        w_units, w_index = self.match_proj.weight.split([n_channels * c.goal_dim, c.match_dim], dim=1)
+        unit_terms = torch.matmul(units.unsqueeze(1), w_units.reshape(c.match_dim, n_channels, c.goal_dim).permute(1, 2, 0))
         slot = torch.arange(n_units).clamp(max=c.match_index_slots - 1)
-        index_vectors = self.match_index.index_select(1, slot)  # [channels, U, match_dim]
-        matched_index = torch.einsum("beuc,cud->bed", match, index_vectors) * (1.0 - is_language)
-        aligned = torch.cat([base, F.relu(self.match_proj(torch.cat([matched_units, matched_index], -1)))], -1)
+        index_terms = torch.matmul(self.match_index.index_select(1, slot), w_index.t())  # [C, U, match_dim]
+        terms = unit_terms + index_terms.unsqueeze(0) * (1.0 - is_language).unsqueeze(1)  # [B, C, U, match_dim]
+        terms = terms.transpose(1, 2).reshape(batch, n_units * n_channels, c.match_dim)  # row u * C + c
+        matched = torch.matmul(match.reshape(batch, n_elements, n_units * n_channels), terms) + self.match_proj.bias
+        aligned = torch.cat([base, F.relu(matched)], -1)
         aligned = aligned * element_mask.unsqueeze(-1)
 
-        # 3. spatial neighbours: mean of the aligned embeddings of the 30 px neighbours
-        n_neigh = spatial_idx.shape[2]
-        gathered = aligned.gather(1, spatial_idx.reshape(batch, -1, 1).expand(-1, -1, aligned.shape[-1]))
+        # 3. spatial neighbours: mean of the neighbour maps of the 30 px neighbours
+        mapped = self.neighbour_affine(aligned)
         neigh_mask = spatial_mask.to(aligned.dtype).unsqueeze(-1)
-        gathered = gathered.reshape(batch, n_elements, n_neigh, -1) * neigh_mask
+        gathered = gather_rows(mapped, spatial_idx) * neigh_mask  # [B, E, neighbours, tree_dim]
         spatial = gathered.sum(2) / neigh_mask.sum(2).clamp(min=1.0)
 
-        # 4. tree neighbours: shared affine map, max over each depth-k group, k = 3..6
-        transformed = self.tree_affine(aligned).unsqueeze(2).expand(-1, -1, len(TREE_DEPTHS), -1)
-        tree = group_max(transformed, tree_groups).reshape(batch, n_elements, -1)
+        # 4. tree neighbours: mean of the neighbour maps over each depth-k group, k = 3..6
+        tree = run_mean(mapped, tree_spans).reshape(batch, n_elements, -1)
 
         elements = F.relu(self.element_proj(torch.cat([aligned, spatial, tree], -1)))
         elements = elements * element_mask.unsqueeze(-1)  # >= 0, so a masked max-pool may fill with 0
 
         # 5. DOM context
         pooled = elements.max(dim=1).values
-        dom_ctx = masked_attention(elements, torch.einsum("bed,bd->be", elements, self.dom_query(pooled)), element_mask)
+        dom_query = self.dom_query(pooled).unsqueeze(1)
+        dom_ctx = masked_attention(elements, scores_of(elements, dom_query), element_mask)[:, 0]
 
         # 6. two goal contexts by sentinel attention
         memory = torch.cat([self.goal_sentinel.expand(batch, 1, -1), units], 1)
         memory_mask = torch.cat([torch.ones(batch, 1, dtype=torch.bool), unit_mask], 1)
-        goal_ctx = [
-            masked_attention(memory, torch.einsum("bud,bd->bu", memory, q(dom_ctx)), memory_mask)
-            for q in self.goal_queries
-        ]
-        goal_both = torch.cat(goal_ctx, -1)
+        goal_queries = self.goal_queries(dom_ctx).reshape(batch, 2, c.goal_dim)
+        goal_both = masked_attention(memory, scores_of(memory, goal_queries), memory_mask).reshape(batch, -1)
         query = torch.cat([goal_both, dom_ctx], -1)
 
         # 7. element selection: mixture of two attention heads over targets
-        head_logp = torch.stack(
-            [masked_log_softmax(torch.einsum("bed,bd->be", elements, q(query)), target_mask) for q in self.select_queries],
-            -1,
-        )
+        select_queries = self.select_queries(query).reshape(batch, 2, c.hidden_dim)
+        head_logp = masked_log_softmax(scores_of(elements, select_queries), target_mask.unsqueeze(-1), dim=1)
         mix = torch.log_softmax(self.select_mix(goal_both), -1).unsqueeze(1)
         element_logp = torch.logsumexp(head_logp.masked_fill(~target_mask.unsqueeze(-1), NEG) + mix, -1)
         element_logp = element_logp.masked_fill(~target_mask, float("-inf"))
 
         # 8. per-element heads: click/type, typed field, typed span
-        hidden = F.relu(self.head(torch.cat([elements, goal_both.unsqueeze(1).expand(-1, n_elements, -1)], -1)))
+        hidden = F.relu(self.head(elements) + self.head_goal(goal_both).unsqueeze(1))
         type_allowed = torch.stack([torch.ones_like(typeable_mask, dtype=torch.bool), typeable_mask.bool()], -1)
         type_logp = masked_log_softmax(self.action_type(hidden), type_allowed)
         unit_allowed = unit_mask.unsqueeze(1).expand(-1, n_elements, -1)
-        field_logp = masked_log_softmax(torch.einsum("bed,bud->beu", self.field_query(hidden), units), unit_allowed)
-        start = torch.einsum("bed,bud->beu", self.start_query(hidden), units)
-        end = torch.einsum("bed,bud->beu", self.end_query(hidden), units)
+        #    (W hidden + b) . unit for the field, span start and span end queries, computed as hidden . (W^T unit)
+        #    + b . unit: the projection is applied to the few units instead of to every element
+        w_queries = self.value_queries.weight.reshape(3, c.goal_dim, c.head_dim)
+        unit_keys = torch.matmul(units.unsqueeze(1), w_queries)  # [B, 3, U, head_dim]
+        unit_bias = torch.matmul(units, self.value_queries.bias.reshape(3, c.goal_dim).t())  # [B, U, 3]
+        unit_scores = torch.matmul(hidden, unit_keys.transpose(1, 2).reshape(batch, 3 * n_units, c.head_dim).transpose(1, 2))
+        unit_scores = unit_scores.reshape(batch, n_elements, n_units, 3) + unit_bias.unsqueeze(1)
+        field, start, end = unit_scores.unbind(-1)
+        field_logp = masked_log_softmax(field, unit_allowed)
         positions = torch.arange(n_units)
         length = positions.view(1, -1) - positions.view(-1, 1)  # [start, end] -> end - start
         span_ok = (length >= 0) & (length < c.max_span_tokens)
@@ -284,7 +303,7 @@ class DOMnet(nn.Module):
         span_logp = span_logp.reshape(batch, n_elements, n_units, n_units)
 
         # 9. critic
-        value = self.critic(query).squeeze(-1)
+        value = self.critic(query)[:, 0]  # not squeeze: that exports as an If on the batch size
         return DOMnetOutput(element_logp, type_logp, field_logp, span_logp, value)
 
     def run(self, batch: dict[str, Tensor]) -> DOMnetOutput:
@@ -299,11 +318,14 @@ def to_tensors(batch: dict[str, np.ndarray]) -> dict[str, Tensor]:
 
 def action_log_probs(out: DOMnetOutput, targets: dict[str, Tensor], goal_is_language: Tensor) -> Tensor:
     """[N] log pi(a) of encoded actions (``stack_action_indices``), one per batch row: element + click/type +
-    (typed) field or span."""
+    (typed) field, or for language goals the log of the summed probability of every span typing the same text."""
     rows = torch.arange(out.element_logp.shape[0])
     element, kind = targets["element"], targets["kind"]
     logp = out.element_logp[rows, element] + out.type_logp[rows, element, kind]
     field = out.field_logp[rows, element, targets["field"].clamp(min=0)]
-    span = out.span_logp[rows, element, targets["start"].clamp(min=0), targets["end"].clamp(min=0)]
+    span_logp = out.span_logp[rows, element]  # [N, U, U]
+    # NEG, not -inf: rows that type no span (clicks, structured goals) stay finite, so their discarded branch of
+    # the torch.where below passes no NaN gradient
+    span = torch.logsumexp(span_logp.masked_fill(~targets["spans"], NEG).flatten(1), -1)
     typed = torch.where(goal_is_language.bool(), span, field)
     return logp + torch.where(kind == TYPE, typed, torch.zeros_like(typed))

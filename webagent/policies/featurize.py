@@ -5,8 +5,9 @@ here: the input array names (``INPUT_NAMES``), how a page becomes arrays (``Feat
 padded into a batch (``collate``), and how a sampled index becomes a core ``Action`` again (``decode_action``).
 
 What the network sees per page:
-- the *embedded elements* are the page's leaf elements in page order, text pseudo-elements (``t``) included: they
-  are read (text, neighbours, goal matching) but masked out as targets (``target_mask``);
+- the *embedded elements* are the page's leaf elements in document (tree pre-) order, text pseudo-elements (``t``)
+  included: they are read (text, neighbours, goal matching) but masked out as targets (``target_mask``). Pre-order
+  makes every subtree a contiguous run of elements, so tree neighbours are given as [start, end) runs;
 - the *goal units* are the goal fields (structured goal: key tokens + value tokens) or the utterance tokens
   (language goal, when the goal has no fields).
 
@@ -49,7 +50,7 @@ CLICK, TYPE = 0, 1
 # Network input names, in the order DOMnet.forward and an exported ONNX graph take them.
 INPUT_NAMES: tuple[str, ...] = (
     "text_pieces", "value_pieces", "tag_ids", "class_ids", "checked_ids", "flags", "geometry", "colors",
-    "element_mask", "target_mask", "typeable_mask", "spatial_idx", "spatial_mask", "tree_groups",
+    "element_mask", "target_mask", "typeable_mask", "spatial_idx", "spatial_mask", "tree_spans",
     "unit_key_pieces", "unit_value_pieces", "unit_mask", "match", "goal_is_language",
 )
 
@@ -126,8 +127,9 @@ class Features:
 
     def tree_neighbour_mask(self, depth: int) -> np.ndarray:
         """[E, E] bool: e and e' have a least common ancestor of depth >= ``depth`` (self included when deep enough)."""
-        groups = self.arrays["tree_groups"][:, TREE_DEPTHS.index(depth)]
-        return (groups[:, None] == groups[None, :]) & (groups[:, None] >= 0)
+        spans = self.arrays["tree_spans"][:, TREE_DEPTHS.index(depth)]
+        others = np.arange(self.n_elements)[None, :]
+        return (spans[:, :1] <= others) & (others < spans[:, 1:])
 
 
 # ----------------------------------------------------------------------------------------------------------------
@@ -188,18 +190,48 @@ def _ancestor_chain(element: DOMElement, by_ref: dict[int, DOMElement], url: str
     return chain
 
 
-def tree_groups(leaves: Sequence[DOMElement], obs: Observation) -> np.ndarray:
-    """[E, len(TREE_DEPTHS)] int64: for depth k, a group id shared by the leaves whose depth-k ancestor is the
-    same, -1 for leaves shallower than k. Two leaves are depth-k tree neighbours iff they share a group, i.e. their
-    least common ancestor has depth >= k. Group ids are compact (< E) so the network can pool into E slots."""
-    out = np.full((len(leaves), len(TREE_DEPTHS)), -1, dtype=np.int64)
+def preorder_leaf_index(obs: Observation) -> np.ndarray:
+    """Indices into ``obs.elements`` of its leaves in document pre-order (children in list order under their
+    parent). Snapshots already come in this order; hand-built observations need not, and tree spans rely on it."""
+    children: dict[int | None, list[int]] = {}
+    refs = {e.ref for e in obs.elements}
+    for i, e in enumerate(obs.elements):
+        children.setdefault(e.parent if e.parent in refs else None, []).append(i)
+    order: list[int] = []
+    stack = list(reversed(children.get(None, [])))
+    seen: set[int] = set()
+    while stack:
+        i = stack.pop()
+        if i in seen:  # a parent cycle: _ancestor_chain reports it
+            continue
+        seen.add(i)
+        if obs.elements[i].is_leaf:
+            order.append(i)
+        stack.extend(reversed(children.get(obs.elements[i].ref, [])))
+    if len(seen) < len(obs.elements):  # elements on a parent cycle are unreachable from a root
+        cycle = next(e for i, e in enumerate(obs.elements) if i not in seen)
+        _ancestor_chain(cycle, obs.by_ref, obs.url)  # raises FeaturizationError naming the cycle
+    return np.array(order, dtype=np.int64)
+
+
+def tree_spans(leaves: Sequence[DOMElement], obs: Observation) -> np.ndarray:
+    """[E, len(TREE_DEPTHS), 2] int64: for depth k, the run [start, end) of the (pre-ordered) leaves whose depth-k
+    ancestor is the same as this leaf's; [e, e) (empty) for leaves shallower than k. Two leaves are depth-k tree
+    neighbours iff they share a run, i.e. their least common ancestor has depth >= k. Runs let the network pool a
+    group with a cumulative sum and two gathers instead of a scatter."""
+    n = len(leaves)
+    out = np.repeat(np.arange(n, dtype=np.int64)[:, None, None], 2, axis=2).repeat(len(TREE_DEPTHS), axis=1)
     chains = [_ancestor_chain(e, obs.by_ref, obs.url) for e in leaves]
     for col, k in enumerate(TREE_DEPTHS):
-        ids: dict[int, int] = {}
+        runs: dict[int, list[int]] = {}
         for row, chain in enumerate(chains):
             if len(chain) >= k:
-                ancestor = chain[len(chain) - k]  # chain[-1] is the root (depth 1)
-                out[row, col] = ids.setdefault(ancestor, len(ids))
+                run = runs.setdefault(chain[len(chain) - k], [row, row])  # chain[-1] is the root (depth 1)
+                if run[1] != row - 1 and run[1] != row:
+                    raise FeaturizationError(f"{obs.url or 'page'}: leaves are not in document order")
+                run[1] = row
+        for start, last in runs.values():
+            out[start : last + 1, col] = (start, last + 1)
     return out
 
 
@@ -284,7 +316,7 @@ class Featurizer:
         return text_pieces(text, self.config.text_buckets, self.config.max_text_pieces)
 
     def _leaves(self, obs: Observation) -> tuple[np.ndarray, list[DOMElement]]:
-        index = np.array([i for i, e in enumerate(obs.elements) if e.is_leaf], dtype=np.int64)
+        index = preorder_leaf_index(obs)
         if index.size > self.config.max_elements:
             if self.config.on_overflow == "error":
                 raise FeaturizationError(
@@ -317,7 +349,7 @@ class Featurizer:
             "typeable_mask": np.array([e.is_typeable for e in leaves], dtype=bool),
             "spatial_idx": spatial_idx,
             "spatial_mask": spatial_mask,
-            "tree_groups": tree_groups(leaves, obs),
+            "tree_spans": tree_spans(leaves, obs),
             "unit_key_pieces": _pad_rows([self._pieces(k) for k in keys]),
             "unit_value_pieces": _pad_rows([self._pieces(t) for t in unit_texts]),
             "unit_mask": np.ones(len(unit_texts), dtype=bool),
@@ -336,13 +368,9 @@ class Featurizer:
 # ----------------------------------------------------------------------------------------------------------------
 # Batching
 
-# Padding value per input where 0 would mean something (group 0 is a real tree group).
-_PAD_FILL: dict[str, int | float | bool] = {"tree_groups": -1}
-
-
 def collate(features: Sequence[Features]) -> dict[str, np.ndarray]:
     """Pad pages to common sizes and stack them: arrays [B, ...]. Padded elements/units are masked out
-    (``element_mask``/``target_mask``/``unit_mask`` False, ``tree_groups`` -1, zero pieces). Every padded axis is
+    (``element_mask``/``target_mask``/``unit_mask`` False, empty tree spans [0, 0), zero pieces). Every padded axis is
     at least 1 long, so an exported graph never sees an empty dimension."""
     if not features:
         raise FeaturizationError("collate: no pages to batch")
@@ -350,7 +378,7 @@ def collate(features: Sequence[Features]) -> dict[str, np.ndarray]:
     for name in INPUT_NAMES:
         parts = [f.arrays[name] for f in features]
         shape = [max([p.shape[d] for p in parts] + [1]) for d in range(parts[0].ndim)]
-        out = np.full((len(parts), *shape), _PAD_FILL.get(name, 0), dtype=parts[0].dtype)
+        out = np.zeros((len(parts), *shape), dtype=parts[0].dtype)
         for b, p in enumerate(parts):
             out[(b, *[slice(0, s) for s in p.shape])] = p
         batch[name] = out
@@ -399,9 +427,32 @@ def encode_action(action: Action, features: Features) -> ActionIndex:
     return ActionIndex(element, TYPE, field, start, end)
 
 
-def stack_action_indices(indices: Sequence[ActionIndex]) -> dict[str, np.ndarray]:
-    """[N] int64 arrays per ActionIndex field, for batched log-probabilities."""
-    return {name: np.array([getattr(i, name) for i in indices], dtype=np.int64) for name in ActionIndex._fields}
+def span_text(features: Features, start: int, end: int) -> str:
+    """The utterance text of the inclusive token span [start, end]: what typing that span types."""
+    spans = features.token_char_spans
+    return (features.goal.utterance or "")[spans[start][0] : spans[end][1]]
+
+
+def same_text_spans(features: Features, start: int, end: int) -> list[tuple[int, int]]:
+    """Every token span that types exactly the text of [start, end] (itself included): a quoted name or a
+    repeated word occurs at several places, and the policy types the same string from any of them."""
+    text, length = span_text(features, start, end), end - start
+    return [(s, s + length) for s in range(features.n_units - length) if span_text(features, s, s + length) == text]
+
+
+def stack_action_indices(indices: Sequence[ActionIndex], features: Sequence[Features]) -> dict[str, np.ndarray]:
+    """[N] int64 arrays per ActionIndex field, for batched log-probabilities, plus ``spans`` [N, U, U] bool:
+    for a language-goal Type, every span typing the same text (log pi(text) sums over them). U is the padded
+    unit count of ``collate(features)``."""
+    out = {name: np.array([getattr(i, name) for i in indices], dtype=np.int64) for name in ActionIndex._fields}
+    n_units = max([f.n_units for f in features] + [1])
+    spans = np.zeros((len(indices), n_units, n_units), dtype=bool)
+    for row, (index, page) in enumerate(zip(indices, features, strict=True)):
+        if index.kind == TYPE and page.is_language and index.start >= 0:
+            for s, e in same_text_spans(page, index.start, index.end):
+                spans[row, s, e] = True
+    out["spans"] = spans
+    return out
 
 
 def _pick(logp: np.ndarray, rng: np.random.Generator | None) -> int:
@@ -430,6 +481,4 @@ def decode_action(
         f = _pick(outputs["field_logp"][e, :u], rng)
         return Type(ref=ref, text=features.unit_texts[f]), ActionIndex(e, TYPE, field=f)
     s, t = divmod(_pick(outputs["span_logp"][e, :u, :u], rng), u)
-    utterance = features.goal.utterance or ""
-    text = utterance[features.token_char_spans[s][0] : features.token_char_spans[t][1]]
-    return Type(ref=ref, text=text), ActionIndex(e, TYPE, start=s, end=t)
+    return Type(ref=ref, text=span_text(features, s, t)), ActionIndex(e, TYPE, start=s, end=t)

@@ -96,7 +96,7 @@ class NeuralPolicy:
     def log_probs_from_features(self, features: Sequence[Features], indices: Sequence[ActionIndex]) -> Tensor:
         """[N] log pi_n of encoded actions on already featurised pages (a replay buffer may keep Features)."""
         out = self.forward(features)
-        targets = {k: torch.as_tensor(v) for k, v in stack_action_indices(indices).items()}
+        targets = {k: torch.as_tensor(v) for k, v in stack_action_indices(indices, features).items()}
         return action_log_probs(out, targets, torch.tensor([f.is_language for f in features]))
 
     def log_probs(self, observations: Sequence[Observation], actions: Sequence[Action]) -> Tensor:

@@ -173,7 +173,7 @@ def a2c_loss(policy: NeuralPolicy, episodes: Sequence[Episode], critic_weight: f
     if not features:
         return None
     out = policy.forward(features)  # one forward for the actor and the critic
-    targets = {k: torch.as_tensor(v) for k, v in stack_action_indices(indices).items()}
+    targets = {k: torch.as_tensor(v) for k, v in stack_action_indices(indices, features).items()}
     log_probs = action_log_probs(out, targets, torch.tensor([f.is_language for f in features]))
     g = torch.tensor(returns, dtype=torch.float32)
     advantage = (g - out.value).detach()
