@@ -27,6 +27,7 @@ import torch
 
 from webagent.core.errors import WebAgentError
 from webagent.core.files import atomic_write_text
+from webagent.policies.domnet import DOMNET_VERSION
 from webagent.training.demo_source import select_demos
 from webagent.training.wge import TrainConfig, train
 
@@ -76,7 +77,7 @@ def run_task(task: str, args: argparse.Namespace, runs_dir: Path, row: dict[str,
             "test_episodes": result.test.episodes, "mean_reward": result.test.mean_reward,
             "training_seconds": round(result.counters.seconds, 1), "training_episodes": result.counters.episodes,
             "best_validation": result.counters.best_validation, "wall_seconds": round(time.perf_counter() - started, 1),
-            "budget_minutes": args.minutes}
+            "budget_minutes": args.minutes, "domnet_version": DOMNET_VERSION}
         print(f"  {task} {mode}: {result.test}", flush=True)
         save(row)
     return row
@@ -86,7 +87,8 @@ def cell(mode_result: dict[str, Any] | None) -> str:
     if mode_result is None:
         return "-"
     low, high = mode_result["ci95"]
-    return f"{mode_result['success']:.2f} [{low:.2f}, {high:.2f}]"
+    older = "" if mode_result.get("domnet_version", 1) == DOMNET_VERSION else " †"
+    return f"{mode_result['success']:.2f} [{low:.2f}, {high:.2f}]{older}"
 
 
 def markdown(results: dict[str, Any]) -> str:
@@ -107,6 +109,8 @@ def markdown(results: dict[str, Any]) -> str:
         ref = paper.get(task, {})
         lines.append(f"| {task} | {len(row['demos'])} | {cell(bc)} | {cell(modes.get('workflow_only'))} | {cell(wge)} | "
                      f"{ratio} | {spent} | {ref.get('bc_rl', '-')} | {ref.get('pi_w_only', '-')} | {ref.get('wge', '-')} |")
+    lines += ["", f"† measured with an earlier DOMnet (version 1: scatter-max tree pooling); the current one is "
+              f"version {DOMNET_VERSION} (webagent/policies/domnet.py)."]
     return "\n".join(lines) + "\n"
 
 

@@ -86,6 +86,10 @@ def test_local_page_extraction(run, page, local_url):
 def test_actions_on_local_page(run, page, local_url):
     run(page.goto(local_url("extraction.html")))
     ids = _by_id(run(page.observe()))
+    # clipped by a scrolled container although inside the window: the container scrolls, then the click lands
+    assert ids["folded"].top > 100 + 60
+    run(page.act(Click(ref=ids["folded"].ref)))
+    assert run(page.evaluate("() => document.body.dataset.folded")) == "clicked"
     run(page.act(Type(ref=ids["name"].ref, text="Ada")))  # replaces the prefilled value
     run(page.act(Click(ref=ids["offscreen"].ref)))  # scrolled into view, then clicked for real
     ids = _by_id(run(page.observe()))

@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 
 from webagent.core import Click, DOMElement, Goal, Observation, Type
 from webagent.workflows.constraints import (
-    After, And, AnyField, ClickStep, Field, Like, Lit, Near, SameCol, SameRow, Tag, Text, TypeStep,
+    After, And, AnyField, ClickStep, Field, InGroup, Like, Lit, Near, SameCol, SameRow, Tag, Text, TypeStep,
 )
 from webagent.workflows.parse import ConstraintSyntaxError, parse_step
 
@@ -38,7 +38,7 @@ _bases = st.one_of(st.builds(Tag, _names), st.builds(Text, _strings), st.builds(
 
 def _extend(inner: st.SearchStrategy) -> st.SearchStrategy:
     classes = st.lists(_names, min_size=1, max_size=3).map(tuple)
-    return st.one_of(st.builds(Near, inner), st.builds(SameRow, inner), st.builds(SameCol, inner),
+    return st.one_of(st.builds(Near, inner), st.builds(SameRow, inner), st.builds(SameCol, inner), st.builds(InGroup, inner),
                      st.builds(And, inner, classes))
 
 
@@ -100,6 +100,30 @@ def test_same_row_and_column() -> None:
                el(4, "input_text", 100, 111))
     assert refs(SameRow(Text(Lit("Name"))).select(obs)) == [0, 2]  # 4 starts at 111 > bottom 110
     assert refs(SameCol(Text(Lit("Name"))).select(obs)) == [0, 3]
+
+
+def _tweets() -> Observation:
+    """Two tweets (body > feed > tweet > {details > name, controls > retweet}), listed in a scrambled order."""
+    def box(ref: int, parent: int, depth: int, tag: str = "div", **kw: object) -> DOMElement:
+        return DOMElement(ref=ref, parent=parent, tag=tag, depth=depth, width=100, height=10, **kw)
+    elements = [box(1, 0, 2, is_leaf=False)]
+    for t, user in enumerate(("@emile", "@kenda")):
+        tweet, details, controls = 10 * (t + 1), 10 * (t + 1) + 1, 10 * (t + 1) + 2
+        elements += [box(controls + 5, controls, 5, "span", classes=("retweet",)),  # child before its parent
+                     box(tweet, 1, 3, is_leaf=False), box(details, tweet, 4, is_leaf=False),
+                     box(controls, tweet, 4, is_leaf=False), box(details + 5, details, 5, "span", text=user)]
+    root = DOMElement(ref=0, tag="body", width=160, height=210, is_leaf=False)
+    return Observation(goal=GOAL, elements=(root, *elements))
+
+
+def test_in_group_is_the_subtree_two_levels_up() -> None:
+    obs = _tweets()
+    # @emile (16) -> details (11) -> tweet (10): the tweet's subtree, without the anchor itself
+    assert refs(InGroup(Text(Lit("@emile"))).select(obs)) == [10, 11, 12, 17]
+    assert refs(And(InGroup(Text(Lit("@kenda"))), ("retweet",)).select(obs)) == [27]
+    assert ClickStep(And(InGroup(Text(Lit("@emile"))), ("retweet",))).actions(obs) == [Click(ref=17)]
+    # an anchor less than two levels deep groups with the whole page
+    assert 27 in refs(InGroup(Tag("div")).select(obs))
 
 
 def test_like_and_text_normalisation() -> None:

@@ -66,6 +66,11 @@ def test_manifest_errors_name_the_file(tmp_path: Path, exported: tuple[NeuralPol
     bad.write_text(json.dumps({**data, "format_version": 99}))
     with pytest.raises(ManifestError, match="version 99"):
         load_manifest(bad)
+    good = json.loads(exported[1].read_text())
+    good["model"]["input_names"] = [n if n != "tree_spans" else "tree_groups" for n in good["model"]["input_names"]]
+    bad.write_text(json.dumps(good))  # a network that takes another webagent's inputs
+    with pytest.raises(ManifestError, match="not this webagent's featurizer outputs"):
+        load_manifest(bad)
 
 
 def test_bad_policy_name_is_refused(tmp_path: Path) -> None:

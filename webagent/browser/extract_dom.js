@@ -176,7 +176,20 @@
     if (!el.isConnected) return { status: 'detached' };
     let r = el.getBoundingClientRect();
     if (r.width === 0 || r.height === 0) return { status: 'stale', why: 'no longer visible (zero size)' };
-    if (r.top < 0 || r.left < 0 || r.bottom > window.innerHeight || r.right > window.innerWidth) {
+    // Scroll when the centre is outside the window, or hidden there by a scrolled container (MiniWoB's task
+    // area scrolls: a tweet below its fold is inside the window but clipped, and a click there hits the page).
+    const hidden = (box) => {
+      const x = box.left + box.width / 2, y = box.top + box.height / 2;
+      if (x < 0 || y < 0 || x >= window.innerWidth || y >= window.innerHeight) return true;
+      for (let a = el.parentElement; a !== null && a !== document.body; a = a.parentElement) {
+        const style = getComputedStyle(a);
+        if (style.overflowX === 'visible' && style.overflowY === 'visible') continue;
+        const c = a.getBoundingClientRect();  // a clipping ancestor: the centre must lie inside it
+        if (x < c.left || x >= c.right || y < c.top || y >= c.bottom) return true;
+      }
+      return false;
+    };
+    if (hidden(r)) {
       el.scrollIntoView({ block: 'center', inline: 'center', behavior: 'instant' });
       r = el.getBoundingClientRect();
     }

@@ -31,3 +31,26 @@ class Observation(BaseModel):
 
     def children(self, ref: int) -> list[DOMElement]:
         return [e for e in self.elements if e.parent == ref]
+
+    @cached_property
+    def document_order(self) -> tuple[tuple[int, ...], tuple[int, ...]]:
+        """(order, subtree_end): indices into ``elements`` in document pre-order (children in list order under
+        their parent, an element whose parent is absent is a root), and for each element the pre-order position
+        just past its subtree, so element j is in i's subtree iff pos[i] <= pos[j] < subtree_end[i]. Snapshots
+        already list elements in this order; hand-built ones need not. Elements on a parent cycle are
+        unreachable from any root and left out of ``order`` (their subtree_end is -1)."""
+        children: dict[int | None, list[int]] = {}
+        for i, e in enumerate(self.elements):
+            children.setdefault(e.parent if e.parent in self.by_ref else None, []).append(i)
+        order: list[int] = []
+        end = [-1] * len(self.elements)
+        stack: list[tuple[int, bool]] = [(i, False) for i in reversed(children.get(None, []))]
+        while stack:
+            i, finished = stack.pop()
+            if finished:
+                end[i] = len(order)
+                continue
+            order.append(i)
+            stack.append((i, True))
+            stack.extend((c, False) for c in reversed(children.get(self.elements[i].ref, [])))
+        return tuple(order), tuple(end)

@@ -26,8 +26,8 @@ class ExportError(WebAgentError):
 
 
 def onnx_bytes(model: DOMnet) -> bytes:
-    """The serialised graph. Traced with the legacy exporter (``dynamo=False``): the dynamo exporter cannot
-    express DOMnet's scatter-max over dynamic sizes."""
+    """The serialised graph. Traced with the legacy exporter (``dynamo=False``): the dynamo exporter needs
+    onnxscript, takes ~25 s here, and its graph measured only ~5% faster in ONNX Runtime."""
     featurizer = Featurizer(model.featurizer_config)
     example = to_tensors(collate([featurizer.featurize(o) for o in example_pages()]))
     buffer = io.BytesIO()
@@ -54,7 +54,7 @@ def check_parity(model: DOMnet, graph: bytes, atol: float = PARITY_ATOL) -> floa
 
     featurizer = Featurizer(model.featurizer_config)
     options = ort.SessionOptions()
-    options.log_severity_level = 3  # the scatter-max buffer's symbolic shape makes ORT warn on every run
+    options.log_severity_level = 3  # quiet: ORT warns on benign symbolic-shape merges
     session = ort.InferenceSession(graph, options, providers=["CPUExecutionProvider"])
     pages = [featurizer.featurize(synthetic_page(n)) for n in (3, 41)]
     worst = 0.0

@@ -47,6 +47,8 @@ from webagent.policies.featurize import (
     FeaturizerConfig,
 )
 
+# 1: scatter-max tree pooling over tree_groups; 2: run means over tree_spans, one shared neighbour map.
+DOMNET_VERSION = 2
 NEG = -1e9  # masked score before a softmax (finite, so an all-masked row gives no NaN)
 ONNX_OPSET = 18
 
@@ -247,7 +249,6 @@ class DOMnet(nn.Module):
         terms = terms.transpose(1, 2).reshape(batch, n_units * n_channels, c.match_dim)  # row u * C + c
         matched = torch.matmul(match.reshape(batch, n_elements, n_units * n_channels), terms) + self.match_proj.bias
         aligned = torch.cat([base, F.relu(matched)], -1)
-        aligned = aligned * element_mask.unsqueeze(-1)
 
         # 3. spatial neighbours: mean of the neighbour maps of the 30 px neighbours
         mapped = self.neighbour_affine(aligned)

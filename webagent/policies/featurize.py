@@ -191,27 +191,12 @@ def _ancestor_chain(element: DOMElement, by_ref: dict[int, DOMElement], url: str
 
 
 def preorder_leaf_index(obs: Observation) -> np.ndarray:
-    """Indices into ``obs.elements`` of its leaves in document pre-order (children in list order under their
-    parent). Snapshots already come in this order; hand-built observations need not, and tree spans rely on it."""
-    children: dict[int | None, list[int]] = {}
-    refs = {e.ref for e in obs.elements}
-    for i, e in enumerate(obs.elements):
-        children.setdefault(e.parent if e.parent in refs else None, []).append(i)
-    order: list[int] = []
-    stack = list(reversed(children.get(None, [])))
-    seen: set[int] = set()
-    while stack:
-        i = stack.pop()
-        if i in seen:  # a parent cycle: _ancestor_chain reports it
-            continue
-        seen.add(i)
-        if obs.elements[i].is_leaf:
-            order.append(i)
-        stack.extend(reversed(children.get(obs.elements[i].ref, [])))
-    if len(seen) < len(obs.elements):  # elements on a parent cycle are unreachable from a root
-        cycle = next(e for i, e in enumerate(obs.elements) if i not in seen)
+    """Indices into ``obs.elements`` of its leaves in document pre-order, which tree spans rely on."""
+    order, _ = obs.document_order
+    if len(order) < len(obs.elements):  # elements on a parent cycle are unreachable from a root
+        cycle = next(e for i, e in enumerate(obs.elements) if i not in set(order))
         _ancestor_chain(cycle, obs.by_ref, obs.url)  # raises FeaturizationError naming the cycle
-    return np.array(order, dtype=np.int64)
+    return np.array([i for i in order if obs.elements[i].is_leaf], dtype=np.int64)
 
 
 def tree_spans(leaves: Sequence[DOMElement], obs: Observation) -> np.ndarray:

@@ -22,7 +22,7 @@ from webagent.core.files import atomic_write_text
 from webagent.policies.featurize import INPUT_NAMES, FeaturizerConfig
 
 MANIFEST_FORMAT = "webagent.policy"
-MANIFEST_VERSION = 1
+MANIFEST_VERSION = 2  # 2: DOMnet v2 takes tree_spans (document-ordered runs) instead of tree_groups
 
 GoalKind = Literal["structured", "language"]
 
@@ -110,9 +110,14 @@ def load_manifest(path: str | os.PathLike[str]) -> PolicyManifest:
     if not isinstance(data, dict) or data.get("format") != MANIFEST_FORMAT:
         raise ManifestError(path, f"not a {MANIFEST_FORMAT} manifest (format={data.get('format') if isinstance(data, dict) else None!r})")
     if data.get("format_version") != MANIFEST_VERSION:
-        raise ManifestError(path, f"manifest format version {data.get('format_version')}, this webagent reads {MANIFEST_VERSION}")
+        raise ManifestError(path, f"manifest format version {data.get('format_version')}, this webagent reads "
+                                  f"{MANIFEST_VERSION} (an older webagent's network takes other inputs: retrain it)")
     try:
-        return PolicyManifest.model_validate(data)
+        manifest = PolicyManifest.model_validate(data)
     except ValidationError as error:
         problems = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in error.errors()[:5])
         raise ManifestError(path, f"invalid manifest ({problems})") from error
+    if manifest.model.input_names != INPUT_NAMES:
+        raise ManifestError(path, f"model inputs {list(manifest.model.input_names)} are not this webagent's "
+                                  f"featurizer outputs {list(INPUT_NAMES)}")
+    return manifest

@@ -40,7 +40,7 @@ def session_options(threads: int) -> ort.SessionOptions:
     options.inter_op_num_threads = 1
     options.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
     options.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
-    options.log_severity_level = 3  # the exported scatter-max buffer has a symbolic shape ORT warns about per run
+    options.log_severity_level = 3  # quiet: ORT warns on benign symbolic-shape merges
     return options
 
 

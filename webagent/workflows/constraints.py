@@ -2,7 +2,7 @@
 
     step       ::= Click(elementSet) | Type(elementSet, string) | Type(elementSet, Field(*))
     elementSet ::= Tag(tag) | Text(string) | Like(string) | Near(elementSet) | SameRow(elementSet)
-                 | SameCol(elementSet) | And(elementSet, Class(classes))
+                 | SameCol(elementSet) | InGroup(elementSet) | And(elementSet, Class(classes))
     string     ::= "literal" | Field(name) | After(anchor[, n])
 
 ``After("to", 2)`` is our string constraint for natural-language goals that have no structured fields: the
@@ -10,6 +10,10 @@
 ``After("to")`` = "Alice"). An anchor word survives paraphrase-free template changes in a way a token position
 would not, and it needs no field extractor. It is resolved on the original utterance so case and inner
 punctuation ("a.b@c.com") are kept.
+
+``InGroup(es)`` is our tree relation (the paper has only spatial ones): the elements in the same group as an
+element of ``es``, a group being the subtree two levels above it (``scene.GROUP_LEVELS``). It says "the Retweet
+button of @emile's tweet" where no 30 px rule, row or column does.
 
 ``str(x)`` prints the paper's notation; ``webagent.workflows.parse.parse_step`` reads it back.
 Semantics follow the authors' code (see the notes): Like/Text compare punctuation- and space-free lower-cased
@@ -220,6 +224,17 @@ class SameCol(ElementSetBase):
 
 
 @dataclass(frozen=True, eq=True)
+class InGroup(ElementSetBase):
+    inner: ElementSet
+
+    def compute(self, scene: Scene) -> np.ndarray:
+        return scene.same_group[self.inner.mask(scene)].any(axis=0)
+
+    def __str__(self) -> str:
+        return f"InGroup({self.inner})"
+
+
+@dataclass(frozen=True, eq=True)
 class And(ElementSetBase):
     """``And(inner, Class(classes))``: elements of ``inner`` that carry at least one of ``classes``."""
 
@@ -238,8 +253,8 @@ class And(ElementSetBase):
         return f"And({self.inner},Class({classes}))"
 
 
-ElementSet = Union[Tag, Text, Like, Near, SameRow, SameCol, And]
-SpatialSet = (Near, SameRow, SameCol)
+ElementSet = Union[Tag, Text, Like, Near, SameRow, SameCol, InGroup, And]
+SpatialSet = (Near, SameRow, SameCol, InGroup)  # relations to other elements (the ones a Class filter attaches to)
 
 
 # ---------------------------------------------------------------- steps

@@ -2,7 +2,7 @@
 
 Read top to bottom: ``string_pool`` and ``base_sets`` list the literals and element sets drawn from the
 demonstration state; ``candidate_steps`` keeps those whose action set contains the demonstrated action (one
-level of Near/SameRow/SameCol with an optional Class filter, as in the authors' code) and prunes to the
+level of Near/SameRow/SameCol, as in the authors' code, and our InGroup, with an optional Class filter) and prunes to the
 ``max_candidates`` smallest action sets; ``induce_lattice`` adds the shortcut edges.
 """
 
@@ -26,6 +26,7 @@ from webagent.workflows.constraints import (
     ClickStep,
     ElementSet,
     Field,
+    InGroup,
     Like,
     Lit,
     Near,
@@ -64,6 +65,9 @@ class InductionConfig:
     # Never skip the demo's last action: a recording's final snapshot is taken as the episode ends, so the page's
     # answer to the final submit (the reward) is not in the DOM and "nothing changed" is no evidence of a no-op.
     keep_last_action: bool = True
+    # Our addition: InGroup(es), the tree relation ("the button in the same tweet as @emile"), beside the paper's
+    # Near/SameRow/SameCol. False gives the paper's (and the authors' code's) candidate set.
+    group_relation: bool = True
 
 
 DemoAction = Click | Type
@@ -171,6 +175,9 @@ def typed_strings(goal: Goal, text: str, config: InductionConfig) -> list[Lit | 
 def _consistent_sets(scene: Scene, target_mask: np.ndarray, config: InductionConfig) -> list[ElementSet]:
     """Element sets (depth <= 2, plus a Class filter on spatial ones) that contain one of the target elements."""
     target_classes = sorted({c for k in np.flatnonzero(target_mask) for c in scene.elements[k].classes})
+    relations: tuple[type[Near | SameRow | SameCol | InGroup], ...] = (Near, SameRow, SameCol)
+    if config.group_relation:
+        relations += (InGroup,)
     out: list[ElementSet] = []
     for base in base_sets(scene, config):
         mask = base.mask(scene)
@@ -178,12 +185,10 @@ def _consistent_sets(scene: Scene, target_mask: np.ndarray, config: InductionCon
             continue
         if (mask & target_mask).any():
             out.append(base)
-        for relation, make in ((scene.near, Near), (scene.same_row, SameRow), (scene.same_col, SameCol)):
-            related = relation[mask].any(axis=0)
-            if not (related & target_mask).any():
-                continue
+        for make in relations:
             spatial = make(base)
-            scene.memo[spatial] = related
+            if not (spatial.mask(scene) & target_mask).any():  # the mask is memoised on the scene
+                continue
             out.append(spatial)
             if target_classes:
                 out.append(And(spatial, tuple(target_classes)))

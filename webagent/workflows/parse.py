@@ -19,6 +19,7 @@ from webagent.workflows.constraints import (
     ClickStep,
     ElementSet,
     Field,
+    InGroup,
     Like,
     Lit,
     Near,
@@ -155,8 +156,8 @@ class _Parser:
             out = Tag(self.string_literal())
         elif name in ("Text", "Like"):
             out = (Text if name == "Text" else Like)(self.string())
-        elif name in ("Near", "SameRow", "SameCol"):
-            out = {"Near": Near, "SameRow": SameRow, "SameCol": SameCol}[name](self.element_set())
+        elif name in ("Near", "SameRow", "SameCol", "InGroup"):
+            out = {"Near": Near, "SameRow": SameRow, "SameCol": SameCol, "InGroup": InGroup}[name](self.element_set())
         elif name == "And":
             inner = self.element_set()
             self.take(",")

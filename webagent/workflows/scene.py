@@ -18,6 +18,9 @@ from webagent.core.dom import DOMElement
 from webagent.core.goal import Goal
 from webagent.core.observation import Observation
 
+# InGroup's group of an element: the subtree of its ancestor this many levels up (a tweet, an email row, a card).
+GROUP_LEVELS = 2
+
 # The reference code's spatial rule: same row and a horizontal gap of at most 30 px, or same column and a
 # vertical gap of at most 10 px (it scales vertical gaps by 3 before comparing with 30).
 NEAR_PIXELS = 30.0
@@ -96,6 +99,22 @@ class Scene:
         close_in_row = self._row_overlap & (h_gap <= NEAR_PIXELS)
         close_in_col = self._col_overlap & (NEAR_VERTICAL_SCALE * v_gap <= NEAR_PIXELS)
         return self._not_self(close_in_row | close_in_col)
+
+    @cached_property
+    def same_group(self) -> np.ndarray:
+        """[i, j]: j is in the subtree of i's ancestor GROUP_LEVELS levels up (the root if i is shallower), i != j.
+        Computed from pre-order positions: j is in a's subtree iff pos[a] <= pos[j] < end[a]."""
+        order, end = self.obs.document_order
+        pos = np.full(self.n, -1, dtype=np.int64)
+        pos[list(order)] = np.arange(len(order))
+        anchor = np.arange(self.n)
+        for _ in range(GROUP_LEVELS):
+            parents = np.array([self.index_of.get(self.elements[a].parent, a) if self.elements[a].parent is not None
+                                else a for a in anchor], dtype=np.int64).reshape(-1)
+            anchor = parents
+        start, stop = pos[anchor], np.asarray(end, dtype=np.int64)[anchor]
+        inside = (start[:, None] <= pos[None, :]) & (pos[None, :] < stop[:, None]) & (pos[None, :] >= 0)
+        return self._not_self(inside)
 
     def pick(self, mask: np.ndarray) -> list[DOMElement]:
         return [self.elements[k] for k in np.flatnonzero(mask)]
