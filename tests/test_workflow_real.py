@@ -73,3 +73,14 @@ def test_explore_updates_pi_w_and_fills_the_buffer() -> None:
     assert len(buffer) == stats.successes and all(e.success for g in buffer.groups.values() for e in g)
     assert any(not np.allclose(a, b) for a, b in zip(before, (v for lat in policy.logits for v in lat)))
     assert stats.time.observe > 0 and stats.time.act > 0 and stats.time.policy > 0
+
+
+def test_social_media_demo_induces_the_same_tweet_step() -> None:
+    """The right "more" button is neither near the username nor in its row or column; InGroup (the tweet) is the
+    relation that picks it, and induction makes it the demo's best first step."""
+    from webagent.workflows.render import best_workflow
+
+    demo = first_successful_demos("social-media", 1)[0]
+    assert "Mute" in (demo.goal.utterance or "")
+    best = best_workflow(WorkflowPolicy([induce_lattice(demo)]), 0)
+    assert best == ['Click(And(InGroup(Text(Field("user"))),Class("more")))', 'Click(Like(Field("button")))']
