@@ -77,7 +77,7 @@ def run_task(task: str, args: argparse.Namespace, runs_dir: Path, row: dict[str,
             "test_episodes": result.test.episodes, "mean_reward": result.test.mean_reward,
             "training_seconds": round(result.counters.seconds, 1), "training_episodes": result.counters.episodes,
             "best_validation": result.counters.best_validation, "wall_seconds": round(time.perf_counter() - started, 1),
-            "budget_minutes": args.minutes, "domnet_version": DOMNET_VERSION}
+            "budget_minutes": args.minutes, "domnet_version": DOMNET_VERSION, "command": args.command}
         print(f"  {task} {mode}: {result.test}", flush=True)
         save(row)
     return row
@@ -134,8 +134,10 @@ def main() -> int:
         return 2
     tasks = args.tasks.split(",") if args.tasks else all_tasks()
     results: dict[str, Any] = json.loads(args.results.read_text()) if args.results.exists() else {"tasks": {}}
+    args.command = "python " + " ".join([Path(sys.argv[0]).as_posix(), *sys.argv[1:]])
     results.update(
-        command="python " + " ".join([Path(sys.argv[0]).as_posix(), *sys.argv[1:]]),
+        command="python benchmarks/miniwob_success.py --tasks TASKS --modes MODES --minutes M --test-episodes 500 "
+                "(rows come from several invocations; each row of the JSON records its own command and budget)",
         machine=f"{platform.machine()}, {os.cpu_count()} cores, {platform.python_version()}, torch {torch.__version__}",
         settings={"minutes_per_mode": args.minutes, "test_episodes": args.test_episodes, "pages": args.pages,
                   "seed": args.seed, "demo_source": str(DEMO_DIR.relative_to(SHARED)), "demos_per_task": args.demos})
