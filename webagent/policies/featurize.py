@@ -194,7 +194,8 @@ def preorder_leaf_index(obs: Observation) -> np.ndarray:
     """Indices into ``obs.elements`` of its leaves in document pre-order, which tree spans rely on."""
     order, _ = obs.document_order
     if len(order) < len(obs.elements):  # elements on a parent cycle are unreachable from a root
-        cycle = next(e for i, e in enumerate(obs.elements) if i not in set(order))
+        reached = set(order)
+        cycle = next(e for i, e in enumerate(obs.elements) if i not in reached)
         _ancestor_chain(cycle, obs.by_ref, obs.url)  # raises FeaturizationError naming the cycle
     return np.array([i for i in order if obs.elements[i].is_leaf], dtype=np.int64)
 

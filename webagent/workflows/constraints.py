@@ -27,7 +27,7 @@ import json
 import re
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Union
+from typing import ClassVar, Union
 
 import numpy as np
 
@@ -191,47 +191,37 @@ class Like(ElementSetBase):
 
 
 @dataclass(frozen=True, eq=True)
-class Near(ElementSetBase):
+class _Related(ElementSetBase):
+    """Elements in a pairwise relation (a [n, n] Scene matrix named by ``relation``) with an element of ``inner``."""
+
     inner: ElementSet
+    relation: ClassVar[str]
 
     def compute(self, scene: Scene) -> np.ndarray:
-        return scene.near[self.inner.mask(scene)].any(axis=0)
+        return getattr(scene, self.relation)[self.inner.mask(scene)].any(axis=0)
 
     def __str__(self) -> str:
-        return f"Near({self.inner})"
+        return f"{type(self).__name__}({self.inner})"
 
 
 @dataclass(frozen=True, eq=True)
-class SameRow(ElementSetBase):
-    inner: ElementSet
-
-    def compute(self, scene: Scene) -> np.ndarray:
-        return scene.same_row[self.inner.mask(scene)].any(axis=0)
-
-    def __str__(self) -> str:
-        return f"SameRow({self.inner})"
+class Near(_Related):
+    relation: ClassVar[str] = "near"
 
 
 @dataclass(frozen=True, eq=True)
-class SameCol(ElementSetBase):
-    inner: ElementSet
-
-    def compute(self, scene: Scene) -> np.ndarray:
-        return scene.same_col[self.inner.mask(scene)].any(axis=0)
-
-    def __str__(self) -> str:
-        return f"SameCol({self.inner})"
+class SameRow(_Related):
+    relation: ClassVar[str] = "same_row"
 
 
 @dataclass(frozen=True, eq=True)
-class InGroup(ElementSetBase):
-    inner: ElementSet
+class SameCol(_Related):
+    relation: ClassVar[str] = "same_col"
 
-    def compute(self, scene: Scene) -> np.ndarray:
-        return scene.same_group[self.inner.mask(scene)].any(axis=0)
 
-    def __str__(self) -> str:
-        return f"InGroup({self.inner})"
+@dataclass(frozen=True, eq=True)
+class InGroup(_Related):
+    relation: ClassVar[str] = "same_group"
 
 
 @dataclass(frozen=True, eq=True)
