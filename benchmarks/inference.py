@@ -1,8 +1,8 @@
 """Per-step inference latency: ONNX Runtime vs torch eager for the same DOMnet, and end-to-end step time on
 MiniWoB pages split into observe / featurize / infer / act.
 
-Part 1 times one forward (batch 1, greedy-decoding outputs for ORT; the full forward for torch, which cannot skip
-heads) on synthetic pages of 50 / 200 / 500 leaf elements, one thread each (``intra_op_num_threads=1``,
+Part 1 times one forward (batch 1; for ORT the graph ``export_policy`` writes, which holds only the outputs greedy
+decoding reads, as shipped policies do; for torch the full forward, which cannot skip heads) on synthetic pages of 50 / 200 / 500 leaf elements, one thread each (``intra_op_num_threads=1``,
 ``torch.set_num_threads(1)``), interleaving the two so machine load hits both alike. Part 2 runs the exported
 policy with ``Agent.arun`` on real MiniWoB episodes and reports the runtime's own per-step timings.
 

@@ -13,6 +13,7 @@ Resumable: (task, mode) pairs already in the results file are skipped unless --f
 from __future__ import annotations
 
 import argparse
+import fcntl
 import json
 import os
 import platform
@@ -141,10 +142,17 @@ def main() -> int:
         machine=f"{platform.machine()}, {os.cpu_count()} cores, {platform.python_version()}, torch {torch.__version__}",
         settings={"minutes_per_mode": args.minutes, "test_episodes": args.test_episodes, "pages": args.pages,
                   "seed": args.seed, "demo_source": str(DEMO_DIR.relative_to(SHARED)), "demos_per_task": args.demos})
-    def save(row: dict[str, Any]) -> None:  # after every mode: an interrupted benchmark resumes where it stopped
-        results["tasks"][row["task"]] = row
-        atomic_write_text(args.results, json.dumps(results, indent=2))
-        atomic_write_text(args.results.with_suffix(".md"), markdown(results))
+    def save(row: dict[str, Any]) -> None:
+        """After every mode, so an interrupted benchmark resumes where it stopped. Re-reads the file under a lock
+        and merges this row's modes into it, so several invocations (different tasks or modes) can run at once."""
+        with open(args.results.with_suffix(".lock"), "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            on_disk = json.loads(args.results.read_text()) if args.results.exists() else {"tasks": {}}
+            merged = on_disk["tasks"].get(row["task"], {"modes": {}})
+            row["modes"] = {**merged["modes"], **row["modes"]}
+            results["tasks"] = {**on_disk["tasks"], row["task"]: row}
+            atomic_write_text(args.results, json.dumps(results, indent=2))
+            atomic_write_text(args.results.with_suffix(".md"), markdown(results))
 
     for task in tasks:
         if not (DEMO_DIR / task).is_dir():

@@ -15,7 +15,7 @@ from webagent.core import Click, Observation, Type
 from webagent.export import ExportError, PolicyNameError, check_parity, export_policy
 from webagent.export.onnx_export import onnx_bytes
 from webagent.policies.domnet import OUTPUT_NAMES, to_tensors
-from webagent.policies.featurize import collate, decode_action
+from webagent.policies.featurize import DECODE_OUTPUTS, collate, decode_action
 from webagent.policies.manifest import ManifestError, load_manifest, sha256_of
 from webagent.policies.neural_policy import NeuralPolicy
 from webagent.runtime.inference import OnnxPolicy
@@ -78,6 +78,22 @@ def test_bad_policy_name_is_refused(tmp_path: Path) -> None:
         export_policy(NeuralPolicy(), "../escape", models_dir=tmp_path, policies_dir=tmp_path)
 
 
+def test_export_keeps_only_what_its_goal_kind_decodes(tmp_path: Path) -> None:
+    import onnxruntime
+
+    torch.manual_seed(0)
+    policy = NeuralPolicy()
+    for kind, language in (("structured", False), ("language", True)):
+        manifest = load_manifest(export_policy(policy, kind, models_dir=tmp_path, policies_dir=tmp_path, goal_kind=kind))
+        graph = onnxruntime.InferenceSession(str(tmp_path / f"{kind}.onnx"), providers=["CPUExecutionProvider"])
+        assert tuple(o.name for o in graph.get_outputs()) == manifest.model.output_names == DECODE_OUTPUTS[language]
+    full = onnx_bytes(policy.model)  # the default keeps every output, critic included
+    assert [o.name for o in onnxruntime.InferenceSession(full).get_outputs()] == list(OUTPUT_NAMES)
+    assert check_parity(policy.model, full) <= 1e-4
+    with pytest.raises(ExportError, match="choose among"):
+        onnx_bytes(policy.model, ("value", "logits"))
+
+
 def test_parity_check_catches_a_different_network() -> None:
     torch.manual_seed(1)
     one, other = NeuralPolicy(), NeuralPolicy()
@@ -138,14 +154,15 @@ def test_onnx_matches_torch_on_real_observations(exported: tuple[NeuralPolicy, P
         got = onnx.infer(features)
         with torch.no_grad():
             want = policy.model.run(to_tensors(collate([features])))
-        for name in OUTPUT_NAMES:
+        assert tuple(got) == DECODE_OUTPUTS[features.is_language]  # the graph holds only what decoding reads
+        for name in got:
             g, w = got[name], getattr(want, name)[0].numpy()
             assert g.shape == w.shape, name
             np.testing.assert_array_equal(np.isneginf(g), np.isneginf(w), err_msg=name)
             finite = np.isfinite(w)
             worst = max(worst, float(np.abs(g[finite] - w[finite]).max(initial=0.0)))
         # the greedy choice from each network's outputs (what NeuralActor and the runtime each do)
-        torch_outputs = {name: getattr(want, name)[0].numpy() for name in OUTPUT_NAMES}
+        torch_outputs = {name: getattr(want, name)[0].numpy() for name in got}
         assert decode_action(got, features)[0] == decode_action(torch_outputs, features)[0]
     for obs in real_observations[::25]:  # and the runtime's own path (featurize + fetch only decoding outputs)
         assert onnx.decide(obs).action == policy.start(obs.goal, np.random.default_rng(0)).act(obs)

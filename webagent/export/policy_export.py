@@ -10,8 +10,8 @@ from typing import Any
 
 from webagent.core.errors import WebAgentError
 from webagent.export.onnx_export import export_onnx
-from webagent.policies.domnet import ONNX_OPSET, OUTPUT_NAMES
-from webagent.policies.featurize import INPUT_NAMES
+from webagent.policies.domnet import ONNX_OPSET
+from webagent.policies.featurize import DECODE_OUTPUTS, INPUT_NAMES
 from webagent.policies.manifest import (
     ActionLimits,
     GoalKind,
@@ -50,19 +50,21 @@ def export_policy(
     goal_kind: GoalKind | None = None,
     limits: ActionLimits | None = None,
 ) -> Path:
-    """Write ``models_dir/NAME.onnx`` (checked against torch) and ``policies_dir/NAME.json``; return the manifest
-    path. The manifest names the model by a path relative to itself, so the two folders can move together."""
+    """Write ``models_dir/NAME.onnx`` (checked against torch; only the outputs the runtime decodes for the goal
+    kind) and ``policies_dir/NAME.json``; return the manifest path. The manifest names the model by a path relative to itself, so the two folders can move together."""
     if not _NAME.match(name):
         raise PolicyNameError(f"policy name {name!r}: use letters, digits, '.', '_' or '-' (it becomes a file name)")
-    model_path = export_onnx(policy.model, Path(models_dir) / f"{name}.onnx")
+    goal_kind = goal_kind or infer_goal_kind(workflows)
+    outputs = DECODE_OUTPUTS[goal_kind == "language"]  # what the runtime reads; the rest is not exported
+    model_path = export_onnx(policy.model, Path(models_dir) / f"{name}.onnx", outputs)
     manifest_path = Path(policies_dir) / f"{name}.json"
     manifest = PolicyManifest(
         name=name,
         model=ModelFile(
             path=Path(os.path.relpath(model_path.resolve(), manifest_path.parent.resolve())).as_posix(),
-            sha256=sha256_of(model_path), opset=ONNX_OPSET, input_names=INPUT_NAMES, output_names=OUTPUT_NAMES,
+            sha256=sha256_of(model_path), opset=ONNX_OPSET, input_names=INPUT_NAMES, output_names=outputs,
         ),
-        goal_kind=goal_kind or infer_goal_kind(workflows),
+        goal_kind=goal_kind,
         featurizer=policy.featurizer.config,
         limits=limits or ActionLimits(),
         workflows=None if workflows is None else LearnedWorkflows(

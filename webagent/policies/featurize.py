@@ -53,6 +53,13 @@ INPUT_NAMES: tuple[str, ...] = (
     "element_mask", "target_mask", "typeable_mask", "spatial_idx", "spatial_mask", "tree_spans",
     "unit_key_pieces", "unit_value_pieces", "unit_mask", "match", "goal_is_language",
 )
+# The network outputs ``decode_action`` reads, by whether the goal is language. An exported policy's graph keeps
+# only these for its goal kind: ONNX Runtime runs every node of a graph whatever is fetched, and the other typed
+# value head and the critic are about 14% of a forward at 200 elements.
+DECODE_OUTPUTS: dict[bool, tuple[str, ...]] = {
+    False: ("element_logp", "type_logp", "field_logp"),
+    True: ("element_logp", "type_logp", "span_logp"),
+}
 
 
 class FeaturizationError(WebAgentError):

@@ -16,12 +16,10 @@ import onnxruntime as ort
 
 from webagent.core.actions import Action
 from webagent.core.observation import Observation
-from webagent.policies.featurize import Featurizer, Features, collate, decode_action
+from webagent.policies.featurize import DECODE_OUTPUTS, Featurizer, Features, collate, decode_action
 from webagent.policies.manifest import PolicyManifest, load_manifest, sha256_of
 from webagent.runtime.errors import ModelIntegrityError, ModelLoadError, ModelMissingError
 
-# Outputs decoding needs, per goal kind (the critic and the other typed-value head are never fetched).
-_DECODE_OUTPUTS = {False: ("element_logp", "type_logp", "field_logp"), True: ("element_logp", "type_logp", "span_logp")}
 
 
 @dataclass(frozen=True)
@@ -69,12 +67,12 @@ class OnnxPolicy:
             raise ModelLoadError(model_path, f"ONNX Runtime cannot load it ({str(error).splitlines()[0][:200]})") from error
         inputs = tuple(i.name for i in session.get_inputs())
         outputs = {o.name for o in session.get_outputs()}
-        if inputs != manifest.model.input_names or not outputs.issuperset(_DECODE_OUTPUTS[False] + _DECODE_OUTPUTS[True]):
+        if inputs != manifest.model.input_names or not outputs.issuperset(DECODE_OUTPUTS[manifest.goal_kind == "language"]):
             raise ModelLoadError(model_path, f"graph inputs/outputs {inputs} / {sorted(outputs)} are not a DOMnet's")
         return cls(manifest, manifest_path, session)
 
     def infer(self, features: Features, outputs: tuple[str, ...] | None = None) -> dict[str, np.ndarray]:
-        """Network outputs for one page, without the batch axis (all of them unless ``outputs`` names some)."""
+        """Network outputs for one page, without the batch axis (all the graph has unless ``outputs`` names some)."""
         batch = collate([features])
         names = list(outputs or self.manifest.model.output_names)
         values = self.session.run(names, {name: batch[name] for name in self.manifest.model.input_names})
@@ -85,6 +83,6 @@ class OnnxPolicy:
         start = time.perf_counter()
         features = self.featurizer.featurize(obs)
         featurized = time.perf_counter()
-        outputs = self.infer(features, _DECODE_OUTPUTS[features.is_language])
+        outputs = self.infer(features, DECODE_OUTPUTS[features.is_language])
         action, _ = decode_action(outputs, features)
         return Decision(action, features, featurized - start, time.perf_counter() - featurized)
