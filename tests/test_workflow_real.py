@@ -84,3 +84,16 @@ def test_social_media_demo_induces_the_same_tweet_step() -> None:
     assert "Mute" in (demo.goal.utterance or "")
     best = best_workflow(WorkflowPolicy([induce_lattice(demo)]), 0)
     assert best == ['Click(And(InGroup(Text(Field("user"))),Class("more")))', 'Click(Like(Field("button")))']
+
+
+def test_choosing_from_a_select_is_typing_a_goal_value_into_it() -> None:
+    """A recording shows only the click that opened a <select>'s native list, never the option chosen in it. The
+    click becomes a Type of a goal value into the select, which picks the option by its label on a live page."""
+    from webagent.workflows.render import best_workflow
+
+    demos = first_successful_demos("choose-list", 3)
+    policy = WorkflowPolicy([induce_lattice(d) for d in demos])
+    first = best_workflow(policy, 0)[0]
+    assert first.startswith('Type(Tag("select"),Field('), first
+    rewards = asyncio.run(greedy_rewards("choose-list", policy, list(range(424242, 424252)), 4))
+    assert all(r > 0 for r in rewards), rewards  # a wrong or unchanged option fails (reward -1)

@@ -193,13 +193,16 @@
       el.scrollIntoView({ block: 'center', inline: 'center', behavior: 'instant' });
       r = el.getBoundingClientRect();
     }
-    const typeable = el instanceof HTMLInputElement || el instanceof HTMLTextAreaElement || el.isContentEditable;
+    const typeable = el instanceof HTMLInputElement || el instanceof HTMLTextAreaElement ||
+                     el instanceof HTMLSelectElement || el.isContentEditable;
     if (forTyping && !typeable) return { status: 'not_typeable', tag: el.tagName.toLowerCase() };
     if (forTyping) {
       // Focus and select-all here, in the same call, so typing replaces the content: this saves two round
-      // trips (a mouse click and a Ctrl+A) per Type. The element counts as touched, like a click.
+      // trips (a mouse click and a Ctrl+A) per Type. The element counts as touched, like a click. A <select>
+      // only takes the focus: the keys that follow pick an option by its label (the browser's type-ahead).
       el.focus();
-      if (typeof el.select === 'function') el.select();
+      if (el instanceof HTMLSelectElement) { /* nothing to select */ }
+      else if (typeof el.select === 'function') el.select();
       else { const range = document.createRange(); range.selectNodeContents(el);
              const sel = window.getSelection(); sel.removeAllRanges(); sel.addRange(range); }
       el.setAttribute('data-webagent_tampered', epochKey());

@@ -6,12 +6,14 @@ from pydantic import BaseModel, ConfigDict, Field
 
 RGBA = tuple[float, float, float, float]
 
-# Tags that accept typed text. Inputs are tagged ``input_<type>`` as in MiniWoB.
+# Tags that accept typed text. Inputs are tagged ``input_<type>`` as in MiniWoB. Typing into a focused <select>
+# picks the option whose label starts with the text (the browser's own type-ahead), which is how an agent chooses
+# from a list whose native popup is not part of the page.
 TYPEABLE_TAGS = frozenset(
     {
         "input_text", "input_password", "input_email", "input_search", "input_tel", "input_url",
         "input_number", "input_date", "input_time", "input_datetime-local", "input_month", "input_week",
-        "textarea",
+        "textarea", "select",
     }
 )
 

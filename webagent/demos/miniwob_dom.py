@@ -77,7 +77,9 @@ def _walk(node: dict[str, Any], parent: int | None, depth: int) -> Iterator[tupl
     if children and all(_is_text_node(c) for c in children):
         text = " ".join(str(c.get("text", "")) for c in children)
         children = []
-    is_leaf = text is not None and not children
+    # getDOMInfo gives leaves a text; a <select> has none (its options are not recorded), yet it is a leaf
+    # target, as on a live page, where the options are not visible elements either
+    is_leaf = not children and (text is not None or str(node.get("tag", "")).lower() == "select")
     yield _element(node, parent, depth, None if text is None else str(text), is_leaf), bool(node.get("recordingTarget"))
     for child in children:
         yield from _walk(child, int(node["ref"]), depth + 1)

@@ -242,6 +242,10 @@ def equivalent_actions(obs: Observation, action: Click | Type | Unresolved, conf
     if action.ref is None or obs.element(action.ref) is None:
         return []
     element = obs.element(action.ref)
+    if opens_select(obs, action):
+        # A recording holds the click that opened a <select>'s native option list, never the choice made in it
+        # (the list is not part of the page). The choice was one of the goal's values: type it into the select.
+        return [Type(ref=action.ref, text=v) for v in dict.fromkeys(obs.goal.fields.values())]
     if isinstance(action, Unresolved):
         # The importer leaves clicks on non-leaf targets (a <label> around a checkbox) unresolved, ref kept.
         if element.is_leaf or "click" not in action.reason:
@@ -254,6 +258,13 @@ def equivalent_actions(obs: Observation, action: Click | Type | Unresolved, conf
     if not 1 <= len(leaves) <= config.max_leaf_expansion:
         return []
     return [Click(ref=e.ref) for e in leaves]
+
+
+def opens_select(obs: Observation, action: DemoAction) -> bool:
+    """A demonstrated click (resolved or not: the importer calls a <select> with <option>s a non-leaf) on a select."""
+    element = obs.element(action.ref) if action.ref is not None else None
+    clicked = isinstance(action, Click) or (isinstance(action, Unresolved) and "click" in action.reason)
+    return clicked and element is not None and element.tag == "select"
 
 
 def _descendants(obs: Observation, ref: int) -> Iterable:
@@ -296,7 +307,7 @@ def induce_lattice(demo: Demo, config: InductionConfig = InductionConfig()) -> W
     for i, demo_step in enumerate(demo.steps):
         obs = demo_step.observation
         actions = equivalent_actions(obs, demo_step.action, config)
-        if isinstance(demo_step.action, Unresolved) and i + 1 < len(states):
+        if isinstance(demo_step.action, Unresolved) and i + 1 < len(states) and not opens_select(obs, demo_step.action):
             # What the page did says more than the leaves under a non-leaf target: a click on a <label> that flipped
             # one checkbox is a click on that checkbox, and one that changed nothing (a click on a container
             # <div>) is no action at all, not a click on any of its leaves (which would toggle a checkbox).
