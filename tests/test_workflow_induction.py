@@ -9,7 +9,13 @@ from webagent.core import Click, DOMElement, Episode, EpisodeStep, Goal, Observa
 from webagent.demos.format import Demo, DemoStep, Provenance, Unresolved
 from webagent.workflows.buffer import ReplayBuffer, ReplayBufferError
 from webagent.workflows.constraints import ClickStep, Field, Lit, Tag, TypeStep
-from webagent.workflows.induction import InductionConfig, candidate_steps, induce_lattice, time_of_day
+from webagent.workflows.induction import (
+    InductionConfig,
+    calendar_date,
+    candidate_steps,
+    induce_lattice,
+    time_of_day,
+)
 from webagent.workflows.lattice import dom_diff
 from webagent.workflows.parse import parse_step
 from webagent.workflows.policy import WorkflowPolicy, WorkflowPolicyConfig, WorkflowScoresError, goal_similarity_weights
@@ -206,6 +212,12 @@ def test_time_of_day_reads_goal_and_input_formats() -> None:
     assert time_of_day("10:38PM") == (22, 38) == time_of_day("22:38") == time_of_day("10:38 pm")
     assert time_of_day("12:05AM") == (0, 5) and time_of_day("12:05PM") == (12, 5)
     assert time_of_day("13:00PM") is None and time_of_day("25:00") is None and time_of_day("hello") is None
+
+
+def test_calendar_date_reads_goal_and_input_formats() -> None:
+    assert calendar_date("02/08/2019") == (2019, 2, 8) == calendar_date("2019-02-08") == calendar_date(" 2/8/2019 ")
+    assert calendar_date("13/01/2019") is None and calendar_date("2019-02-32") is None
+    assert calendar_date("10:38PM") is None and calendar_date("02/08/19") is None
 
 
 def test_type_into_a_time_input_reads_the_goal_field() -> None:

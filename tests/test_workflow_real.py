@@ -41,7 +41,8 @@ async def greedy_rewards(task: str, policy: WorkflowPolicy, seeds: list[int], ma
         await env.close()
 
 
-@pytest.mark.parametrize(("task", "max_steps"), [("login-user", 10), ("click-checkboxes", 7), ("enter-time", 10)])
+@pytest.mark.parametrize(("task", "max_steps"), [("login-user", 10), ("click-checkboxes", 7), ("enter-time", 10),
+                                                   ("enter-date", 10)])
 def test_induced_workflow_succeeds_greedily_on_fresh_seeds(task: str, max_steps: int) -> None:
     policy = WorkflowPolicy([induce_lattice(d) for d in first_successful_demos(task, 10)])
     rewards = asyncio.run(greedy_rewards(task, policy, [424242, 424243, 424244], max_steps))
@@ -50,6 +51,9 @@ def test_induced_workflow_succeeds_greedily_on_fresh_seeds(task: str, max_steps:
         assert 'Type(Tag("input_text"),Field("username"))' in render_workflows(policy)
     if task == "enter-time":  # the demos' "22:38" is the goal's "10:38PM": typed from the goal, not as a literal
         assert 'Type(Tag("input_time"),Field(' in render_workflows(policy)
+    if task == "enter-date":  # likewise "2019-02-08" is the goal's "02/08/2019"
+        assert 'Type(Tag("input_date"),Field(' in render_workflows(policy)
+        assert 'Lit("' not in render_workflows(policy)
 
 
 def test_explore_updates_pi_w_and_fills_the_buffer() -> None:

@@ -142,19 +142,41 @@ def time_of_day(text: str) -> tuple[int, int] | None:
     return None
 
 
+_DATE_ISO = re.compile(r"^\s*(\d{4})-(\d{2})-(\d{2})\s*$")
+_DATE_US = re.compile(r"^\s*(\d{1,2})/(\d{1,2})/(\d{4})\s*$")
+
+
+def calendar_date(text: str) -> tuple[int, int, int] | None:
+    """(year, month, day) of "2019-02-08" (what an <input type=date> holds) or "02/08/2019" (the US order that
+    MiniWoB's goals and Chromium's en-US date input use); else None."""
+    if m := _DATE_ISO.match(text):
+        year, month, day = int(m[1]), int(m[2]), int(m[3])
+    elif m := _DATE_US.match(text):
+        year, month, day = int(m[3]), int(m[1]), int(m[2])
+    else:
+        return None
+    return (year, month, day) if 1 <= month <= 12 and 1 <= day <= 31 else None
+
+
+# Inputs whose value is stored in the browser's own format, and how to read both that and a goal's phrasing.
+_FORMATTED_VALUE_READERS = {"input_time": time_of_day, "input_date": calendar_date}
+
+
 def goal_value_for_typed(goal: Goal, text: str, tag: str) -> str | None:
     """The goal field value a demo's Type meant when the input stores it in its own format.
 
-    The importer records what a time input held ("22:38": the browser's value, not the keystrokes), while the goal
-    says "10:38PM". Typing the goal's "10:38PM" into the time input sets the same value (the browser layer types
-    key by key and the input parses the hour, minutes and AM/PM), so the demo's Type is ``Type(.., Field(k))``.
+    The importer records what a time or date input held ("22:38", "2019-02-08": the browser's value, not the
+    keystrokes), while the goal says "10:38PM" or "02/08/2019". Typing the goal's text into the input sets the
+    same value (the browser layer types key by key and the input parses it), so the demo's Type is
+    ``Type(.., Field(k))``.
     """
-    if text in goal.fields.values() or tag != "input_time":
+    read = _FORMATTED_VALUE_READERS.get(tag)
+    if text in goal.fields.values() or read is None:
         return None
-    wanted = time_of_day(text)
+    wanted = read(text)
     if wanted is None:
         return None
-    return next((v for v in goal.fields.values() if time_of_day(v) == wanted), None)
+    return next((v for v in goal.fields.values() if read(v) == wanted), None)
 
 
 def typed_strings(goal: Goal, text: str, config: InductionConfig) -> list[Lit | Field | After | AnyField]:
