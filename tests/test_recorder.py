@@ -72,6 +72,13 @@ async def click_checkboxes(user: User, goal: Goal) -> list[str]:
     return wanted
 
 
+async def choose_list(user: User, goal: Goal) -> None:
+    """Open the list with a click and pick the option in it (Playwright sets it as the native popup would)."""
+    await user.click("#options")
+    await user.page.raw.select_option("#options", label=goal.fields["target"])
+    await user.click("button")
+
+
 async def fill_form(user: User) -> None:
     await user.type_into("#name", "Ada")
     await user.page.raw.keyboard.press("Tab")  # focus moves on: not an action
@@ -149,6 +156,18 @@ def test_click_checkboxes(run, browser, tmp_path):
         text = [e.text for e in demo.steps[i].observation.children(box.parent) if e.is_text]
         assert text == [label]
     assert target(demo, len(wanted)).id == "subbtn"
+    assert_before_states(demo, user)
+    assert demo.reward == 1.0
+    assert_round_trips(demo, tmp_path)
+
+
+def test_choosing_from_a_select_is_a_type_of_the_option_label(run, browser, tmp_path):
+    demo, user = run(record_miniwob(browser, "choose-list", 5, choose_list))
+    chosen = demo.goal.fields["target"]
+    assert target(demo, 0).value != chosen  # the list showed another option before the choice
+    assert [s.action for s in demo.steps] == [Type(ref=target(demo, 0).ref, text=chosen), Click(ref=target(demo, 1).ref)]
+    assert target(demo, 0).tag == "select" and target(demo, 1).text == "Submit"
+    assert demo.steps[1].observation.element(target(demo, 0).ref).value == chosen
     assert_before_states(demo, user)
     assert demo.reward == 1.0
     assert_round_trips(demo, tmp_path)

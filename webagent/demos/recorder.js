@@ -103,10 +103,12 @@
     reportWithObservation('key', el, { key: event.key });
   }, true);
 
-  // A <select> changed by its popup or keyboard: reported after the fact with the new value.
+  // A <select> changed by its popup or keyboard: reported after the fact with the chosen option's label (what
+  // typing into the select picks it by).
   window.addEventListener('change', (event) => {
     if (!(event.target instanceof HTMLSelectElement) || outsideTask(event.target)) return;
     typing = null;
-    reportWithObservation('select', event.target, { value: event.target.value });
+    const option = event.target.selectedOptions[0];
+    reportWithObservation('select', event.target, { value: option ? option.label : event.target.value });
   }, true);
 })();

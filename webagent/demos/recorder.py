@@ -184,8 +184,14 @@ def events_to_steps(events: list[RecordedEvent], goal: Goal) -> list[DemoStep]:
             run = _TypingRun(event.ref, obs, initial, initial, focus_click)
         elif event.kind == "key":
             steps.append((obs, Unresolved(reason=f"hotkey {event.key}", ref=event.ref)))
-        else:  # select: the native popup's choice, reported by the change event
-            steps.append((obs, Unresolved(reason=f"select {event.value!r} in <{event.target_tag}>", ref=event.ref)))
+        else:  # select: the native popup's choice, reported by the change event with the option's label
+            last = steps[-1][1] if steps else None
+            if isinstance(last, Click) and last.ref == event.ref:
+                obs = steps.pop()[0]  # the click only opened the list: the Type stands for both
+            if event.value:
+                steps.append((obs, Type(ref=event.ref, text=event.value)))  # typing the label picks the option
+            else:
+                steps.append((obs, Unresolved(reason=f"select an unlabelled option in <{event.target_tag}>", ref=event.ref)))
     flush()
     return [DemoStep(observation=obs.model_copy(update={"step": i}), action=action)
             for i, (obs, action) in enumerate(steps)]
