@@ -19,6 +19,7 @@ from test_domnet_pages import (
     login_user_page,
 )
 from webagent.core import Click, DOMElement, Goal, Observation, Terminate, Type, validate_action
+from webagent.demos import Unresolved
 from webagent.policies.featurize import (
     CLICK,
     TREE_DEPTHS,
@@ -272,7 +273,8 @@ def test_encode_specifics_and_errors() -> None:
     assert (loose.start, loose.end) == (index.start, index.end)
     assert decode_action(_one_hot_outputs(loose, f), f)[0] == Type(ref=7, text="KILEY")
     assert encode_action(Click(ref=12), f) == ActionIndex(f.index_of(12), CLICK)
-    for bad in (Terminate(), Click(ref=5), Click(ref=999), Type(ref=12, text="KILEY"), Type(ref=7, text="Bob")):
+    hotkey = Unresolved(reason="hotkey Enter", ref=7)  # a demo placeholder on the typeable field
+    for bad in (Terminate(), hotkey, Click(ref=5), Click(ref=999), Type(ref=12, text="KILEY"), Type(ref=7, text="Bob")):
         with pytest.raises(ActionNotRepresentableError):
             encode_action(bad, f)
     s = Featurizer().featurize(login_user_page())

@@ -407,8 +407,8 @@ def _typed_target(text: str, features: Features) -> tuple[int, int, int]:
 
 def encode_action(action: Action, features: Features) -> ActionIndex:
     """The network's coordinates of ``action`` on the page ``features`` came from."""
-    if isinstance(action, Terminate):
-        raise ActionNotRepresentableError("Terminate: DOMnet has no terminate output")
+    if not isinstance(action, (Click, Type)):  # Terminate, or a demo's Unresolved placeholder
+        raise ActionNotRepresentableError(f"{action}: DOMnet outputs clicks and typing only")
     element = features.index_of(action.ref)
     if element is None or not features.arrays["target_mask"][element]:
         raise ActionNotRepresentableError(f"{action}: ref {action.ref} is not a leaf, non-text element of the page")
