@@ -58,7 +58,7 @@ def all_tasks() -> list[str]:
 
 
 def run_task(task: str, args: argparse.Namespace, runs_dir: Path, row: dict[str, Any] | None,
-             save: Callable[[dict[str, Any]], None]) -> dict[str, Any]:
+             save: Callable[[dict[str, Any], str], None]) -> dict[str, Any]:
     """Train and test each mode not yet in ``row`` (a task's earlier results), saving after every mode."""
     selection = select_demos(DEMO_DIR / task, limit=args.demos, min_reward=1.0)
     row = row or {"task": task, "modes": {}}
@@ -80,7 +80,7 @@ def run_task(task: str, args: argparse.Namespace, runs_dir: Path, row: dict[str,
             "best_validation": result.counters.best_validation, "wall_seconds": round(time.perf_counter() - started, 1),
             "budget_minutes": args.minutes, "domnet_version": DOMNET_VERSION, "command": args.command}
         print(f"  {task} {mode}: {result.test}", flush=True)
-        save(row)
+        save(row, mode)
     return row
 
 
@@ -142,14 +142,15 @@ def main() -> int:
         machine=f"{platform.machine()}, {os.cpu_count()} cores, {platform.python_version()}, torch {torch.__version__}",
         settings={"minutes_per_mode": args.minutes, "test_episodes": args.test_episodes, "pages": args.pages,
                   "seed": args.seed, "demo_source": str(DEMO_DIR.relative_to(SHARED)), "demos_per_task": args.demos})
-    def save(row: dict[str, Any]) -> None:
+    def save(row: dict[str, Any], mode: str) -> None:
         """After every mode, so an interrupted benchmark resumes where it stopped. Re-reads the file under a lock
-        and merges this row's modes into it, so several invocations (different tasks or modes) can run at once."""
+        and writes only the mode just measured into it: several invocations (different tasks or modes) can run
+        at once, and none puts back another's older result for a mode it did not measure."""
         with open(args.results.with_suffix(".lock"), "w") as lock:
             fcntl.flock(lock, fcntl.LOCK_EX)
             on_disk = json.loads(args.results.read_text()) if args.results.exists() else {"tasks": {}}
-            merged = on_disk["tasks"].get(row["task"], {"modes": {}})
-            row["modes"] = {**merged["modes"], **row["modes"]}
+            measured = on_disk["tasks"].get(row["task"], {}).get("modes", {})
+            row["modes"] = {**row["modes"], **measured, mode: row["modes"][mode]}
             results["tasks"] = {**on_disk["tasks"], row["task"]: row}
             atomic_write_text(args.results, json.dumps(results, indent=2))
             atomic_write_text(args.results.with_suffix(".md"), markdown(results))
