@@ -3,7 +3,7 @@ MiniWoB pages split into observe / featurize / infer / act.
 
 Part 1 times one forward (batch 1; for ORT the graph ``export_policy`` writes, which holds only the outputs greedy
 decoding reads, as shipped policies do; for torch the full forward, which cannot skip heads) on synthetic pages of 50 / 200 / 500 leaf elements, one thread each (``intra_op_num_threads=1``,
-``torch.set_num_threads(1)``), interleaving the two so machine load hits both alike. Part 2 runs the exported
+``torch.set_num_threads(1)``), in alternating blocks of 10 calls so machine load hits both alike. Part 2 runs the exported
 policy with ``Agent.arun`` on real MiniWoB episodes and reports the runtime's own per-step timings.
 
     python benchmarks/inference.py [--reps 200] [--episodes 8]
@@ -40,6 +40,7 @@ RESULTS = ROOT / "benchmarks" / "results"
 COMMAND = "python benchmarks/inference.py"
 SIZES = (50, 200, 500)
 E2E_TASKS = ("click-button", "login-user", "click-checkboxes", "email-inbox", "enter-text")
+BLOCK = 10  # calls per engine before switching to the other
 GOALS = {"onnx_median_ms_at_200": 1.0, "speedup_vs_torch": 3.0, "step_median_ms": 30.0}
 
 
@@ -60,17 +61,22 @@ def time_forwards(onnx: OnnxPolicy, model: torch.nn.Module, n_elements: int, rep
         for _ in range(10):  # warm-up: allocator arenas, lazy inits
             onnx.session.run(decode_outputs, feeds)
             model.run(tensors)
-        for _ in range(reps):
-            t0 = time.perf_counter()
-            onnx.session.run(decode_outputs, feeds)
-            t1 = time.perf_counter()
-            model.run(tensors)
-            t2 = time.perf_counter()
-            onnx.featurizer.featurize(obs)
-            t3 = time.perf_counter()
-            ort_s.append(t1 - t0)
-            torch_s.append(t2 - t1)
-            featurize_s.append(t3 - t2)
+        # Alternating blocks of BLOCK calls per engine: machine load hits both alike, and each engine runs with
+        # its own weights in cache, as it would when it is the only network in the process. (Alternating call
+        # by call, each engine also pays for the other evicting its ~3 MB of weights: ~25% slower at 200.)
+        for _ in range(max(reps // BLOCK, 1)):
+            for _ in range(BLOCK):
+                t0 = time.perf_counter()
+                onnx.session.run(decode_outputs, feeds)
+                ort_s.append(time.perf_counter() - t0)
+            for _ in range(BLOCK):
+                t0 = time.perf_counter()
+                model.run(tensors)
+                torch_s.append(time.perf_counter() - t0)
+            for _ in range(BLOCK):
+                t0 = time.perf_counter()
+                onnx.featurizer.featurize(obs)
+                featurize_s.append(time.perf_counter() - t0)
     ort, eager = summary_ms(ort_s), summary_ms(torch_s)
     return {"elements": features.n_elements, "onnx_ms": ort, "torch_ms": eager, "featurize_ms": summary_ms(featurize_s),
             "speedup_median": eager["median"] / ort["median"]}
@@ -156,7 +162,7 @@ def markdown(forwards: list[dict], e2e: dict, info: dict) -> str:
     for task, t in e2e.items():
         lines.append(f"| {task} | {t['steps']} | {t['observe_ms']:.2f} | {t['featurize_ms']:.2f} | {t['infer_ms']:.2f} | "
                      f"{t['act_ms']:.2f} | {t['total_ms']:.2f} |")
-    lines += ["", f"Goals: {json.dumps(GOALS)}", "", f"Machine: `{json.dumps(info)}`", "", f"Reproduce: `{COMMAND}`", ""]
+    lines += ["", f"Goals: {json.dumps(GOALS)}", "", f"Machine: `{json.dumps(info)}`", "", f"Reproduce: `{' '.join([COMMAND, *sys.argv[1:]])}`", ""]
     return "\n".join(lines)
 
 
