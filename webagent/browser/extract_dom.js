@@ -201,10 +201,14 @@
       // trips (a mouse click and a Ctrl+A) per Type. The element counts as touched, like a click. A <select>
       // only takes the focus: the keys that follow pick an option by its label (the browser's type-ahead).
       el.focus();
-      if (el instanceof HTMLSelectElement) { /* nothing to select */ }
-      else if (typeof el.select === 'function') el.select();
-      else { const range = document.createRange(); range.selectNodeContents(el);
-             const sel = window.getSelection(); sel.removeAllRanges(); sel.addRange(range); }
+      if (el instanceof HTMLSelectElement) {
+        // no text to select
+      } else if (typeof el.select === 'function') {
+        el.select();
+      } else {
+        const range = document.createRange(); range.selectNodeContents(el);
+        const sel = window.getSelection(); sel.removeAllRanges(); sel.addRange(range);
+      }
       el.setAttribute('data-webagent_tampered', epochKey());
     }
     return { status: 'ok', x: r.left + r.width / 2, y: r.top + r.height / 2 };

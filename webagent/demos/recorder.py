@@ -191,7 +191,8 @@ def events_to_steps(events: list[RecordedEvent], goal: Goal) -> list[DemoStep]:
             if event.value:
                 steps.append((obs, Type(ref=event.ref, text=event.value)))  # typing the label picks the option
             else:
-                steps.append((obs, Unresolved(reason=f"select an unlabelled option in <{event.target_tag}>", ref=event.ref)))
+                reason = f"select an unlabelled option in <{event.target_tag}>"
+                steps.append((obs, Unresolved(reason=reason, ref=event.ref)))
     flush()
     return [DemoStep(observation=obs.model_copy(update={"step": i}), action=action)
             for i, (obs, action) in enumerate(steps)]

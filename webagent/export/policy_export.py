@@ -51,7 +51,8 @@ def export_policy(
     limits: ActionLimits | None = None,
 ) -> Path:
     """Write ``models_dir/NAME.onnx`` (checked against torch; only the outputs the runtime decodes for the goal
-    kind) and ``policies_dir/NAME.json``; return the manifest path. The manifest names the model by a path relative to itself, so the two folders can move together."""
+    kind) and ``policies_dir/NAME.json``; return the manifest path. The manifest names the model by a path
+    relative to itself, so the two folders can move together."""
     if not _NAME.match(name):
         raise PolicyNameError(f"policy name {name!r}: use letters, digits, '.', '_' or '-' (it becomes a file name)")
     goal_kind = goal_kind or infer_goal_kind(workflows)

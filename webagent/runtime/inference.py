@@ -21,7 +21,6 @@ from webagent.policies.manifest import PolicyManifest, load_manifest, sha256_of
 from webagent.runtime.errors import ModelIntegrityError, ModelLoadError, ModelMissingError
 
 
-
 @dataclass(frozen=True)
 class Decision:
     action: Action
