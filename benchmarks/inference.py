@@ -2,9 +2,10 @@
 MiniWoB pages split into observe / featurize / infer / act.
 
 Part 1 times one forward (batch 1; for ORT the graph ``export_policy`` writes, which holds only the outputs greedy
-decoding reads, as shipped policies do; for torch the full forward, which cannot skip heads) on synthetic pages of 50 / 200 / 500 leaf elements, one thread each (``intra_op_num_threads=1``,
-``torch.set_num_threads(1)``), in alternating blocks of 10 calls so machine load hits both alike. Part 2 runs the exported
-policy with ``Agent.arun`` on real MiniWoB episodes and reports the runtime's own per-step timings.
+decoding reads, as shipped policies do; for torch the full forward, which cannot skip heads) on synthetic pages of
+50 / 200 / 500 leaf elements, one thread each (``intra_op_num_threads=1``, ``torch.set_num_threads(1)``), in
+alternating blocks of 10 calls so machine load hits both alike. Part 2 runs the exported policy with
+``Agent.arun`` on real MiniWoB episodes and reports the runtime's own per-step timings.
 
     python benchmarks/inference.py [--reps 200] [--episodes 8]
 """
@@ -20,6 +21,7 @@ import statistics
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -29,7 +31,7 @@ import torch
 from webagent.export import export_policy
 from webagent.export.example import synthetic_page
 from webagent.policies.domnet import to_tensors
-from webagent.policies.featurize import collate
+from webagent.policies.featurize import DECODE_OUTPUTS, collate
 from webagent.policies.neural_policy import NeuralPolicy
 from webagent.runtime import Agent, RunResult
 from webagent.runtime.inference import OnnxPolicy
@@ -49,12 +51,20 @@ def summary_ms(seconds: list[float]) -> dict[str, float]:
     return {"median": float(np.median(ms)), "p95": float(np.percentile(ms, 95)), "n": int(ms.size)}
 
 
+def time_calls(call: Callable[[], object], seconds: list[float], n: int = BLOCK) -> None:
+    """Append the wall-clock time of each of ``n`` calls of ``call`` to ``seconds``."""
+    for _ in range(n):
+        t0 = time.perf_counter()
+        call()
+        seconds.append(time.perf_counter() - t0)
+
+
 def time_forwards(onnx: OnnxPolicy, model: torch.nn.Module, n_elements: int, reps: int) -> dict:
     obs = synthetic_page(n_elements)
     features = onnx.featurizer.featurize(obs)
     batch = collate([features])
     tensors = to_tensors(batch)
-    decode_outputs = ["element_logp", "type_logp", "field_logp"]
+    decode_outputs = list(DECODE_OUTPUTS[False])  # the synthetic pages have structured goals
     feeds = {name: batch[name] for name in onnx.manifest.model.input_names}
     ort_s, torch_s, featurize_s = [], [], []
     with torch.no_grad():
@@ -65,18 +75,9 @@ def time_forwards(onnx: OnnxPolicy, model: torch.nn.Module, n_elements: int, rep
         # its own weights in cache, as it would when it is the only network in the process. (Alternating call
         # by call, each engine also pays for the other evicting its ~3 MB of weights: ~25% slower at 200.)
         for _ in range(max(reps // BLOCK, 1)):
-            for _ in range(BLOCK):
-                t0 = time.perf_counter()
-                onnx.session.run(decode_outputs, feeds)
-                ort_s.append(time.perf_counter() - t0)
-            for _ in range(BLOCK):
-                t0 = time.perf_counter()
-                model.run(tensors)
-                torch_s.append(time.perf_counter() - t0)
-            for _ in range(BLOCK):
-                t0 = time.perf_counter()
-                onnx.featurizer.featurize(obs)
-                featurize_s.append(time.perf_counter() - t0)
+            time_calls(lambda: onnx.session.run(decode_outputs, feeds), ort_s)
+            time_calls(lambda: model.run(tensors), torch_s)
+            time_calls(lambda: onnx.featurizer.featurize(obs), featurize_s)
     ort, eager = summary_ms(ort_s), summary_ms(torch_s)
     return {"elements": features.n_elements, "onnx_ms": ort, "torch_ms": eager, "featurize_ms": summary_ms(featurize_s),
             "speedup_median": eager["median"] / ort["median"]}
@@ -88,7 +89,7 @@ def profile_onnx(onnx: OnnxPolicy, model_path: Path, n_elements: int, reps: int,
 
     batch = collate([onnx.featurizer.featurize(synthetic_page(n_elements))])
     feeds = {name: batch[name] for name in onnx.manifest.model.input_names}
-    outputs = ["element_logp", "type_logp", "field_logp"]
+    outputs = list(DECODE_OUTPUTS[False])
     levels = {}
     for level in ("ORT_DISABLE_ALL", "ORT_ENABLE_BASIC", "ORT_ENABLE_EXTENDED", "ORT_ENABLE_ALL"):
         options = session_options(1)
@@ -162,7 +163,8 @@ def markdown(forwards: list[dict], e2e: dict, info: dict) -> str:
     for task, t in e2e.items():
         lines.append(f"| {task} | {t['steps']} | {t['observe_ms']:.2f} | {t['featurize_ms']:.2f} | {t['infer_ms']:.2f} | "
                      f"{t['act_ms']:.2f} | {t['total_ms']:.2f} |")
-    lines += ["", f"Goals: {json.dumps(GOALS)}", "", f"Machine: `{json.dumps(info)}`", "", f"Reproduce: `{' '.join([COMMAND, *sys.argv[1:]])}`", ""]
+    command = " ".join([COMMAND, *sys.argv[1:]])
+    lines += ["", f"Goals: {json.dumps(GOALS)}", "", f"Machine: `{json.dumps(info)}`", "", f"Reproduce: `{command}`", ""]
     return "\n".join(lines)
 
 

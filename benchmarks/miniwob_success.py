@@ -150,7 +150,7 @@ def main() -> int:
             fcntl.flock(lock, fcntl.LOCK_EX)
             on_disk = json.loads(args.results.read_text()) if args.results.exists() else {"tasks": {}}
             measured = on_disk["tasks"].get(row["task"], {}).get("modes", {})
-            row["modes"] = {**row["modes"], **measured, mode: row["modes"][mode]}
+            row["modes"] = {**measured, mode: row["modes"][mode]}
             results["tasks"] = {**on_disk["tasks"], row["task"]: row}
             atomic_write_text(args.results, json.dumps(results, indent=2))
             atomic_write_text(args.results.with_suffix(".md"), markdown(results))

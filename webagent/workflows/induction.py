@@ -284,9 +284,9 @@ def equivalent_actions(obs: Observation, action: Click | Type | Unresolved, conf
 
 def opens_select(obs: Observation, action: DemoAction) -> bool:
     """A demonstrated click (resolved or not: the importer calls a <select> with <option>s a non-leaf) on a select."""
-    element = obs.element(action.ref) if action.ref is not None else None
     clicked = isinstance(action, Click) or (isinstance(action, Unresolved) and "click" in action.reason)
-    return clicked and element is not None and element.tag == "select"
+    element = obs.element(action.ref) if clicked and action.ref is not None else None
+    return element is not None and element.tag == "select"
 
 
 def _descendants(obs: Observation, ref: int) -> Iterable:
