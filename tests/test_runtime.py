@@ -91,6 +91,12 @@ def test_load_errors_are_typed_and_name_the_file(policy_dir: Path, tmp_path: Pat
     with pytest.raises(ModelLoadError, match="ONNX Runtime cannot load it"):
         Agent.load(manifest)
 
+    # a structured policy's graph (no span head) under a manifest that says it takes language goals
+    relabelled, _ = _copy_policy(policy_dir, tmp_path / "relabelled")
+    relabelled.write_text(json.dumps({**json.loads(relabelled.read_text()), "goal_kind": "language"}))
+    with pytest.raises(ModelLoadError, match=r"structured.onnx: the graph lacks \['span_logp'\], which a policy for language"):
+        Agent.load(relabelled)
+
     model.unlink()
     with pytest.raises(ModelMissingError, match="does not exist"):
         Agent.load(manifest)

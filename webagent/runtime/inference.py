@@ -66,8 +66,12 @@ class OnnxPolicy:
             raise ModelLoadError(model_path, f"ONNX Runtime cannot load it ({str(error).splitlines()[0][:200]})") from error
         inputs = tuple(i.name for i in session.get_inputs())
         outputs = {o.name for o in session.get_outputs()}
-        if inputs != manifest.model.input_names or not outputs.issuperset(DECODE_OUTPUTS[manifest.goal_kind == "language"]):
-            raise ModelLoadError(model_path, f"graph inputs/outputs {inputs} / {sorted(outputs)} are not a DOMnet's")
+        if inputs != manifest.model.input_names:
+            raise ModelLoadError(model_path, f"graph inputs {inputs} are not a DOMnet's")
+        missing = [name for name in DECODE_OUTPUTS[manifest.goal_kind == "language"] if name not in outputs]
+        if missing:
+            raise ModelLoadError(model_path, f"the graph lacks {missing}, which a policy for {manifest.goal_kind} "
+                                             f"goals decodes (it has {sorted(outputs)})")
         return cls(manifest, manifest_path, session)
 
     def infer(self, features: Features, outputs: tuple[str, ...] | None = None) -> dict[str, np.ndarray]:
