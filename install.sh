@@ -26,3 +26,16 @@ if ! "$PY" -m webagent.browser >/dev/null 2>&1; then
   fi
 fi
 "$PY" -m webagent.browser
+
+# WordNet, for matching goal words to their synonyms (click-checkboxes-soft's "similar to big" -> "huge"); without
+# it webagent still works and trains policies without that goal-match channel.
+if ! "$PY" -c "import sys; from webagent.policies.wordnet import find_wordnet; sys.exit(find_wordnet() is None)"; then
+  if [ "$(id -u)" = "0" ] && command -v apt-get >/dev/null; then
+    echo "install.sh: installing Debian's wordnet-base" >&2
+    (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq wordnet-base) >/dev/null \
+      || echo "install.sh: no wordnet-base; policies train without synonym matching" >&2
+  else
+    echo "install.sh: no WordNet found (apt install wordnet-base, or python -m nltk.downloader wordnet);" \
+         "policies train without synonym matching" >&2
+  fi
+fi

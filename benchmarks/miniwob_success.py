@@ -79,16 +79,18 @@ def run_task(task: str, args: argparse.Namespace, runs_dir: Path, row: dict[str,
             "training_seconds": round(result.counters.seconds, 1), "training_episodes": result.counters.episodes,
             "best_validation": result.counters.best_validation, "wall_seconds": round(time.perf_counter() - started, 1),
             "budget_minutes": args.minutes, "domnet_version": DOMNET_VERSION, "command": args.command}
+        if result.neural is not None:
+            row["modes"][mode]["network"] = result.neural.model.config.model_dump()
         print(f"  {task} {mode}: {result.test}", flush=True)
         save(row, mode)
     return row
 
 
-def cell(mode_result: dict[str, Any] | None) -> str:
+def cell(mode_result: dict[str, Any] | None, neural: bool = True) -> str:
     if mode_result is None:
         return "-"
     low, high = mode_result["ci95"]
-    older = "" if mode_result.get("domnet_version", 1) == DOMNET_VERSION else " †"
+    older = "" if not neural or mode_result.get("domnet_version", 1) == DOMNET_VERSION else " †"
     return f"{mode_result['success']:.2f} [{low:.2f}, {high:.2f}]{older}"
 
 
@@ -108,10 +110,12 @@ def markdown(results: dict[str, Any]) -> str:
         spent = (f"{wge['training_seconds']:.0f} / {wge['training_episodes']} ({wge.get('budget_minutes', '?')} min)"
                  if wge else "-")
         ref = paper.get(task, {})
-        lines.append(f"| {task} | {len(row['demos'])} | {cell(bc)} | {cell(modes.get('workflow_only'))} | {cell(wge)} | "
+        pi_w = cell(modes.get("workflow_only"), neural=False)
+        lines.append(f"| {task} | {len(row['demos'])} | {cell(bc)} | {pi_w} | {cell(wge)} | "
                      f"{ratio} | {spent} | {ref.get('bc_rl', '-')} | {ref.get('pi_w_only', '-')} | {ref.get('wge', '-')} |")
-    lines += ["", f"† measured with an earlier DOMnet (version 1: scatter-max tree pooling); the current one is "
-              f"version {DOMNET_VERSION} (webagent/policies/domnet.py)."]
+    lines += ["", f"† measured with an earlier DOMnet (the row's `domnet_version`: 1 scatter-max tree pooling; 2 run-mean "
+              f"pooling, hidden 128, three goal-match channels); the current one is version {DOMNET_VERSION} "
+              "(webagent/policies/domnet.py: id/class-name goal matching, hidden 64). pi_w rows use no DOMnet."]
     return "\n".join(lines) + "\n"
 
 

@@ -28,6 +28,7 @@ from webagent.policies.featurize import (
     ActionNotRepresentableError,
     FeaturizationError,
     Featurizer,
+    MATCH_CHANNELS,
     FeaturizerConfig,
     Features,
     collate,
@@ -152,6 +153,28 @@ def test_goal_matching_features() -> None:
     nl = Featurizer().featurize(email_inbox_page())
     ilka = nl.index_of(6)
     assert nl.unit_texts.index("Ilka") in set(np.flatnonzero(nl.arrays["match"][ilka, :, 1]))
+
+
+
+def test_id_and_class_names_match_goal_words() -> None:
+    """Icon buttons have no text; their id or classes ("email-reply", camelCase "sendButton") name them."""
+    def el(ref: int, classes: tuple[str, ...] = (), element_id: str = "", text: str = "") -> DOMElement:
+        return DOMElement(ref=ref, parent=1, depth=2, tag="span", classes=classes, id=element_id, text=text,
+                          left=10.0 * ref, top=0.0, width=8.0, height=8.0)
+
+    page = (DOMElement(ref=1, tag="body", is_leaf=False, width=400.0, height=400.0),
+            el(2, ("email-reply",)), el(3, ("trash",)), el(4, element_id="sendButton"), el(5, text="reply"))
+    names = MATCH_CHANNELS.index("names_mention_unit")
+    structured = Featurizer().featurize(Observation(goal=Goal(fields={"task": "reply", "to": "send"}), elements=page))
+    match = structured.arrays["match"]
+    assert match[structured.index_of(2), :, names].tolist() == [1, 0]  # "reply" names email-reply
+    assert match[structured.index_of(3), :, names].tolist() == [0, 0]
+    assert match[structured.index_of(4), :, names].tolist() == [0, 1]  # "send" names sendButton
+    assert match[structured.index_of(5), :, names].tolist() == [0, 0]  # text is the other channels' job
+    assert match[structured.index_of(5), 0, 1] == 1
+    language = Featurizer().featurize(Observation(goal=Goal(utterance="Reply to Bob"), elements=page))
+    reply = language.unit_texts.index("Reply")
+    assert np.flatnonzero(language.arrays["match"][:, reply, names]).tolist() == [language.index_of(2)]
 
 
 def test_masks_and_unseen_strings_share_pieces() -> None:

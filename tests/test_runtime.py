@@ -9,12 +9,14 @@ import sys
 import textwrap
 from pathlib import Path
 
+import onnx
 import pytest
 import torch
 
 from webagent.browser import BrowserPage
 from webagent.core import Click, Goal, Type
 from webagent.export import export_policy
+from webagent.policies.featurize import MATCH_CHANNELS
 from webagent.policies.manifest import ManifestError, load_manifest, sha256_of
 from webagent.policies.neural_policy import NeuralPolicy
 from webagent.runtime import (
@@ -96,6 +98,16 @@ def test_load_errors_are_typed_and_name_the_file(policy_dir: Path, tmp_path: Pat
     relabelled.write_text(json.dumps({**json.loads(relabelled.read_text()), "goal_kind": "language"}))
     with pytest.raises(ModelLoadError, match=r"structured.onnx: the graph lacks \['span_logp'\], which a policy for language"):
         Agent.load(relabelled)
+
+    # a graph from an older webagent, whose goal matching had three channels
+    older, older_model = _copy_policy(policy_dir, tmp_path / "older")
+    graph = onnx.load(older_model)
+    next(i for i in graph.graph.input if i.name == "match").type.tensor_type.shape.dim[3].dim_value = 3
+    onnx.save(graph, older_model)
+    older.write_text(json.dumps({**data, "model": {**data["model"], "sha256": sha256_of(older_model)}}))
+    with pytest.raises(ModelLoadError, match=f"the graph takes 3 goal-match channels and this webagent computes "
+                                             f"{len(MATCH_CHANNELS)}"):
+        Agent.load(older)
 
     model.unlink()
     with pytest.raises(ModelMissingError, match="does not exist"):

@@ -47,19 +47,26 @@ from webagent.policies.featurize import (
     FeaturizerConfig,
 )
 
-# 1: scatter-max tree pooling over tree_groups; 2: run means over tree_spans, one shared neighbour map.
-DOMNET_VERSION = 2
+# 1: scatter-max tree pooling over tree_groups; 2: run means over tree_spans, one shared neighbour map;
+# 3: a fourth goal-match channel (id / class names) and narrower default widths.
+DOMNET_VERSION = 3
 NEG = -1e9  # masked score before a softmax (finite, so an all-masked row gives no NaN)
 ONNX_OPSET = 18
 
 
 class DOMnetConfig(BaseModel):
-    """Layer widths. Defaults follow the reference code's sizes where they exist (text 64, tag 16, tree 4 x 64)."""
+    """Layer widths.
+
+    The reference code uses text 64, tag 16 and tree 4 x 64. The defaults are narrower where the width sets the
+    per-element cost (piece/text 48, tree 32, hidden 64, head 64): on a 200-element page the exported graph runs
+    in about 0.8 ms instead of 1.1 ms on one core, and MiniWoB success is unchanged (benchmarks/results/).
+    Checkpoints store their widths, so older, wider networks still load.
+    """
 
     model_config = ConfigDict(frozen=True)
 
-    piece_dim: int = Field(default=64, description="hashed word / 3-gram embedding")
-    text_dim: int = 64
+    piece_dim: int = Field(default=48, description="hashed word / 3-gram embedding")
+    text_dim: int = 48
     value_dim: int = 32
     tag_dim: int = 16
     class_dim: int = 16
@@ -67,9 +74,9 @@ class DOMnetConfig(BaseModel):
     goal_dim: int = 64
     match_dim: int = 64
     match_index_slots: int = Field(default=20, description="learned per-field-index match vectors, as the reference")
-    tree_dim: int = 64
-    hidden_dim: int = Field(default=128, description="final element embedding and attention width")
-    head_dim: int = Field(default=96, description="click/type and typed-value query per element")
+    tree_dim: int = 32
+    hidden_dim: int = Field(default=64, description="final element embedding and attention width")
+    head_dim: int = Field(default=64, description="click/type and typed-value query per element")
     max_span_tokens: int = Field(default=12, description="longest utterance span DOMnet can type")
 
 

@@ -20,6 +20,7 @@ Hashing is crc32, stable across processes (Python's ``hash`` is salted per proce
 
 from __future__ import annotations
 
+import re
 import zlib
 from dataclasses import dataclass
 from functools import lru_cache
@@ -33,6 +34,7 @@ from webagent.core.dom import DOMElement
 from webagent.core.errors import WebAgentError
 from webagent.core.goal import Goal, token_spans
 from webagent.core.observation import Observation
+from webagent.policies.wordnet import WordNet, candidate_dirs, find_wordnet, open_wordnet
 from webagent.workflows.scene import normalize_text, scene_of
 
 # Tree neighbours are grouped by the depth of the least common ancestor (root depth 1), as in the paper.
@@ -44,7 +46,13 @@ MATCH_CHANNELS: tuple[str, ...] = (
     "unit_contains_text",  # the reference code's rule: the goal value contains the element's normalised text
     "text_mentions_unit",  # the element's words contain the unit's words as a contiguous phrase
     "value_mentions_unit",  # the element's current value contains the unit's words (e.g. already typed)
+    "names_mention_unit",  # the element's id and class names contain the unit's words: icon buttons such as
+    #                        <span class="email-reply"> have no text, and "reply" in the goal names them
+    "similar_to_unit",  # a word of a short element text and a word of the unit are WordNet-related ("huge" for
+    #                     the goal's "big"); all zeros when the featurizer runs without WordNet (``synonyms``)
 )
+SIMILAR_MAX_WORDS = 3  # texts and units longer than this are not compared word by word (body text, sentences)
+SIMILAR_MIN_CHARS = 3  # shorter words ("to", "a") have too many unrelated senses
 CLICK, TYPE = 0, 1
 
 # Network input names, in the order DOMnet.forward and an exported ONNX graph take them.
@@ -92,6 +100,12 @@ class FeaturizerConfig(BaseModel):
         default="as_given",
         description="'language': the network sees only the utterance even when fields are known (the paper's "
                     "email-inbox-nl setting: pi_w explores with fields, DOMnet learns from words alone)",
+    )
+    synonyms: Literal["auto", "wordnet", "none"] = Field(
+        default="auto",
+        description="the similar_to_unit channel: 'wordnet' needs a WordNet database (webagent.policies.wordnet "
+                    "says where it looks), 'none' leaves it zero, 'auto' becomes one of the two when a Featurizer "
+                    "is made, and the resolved value is what a checkpoint or manifest stores",
     )
 
 
@@ -280,21 +294,48 @@ def goal_units(goal: Goal, config: FeaturizerConfig) -> tuple[list[str], list[st
     return keys, texts, spans
 
 
-def match_features(leaves: Sequence[DOMElement], unit_texts: Sequence[str]) -> np.ndarray:
+def match_features(leaves: Sequence[DOMElement], unit_texts: Sequence[str], wordnet: WordNet | None = None,
+                   ) -> np.ndarray:
     """[E, U, len(MATCH_CHANNELS)] float32 of 0/1; see MATCH_CHANNELS."""
     out = np.zeros((len(leaves), len(unit_texts), len(MATCH_CHANNELS)), dtype=np.float32)
     unit_norm = [_normalized(u) for u in unit_texts]
     unit_words = [_words(u) for u in unit_texts]
+    unit_similar = [_similar_words(u) for u in unit_texts]
     for e, el in enumerate(leaves):
         text_norm, text_words = _normalized(el.text), _words(el.text)
         value_words = _words(el.value) if el.value else ""
+        name_words = _name_words(el.id, el.classes)
+        text_similar = _similar_words(el.text) if wordnet is not None else ()
         for u in range(len(unit_texts)):
             if text_norm and text_norm in unit_norm[u]:
                 out[e, u, 0] = 1.0
             if unit_words[u].strip():
                 out[e, u, 1] = unit_words[u] in text_words
                 out[e, u, 2] = bool(value_words) and unit_words[u] in value_words
+                out[e, u, 3] = bool(name_words) and unit_words[u] in name_words
+            if text_similar and unit_similar[u]:
+                out[e, u, 4] = any(wordnet.related(a, b) for a in text_similar for b in unit_similar[u])
     return out
+
+
+@lru_cache(maxsize=65536)
+def _similar_words(text: str) -> tuple[str, ...]:
+    """The words ``similar_to_unit`` compares: those of a text of at most SIMILAR_MAX_WORDS, alphabetic and long
+    enough; none for longer texts."""
+    words = _words(text).split()
+    if len(words) > SIMILAR_MAX_WORDS:
+        return ()
+    return tuple(w for w in words if w.isalpha() and len(w) >= SIMILAR_MIN_CHARS)
+
+
+@lru_cache(maxsize=65536)
+def _name_words(element_id: str, classes: tuple[str, ...]) -> str:
+    """``_words`` of an element's id and classes, split at ``-`` / ``_`` and camelCase ("email-reply" -> reply)."""
+    names = " ".join((element_id, *classes))
+    if not names.strip():
+        return ""
+    spaced = re.sub(r"([a-z0-9])([A-Z])", r"\1 \2", names).replace("-", " ").replace("_", " ")
+    return _words(spaced)
 
 
 # ----------------------------------------------------------------------------------------------------------------
@@ -303,7 +344,18 @@ def match_features(leaves: Sequence[DOMElement], unit_texts: Sequence[str]) -> n
 
 class Featurizer:
     def __init__(self, config: FeaturizerConfig | None = None) -> None:
-        self.config = config or FeaturizerConfig()
+        config = config or FeaturizerConfig()
+        folder = find_wordnet() if config.synonyms != "none" else None
+        if config.synonyms == "wordnet" and folder is None:
+            raise FeaturizationError(
+                "this policy matches goal words to their synonyms with WordNet, and no WordNet database was found "
+                f"(looked in {', '.join(str(d) for d in candidate_dirs())}). Install one: `apt install wordnet-base`, "
+                "or `python -m nltk.downloader wordnet`, or point $WEBAGENT_WORDNET at a WordNet dict folder"
+            )
+        if config.synonyms == "auto":
+            config = config.model_copy(update={"synonyms": "wordnet" if folder is not None else "none"})
+        self.config = config
+        self.wordnet = open_wordnet(folder) if folder is not None else None
 
     def _pieces(self, text: str) -> tuple[int, ...]:
         return text_pieces(text, self.config.text_buckets, self.config.max_text_pieces)
@@ -346,7 +398,7 @@ class Featurizer:
             "unit_key_pieces": _pad_rows([self._pieces(k) for k in keys]),
             "unit_value_pieces": _pad_rows([self._pieces(t) for t in unit_texts]),
             "unit_mask": np.ones(len(unit_texts), dtype=bool),
-            "match": match_features(leaves, unit_texts),
+            "match": match_features(leaves, unit_texts, self.wordnet),
             "goal_is_language": np.array(goal.kind == "language"),
         }
         return Features(

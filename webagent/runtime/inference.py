@@ -16,7 +16,15 @@ import onnxruntime as ort
 
 from webagent.core.actions import Action
 from webagent.core.observation import Observation
-from webagent.policies.featurize import DECODE_OUTPUTS, Featurizer, Features, collate, decode_action
+from webagent.policies.featurize import (
+    DECODE_OUTPUTS,
+    MATCH_CHANNELS,
+    FeaturizationError,
+    Featurizer,
+    Features,
+    collate,
+    decode_action,
+)
 from webagent.policies.manifest import PolicyManifest, load_manifest, sha256_of
 from webagent.runtime.errors import ModelIntegrityError, ModelLoadError, ModelMissingError
 
@@ -68,11 +76,19 @@ class OnnxPolicy:
         outputs = {o.name for o in session.get_outputs()}
         if inputs != manifest.model.input_names:
             raise ModelLoadError(model_path, f"graph inputs {inputs} are not a DOMnet's")
+        match_width = next(i.shape[-1] for i in session.get_inputs() if i.name == "match")
+        if match_width != len(MATCH_CHANNELS):
+            raise ModelLoadError(model_path, f"the graph takes {match_width} goal-match channels and this webagent "
+                                             f"computes {len(MATCH_CHANNELS)} {MATCH_CHANNELS}: the policy was "
+                                             "trained by another version; retrain it")
         missing = [name for name in DECODE_OUTPUTS[manifest.goal_kind == "language"] if name not in outputs]
         if missing:
             raise ModelLoadError(model_path, f"the graph lacks {missing}, which a policy for {manifest.goal_kind} "
                                              f"goals decodes (it has {sorted(outputs)})")
-        return cls(manifest, manifest_path, session)
+        try:
+            return cls(manifest, manifest_path, session)
+        except FeaturizationError as error:  # the featurizer the policy was trained with cannot run here
+            raise ModelLoadError(manifest_path, str(error)) from error
 
     def infer(self, features: Features, outputs: tuple[str, ...] | None = None) -> dict[str, np.ndarray]:
         """Network outputs for one page, without the batch axis (all the graph has unless ``outputs`` names some)."""

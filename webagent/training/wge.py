@@ -9,7 +9,8 @@ Every control step (mode ``wge``):
   3. every ``replay_every`` steps, ``replay_updates`` gradient steps on ``replay_batch`` buffer episodes each:
      REINFORCE with a constant baseline, which on +1-only episodes is supervised learning on successes.
   4. every ``eval_every`` steps DOMnet (greedy) plays the validation seeds in test mode; the best network is
-     kept, and training stops early once validation success reaches ``early_stop_success``.
+     kept (on a tie, the later one), and training stops early once validation success reaches
+     ``early_stop_success``.
 Mode ``bc_rl``: cross-entropy on the demos' own actions until validation stops improving, then on-policy A2C.
 Mode ``workflow_only``: step 1 alone; pi_w is evaluated greedily.
 
@@ -396,12 +397,12 @@ async def train_async(
                     counters.eval_episodes += result.episodes
                     counters.last_validation = result.success_rate
                     improved = result.success_rate > counters.best_validation
-                    if improved:
+                    if result.success_rate >= counters.best_validation:
+                        # A tie goes to the later network: it has learned from more successes, and 50 validation
+                        # seeds cannot tell the two apart.
                         counters.best_validation, counters.best_step = result.success_rate, counters.step
-                        counters.evals_without_improvement = 0
                         save_best()
-                    else:
-                        counters.evals_without_improvement += 1
+                    counters.evals_without_improvement = 0 if improved else counters.evals_without_improvement + 1
                     if counters.phase == "bc" and counters.evals_without_improvement >= config.bc_patience:
                         counters.phase = "rl"  # BC has stopped helping: continue with on-policy RL
                     eval_record = {"kind": "eval", "step": counters.step, "episodes": counters.episodes,
