@@ -13,8 +13,8 @@ It is a coarse prior, not a judge: on click-checkboxes-soft's 34 word groups it 
 0.5% of other pairs (colour adjectives are all satellites of "chromatic", so red ~ blue). The network weighs the
 channel against the others and its own word embeddings.
 
-Reading is lazy and cheap: the four index files are parsed once (about a third of a second), and a synset is one
-line of its memory-mapped data file, since WordNet's synset ids are byte offsets.
+Nothing is loaded up front: the files are memory-mapped, a word is a binary search in its sorted index file, and
+a synset is one line of the data file, since WordNet's synset ids are byte offsets.
 """
 
 from __future__ import annotations
@@ -62,54 +62,57 @@ class WordNet:
 
     def __init__(self, folder: Path) -> None:
         self.folder = folder
-        self._index: dict[str, dict[str, tuple[int, ...]]] | None = None  # pos -> lemma -> synset offsets
-        self._exceptions: dict[str, dict[str, tuple[str, ...]]] | None = None  # pos -> inflected -> bases
-        self._data: dict[str, mmap.mmap] = {}  # pos -> the mapped data file (no file offset to share after a fork)
+        self._exceptions: dict[str, dict[str, tuple[str, ...]]] = {}  # pos -> inflected -> bases
+        self._files: dict[tuple[str, str], mmap.mmap] = {}  # (index | data, pos) -> the mapped file
+        self.synsets = lru_cache(maxsize=65536)(self._synsets)
         self.senses = lru_cache(maxsize=65536)(self._senses)
         self.near = lru_cache(maxsize=65536)(self._near)
         self.related = lru_cache(maxsize=262144)(self._related)
 
-    def _load(self) -> None:
-        index: dict[str, dict[str, tuple[int, ...]]] = {}
-        exceptions: dict[str, dict[str, tuple[str, ...]]] = {}
-        for pos, name in _POS_FILES.items():
-            lemmas: dict[str, tuple[int, ...]] = {}
-            with open(self.folder / f"index.{name}", encoding="utf-8", errors="replace") as lines:
-                for line in lines:
-                    if line.startswith(" "):  # the licence header
-                        continue
-                    # lemma pos synset_cnt p_cnt [ptr_symbol...] sense_cnt tagsense_cnt synset_offset...
-                    fields = line.split()
-                    n_synsets, n_pointers = int(fields[2]), int(fields[3])
-                    lemmas[fields[0]] = tuple(int(o) for o in fields[6 + n_pointers: 6 + n_pointers + n_synsets])
-            index[pos] = lemmas
-            exc = self.folder / f"{name}.exc"
-            table: dict[str, tuple[str, ...]] = {}
-            if exc.is_file():
-                for line in exc.read_text(encoding="utf-8", errors="replace").splitlines():
-                    inflected, *bases = line.split()
-                    table[inflected] = tuple(bases)
-            exceptions[pos] = table
-        self._index, self._exceptions = index, exceptions
+    def _mapped(self, kind: str, pos: str) -> mmap.mmap:
+        """A memory-mapped index or data file: nothing is parsed up front, and no file offset is shared after a
+        fork."""
+        if (kind, pos) not in self._files:
+            with open(self.folder / f"{kind}.{_POS_FILES[pos]}", "rb") as handle:
+                self._files[kind, pos] = mmap.mmap(handle.fileno(), 0, access=mmap.ACCESS_READ)
+        return self._files[kind, pos]
+
+    def _synsets(self, lemma: str, pos: str) -> tuple[int, ...]:
+        """The synset offsets of ``lemma`` as ``pos``, by binary search: index files are sorted byte-wise (their
+        licence header lines start with spaces, so they sort first)."""
+        data, key = self._mapped("index", pos), lemma.encode("utf-8") + b" "
+        lo, hi = 0, len(data)
+        while lo < hi:
+            start = data.rfind(b"\n", 0, (lo + hi) // 2) + 1  # the line holding the midpoint
+            end = data.find(b"\n", start)
+            end = len(data) if end < 0 else end
+            line = data[start:end]
+            if line.startswith(key):
+                # lemma pos synset_cnt p_cnt [ptr_symbol...] sense_cnt tagsense_cnt synset_offset...
+                fields = line.split()
+                n_synsets, n_pointers = int(fields[2]), int(fields[3])
+                return tuple(int(o) for o in fields[6 + n_pointers: 6 + n_pointers + n_synsets])
+            lo, hi = (end + 1, hi) if line < key else (lo, start)
+        return ()
+
+    def _exception_table(self, pos: str) -> dict[str, tuple[str, ...]]:
+        if pos not in self._exceptions:
+            exc = self.folder / f"{_POS_FILES[pos]}.exc"
+            lines = exc.read_text(encoding="utf-8", errors="replace").splitlines() if exc.is_file() else []
+            self._exceptions[pos] = {inflected: tuple(bases) for inflected, *bases in map(str.split, lines) if bases}
+        return self._exceptions[pos]
 
     def base_forms(self, word: str, pos: str) -> list[str]:
         """The word itself if WordNet lists it, else its bases by exception list or suffix rule (WordNet's morphy)."""
-        if self._index is None:
-            self._load()
-        assert self._index is not None and self._exceptions is not None
-        lemmas = self._index[pos]
-        if word in lemmas:
+        if self.synsets(word, pos):
             return [word]
-        bases = [b for b in self._exceptions[pos].get(word, ()) if b in lemmas]
+        bases = [b for b in self._exception_table(pos).get(word, ()) if self.synsets(b, pos)]
         bases += [word[: -len(old)] + new for old, new in _SUFFIX_RULES[pos]
-                  if word.endswith(old) and word[: -len(old)] + new in lemmas]
+                  if word.endswith(old) and len(word) > len(old) and self.synsets(word[: -len(old)] + new, pos)]
         return list(dict.fromkeys(bases))
 
     def _synset_line(self, pos: str, offset: int) -> list[str]:
-        if pos not in self._data:
-            with open(self.folder / f"data.{_POS_FILES[pos]}", "rb") as handle:
-                self._data[pos] = mmap.mmap(handle.fileno(), 0, access=mmap.ACCESS_READ)
-        data = self._data[pos]
+        data = self._mapped("data", pos)
         return data[offset: data.find(b"\n", offset)].decode("utf-8", errors="replace").split()
 
     def __reduce__(self) -> tuple[object, tuple[Path]]:
@@ -122,8 +125,7 @@ class WordNet:
         found: set[tuple[str, int]] = set()
         for pos in _POS_FILES:
             for base in self.base_forms(word, pos):
-                assert self._index is not None
-                for offset in self._index[pos][base]:
+                for offset in self.synsets(base, pos):
                     found.add((pos, offset))
                     if pos == "a":
                         found.update(self._pointers(pos, offset, (SIMILAR_TO,)))
