@@ -58,9 +58,9 @@ class DOMnetConfig(BaseModel):
     """Layer widths.
 
     The reference code uses text 64, tag 16 and tree 4 x 64. The defaults are narrower where the width sets the
-    per-element cost (piece/text 48, tree 32, hidden 64, head 64): on a 200-element page the exported graph runs
-    in about 0.8 ms instead of 1.1 ms on one core, and MiniWoB success is unchanged (benchmarks/results/).
-    Checkpoints store their widths, so older, wider networks still load.
+    per-element cost (piece/text 48, tree 32, hidden 64, head 64; DOMnet 2 had 64, 64, 128 and 96): the exported
+    graph of a 200-element page runs in about 0.8 ms instead of 1.1 ms on one core (benchmarks/inference.py).
+    Checkpoints store their widths, so a network of other widths loads as it was trained.
     """
 
     model_config = ConfigDict(frozen=True)
