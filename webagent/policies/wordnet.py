@@ -149,7 +149,7 @@ class WordNet:
 
     def _related(self, a: str, b: str) -> bool:
         """Same word, a shared sense, or one word's sense one step (``_near``) from the other's. The step is taken
-        from one side only, so two words are not related merely for sharing a hypernym (red, blue -> colour)."""
+        from one side only, so two words are not related merely for sharing a hypernym (cat, dog -> carnivore)."""
         if a == b:
             return True
         return not (self.senses(a).isdisjoint(self.near(b)) and self.near(a).isdisjoint(self.senses(b)))
