@@ -99,21 +99,40 @@ def test_load_errors_are_typed_and_name_the_file(policy_dir: Path, tmp_path: Pat
     with pytest.raises(ModelLoadError, match=r"structured.onnx: the graph lacks \['span_logp'\], which a policy for language"):
         Agent.load(relabelled)
 
-    # a graph from an older webagent, whose goal matching had three channels
-    older, older_model = _copy_policy(policy_dir, tmp_path / "older")
-    graph = onnx.load(older_model)
-    next(i for i in graph.graph.input if i.name == "match").type.tensor_type.shape.dim[3].dim_value = 3
-    onnx.save(graph, older_model)
-    older.write_text(json.dumps({**data, "model": {**data["model"], "sha256": sha256_of(older_model)}}))
-    with pytest.raises(ModelLoadError, match=f"the graph takes 3 goal-match channels and this webagent computes "
-                                             f"{len(MATCH_CHANNELS)}"):
-        Agent.load(older)
+    # a graph from a newer webagent, whose goal matching has a channel this one does not compute
+    newer, newer_model = _copy_policy(policy_dir, tmp_path / "newer")
+    graph = onnx.load(newer_model)
+    next(i for i in graph.graph.input if i.name == "match").type.tensor_type.shape.dim[3].dim_value = 9
+    onnx.save(graph, newer_model)
+    newer.write_text(json.dumps({**data, "model": {**data["model"], "sha256": sha256_of(newer_model)}}))
+    with pytest.raises(ModelLoadError, match=f"the graph takes 9 goal-match channels and this webagent computes "
+                                             f"{len(MATCH_CHANNELS)} .* exported by a newer webagent"):
+        Agent.load(newer)
 
     model.unlink()
     with pytest.raises(ModelMissingError, match="does not exist"):
         Agent.load(manifest)
     with pytest.raises(ManifestError, match="no such policy manifest"):
         Agent.load(tmp_path / "nothing.json")
+
+
+@pytest.mark.browser
+def test_a_graph_from_an_older_webagent_reads_the_match_channels_it_knows(run, browser) -> None:
+    """The shipped MiniWoB policy is a DOMnet 2 graph: three goal-match channels, no WordNet. Channels are only
+    ever appended, so it gets the first three of ours and still solves its task."""
+    agent = Agent.load(REPO / "policies" / "miniwob-email-inbox-forward-nl.json")
+    assert agent.policy.match_width == 3 < len(MATCH_CHANNELS)
+    assert agent.policy.featurizer.config.synonyms == "none"
+
+    async def solve() -> list[bool]:
+        async with await AsyncWebEnv.create("miniwob:email-inbox-forward-nl", browser=browser) as env:
+            outcomes = []
+            for seed in range(3):
+                obs, _ = await env.reset(seed=seed)
+                outcomes.append((await agent.arun(obs.goal, env.page, task=env.task, max_steps=8)).success)
+            return outcomes
+
+    assert run(solve()) == [True, True, True]  # greedy and seeded: the same outcome every run
 
 
 @pytest.mark.browser

@@ -54,7 +54,13 @@ class OnnxPolicy:
 
     def __init__(self, manifest: PolicyManifest, manifest_path: Path, session: ort.InferenceSession) -> None:
         self.manifest, self.manifest_path, self.session = manifest, manifest_path, session
-        self.featurizer = Featurizer(manifest.featurizer)
+        # Goal-match channels are only ever appended, so a graph exported by an older webagent takes a prefix of
+        # ours (DOMnet 2: three). Its featurizer then skips what the graph cannot read, WordNet included.
+        self.match_width = next(i.shape[-1] for i in session.get_inputs() if i.name == "match")
+        config = manifest.featurizer
+        if self.match_width <= MATCH_CHANNELS.index("similar_to_unit"):
+            config = config.model_copy(update={"synonyms": "none"})
+        self.featurizer = Featurizer(config)
 
     @classmethod
     def load(cls, manifest_path: str | os.PathLike[str], threads: int = 1) -> OnnxPolicy:
@@ -77,10 +83,10 @@ class OnnxPolicy:
         if inputs != manifest.model.input_names:
             raise ModelLoadError(model_path, f"graph inputs {inputs} are not a DOMnet's")
         match_width = next(i.shape[-1] for i in session.get_inputs() if i.name == "match")
-        if match_width != len(MATCH_CHANNELS):
+        if not isinstance(match_width, int) or match_width > len(MATCH_CHANNELS):
             raise ModelLoadError(model_path, f"the graph takes {match_width} goal-match channels and this webagent "
-                                             f"computes {len(MATCH_CHANNELS)} {MATCH_CHANNELS}: the policy was "
-                                             "trained by another version; retrain it")
+                                             f"computes {len(MATCH_CHANNELS)} {MATCH_CHANNELS}: it was exported "
+                                             "by a newer webagent; upgrade webagent to run it")
         missing = [name for name in DECODE_OUTPUTS[manifest.goal_kind == "language"] if name not in outputs]
         if missing:
             raise ModelLoadError(model_path, f"the graph lacks {missing}, which a policy for {manifest.goal_kind} "
@@ -94,7 +100,9 @@ class OnnxPolicy:
         """Network outputs for one page, without the batch axis (all the graph has unless ``outputs`` names some)."""
         batch = collate([features])
         names = list(outputs or self.manifest.model.output_names)
-        values = self.session.run(names, {name: batch[name] for name in self.manifest.model.input_names})
+        feeds = {name: batch[name] for name in self.manifest.model.input_names}
+        feeds["match"] = feeds["match"][..., : self.match_width]
+        values = self.session.run(names, feeds)
         return {name: value[0] for name, value in zip(names, values, strict=True)}
 
     def decide(self, obs: Observation) -> Decision:
