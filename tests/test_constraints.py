@@ -37,7 +37,7 @@ _bases = st.one_of(st.builds(Tag, _names), st.builds(Text, _strings), st.builds(
 
 
 def _extend(inner: st.SearchStrategy) -> st.SearchStrategy:
-    classes = st.lists(_names, min_size=1, max_size=3).map(tuple)
+    classes = st.one_of(st.lists(_names, min_size=1, max_size=3).map(tuple), st.builds(Field, _names))
     return st.one_of(st.builds(Near, inner), st.builds(SameRow, inner), st.builds(SameCol, inner), st.builds(InGroup, inner),
                      st.builds(And, inner, classes))
 
@@ -56,6 +56,8 @@ def test_print_parse_round_trip(step: ClickStep | TypeStep) -> None:
 @pytest.mark.parametrize(
     ("paper", "canonical"),
     [
+        ('Click(InGroup(Text(Field("user"))), Class(Field("button")))',
+         'Click(And(InGroup(Text(Field("user"))),Class(Field("button"))))'),
         ('Type(And(Near("Subject"),Class("forward-sender")),Field("to"))',
          'Type(And(Near(Like("Subject")),Class("forward-sender")),Field("to"))'),
         ('Click(Near(Field("by")))', 'Click(Near(Like(Field("by"))))'),
@@ -140,6 +142,19 @@ def test_class_filter_keeps_any_shared_class() -> None:
     obs = page(el(1, "span", 0, 0, classes=("a", "x")), el(2, "span", 0, 20, classes=("b",)), el(3, "span", 0, 40))
     assert refs(And(Tag("span"), ("b", "a")).select(obs)) == [1, 2]
     assert refs(And(Tag("span"), ("z",)).select(obs)) == []
+
+
+def test_class_field_keeps_the_classes_that_name_the_goal_value() -> None:
+    """Class(Field("button")): class words split at - and _, compared with the goal value's words."""
+    goal = Goal(fields={"button": "Reply", "task": "forward", "none": "!!"})
+    obs = page(el(1, "span", 0, 0, classes=("email-reply",)), el(2, "span", 0, 20, classes=("reply_all", "x")),
+               el(3, "span", 0, 40, classes=("email-forward",)), el(4, "span", 0, 60, classes=("replyall",)), goal=goal)
+    assert refs(And(Tag("span"), Field("button")).select(obs)) == [1, 2]  # "replyall" is one word, not "reply"
+    assert refs(And(Tag("span"), Field("task")).select(obs)) == [3]
+    assert And(Tag("span"), Field("none")).select(obs) == [] and And(Tag("span"), Field("gone")).select(obs) == []
+    tweets = _tweets()
+    ask = Observation(goal=Goal(fields={"user": "@kenda", "button": "Retweet"}), elements=tweets.elements)
+    assert ClickStep(And(InGroup(Text(Field("user"))), Field("button"))).actions(ask) == [Click(ref=27)]
 
 
 def test_click_targets_only_leaf_non_text() -> None:

@@ -90,6 +90,18 @@ def test_social_media_demo_induces_the_same_tweet_step() -> None:
     assert best == ['Click(And(InGroup(Text(Field("user"))),Class("more")))', 'Click(Like(Field("button")))']
 
 
+def test_icon_buttons_are_named_by_the_goal_field() -> None:
+    """A tweet's Like / Reply / Retweet buttons are text-less spans named by their class. The step that names the
+    class by the goal's button field beats the demo's literal class (which fits only goals for the same button),
+    so pi_w's first try on a new goal is right."""
+    from webagent.workflows.render import best_workflow
+
+    demos = [d for d in first_successful_demos("social-media", 10) if d.goal.fields.get("button") == "Like"]
+    assert demos
+    best = best_workflow(WorkflowPolicy([induce_lattice(demos[0])]), 0)
+    assert best == ['Click(And(InGroup(Text(Field("user"))),Class(Field("button"))))']
+
+
 def test_choosing_from_a_select_is_typing_a_goal_value_into_it() -> None:
     """A recording shows only the click that opened a <select>'s native list, never the option chosen in it. The
     click becomes a Type of a goal value into the select, which picks the option by its label on a live page."""

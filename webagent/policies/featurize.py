@@ -20,7 +20,6 @@ Hashing is crc32, stable across processes (Python's ``hash`` is salted per proce
 
 from __future__ import annotations
 
-import re
 import zlib
 from dataclasses import dataclass
 from functools import lru_cache
@@ -35,7 +34,7 @@ from webagent.core.errors import WebAgentError
 from webagent.core.goal import Goal, token_spans
 from webagent.core.observation import Observation
 from webagent.policies.wordnet import WordNet, candidate_dirs, find_wordnet, open_wordnet
-from webagent.workflows.scene import normalize_text, scene_of
+from webagent.workflows.scene import class_words, normalize_text, scene_of
 
 # Tree neighbours are grouped by the depth of the least common ancestor (root depth 1), as in the paper.
 TREE_DEPTHS: tuple[int, ...] = (3, 4, 5, 6)
@@ -330,12 +329,9 @@ def _similar_words(text: str) -> tuple[str, ...]:
 
 @lru_cache(maxsize=65536)
 def _name_words(element_id: str, classes: tuple[str, ...]) -> str:
-    """``_words`` of an element's id and classes, split at ``-`` / ``_`` and camelCase ("email-reply" -> reply)."""
-    names = " ".join((element_id, *classes))
-    if not names.strip():
-        return ""
-    spaced = re.sub(r"([a-z0-9])([A-Z])", r"\1 \2", names).replace("-", " ").replace("_", " ")
-    return _words(spaced)
+    """An element's id and class words, as ``_words`` pads them ("email-reply" -> " email reply ")."""
+    words = [w for name in (element_id, *classes) for w in class_words(name)]
+    return " " + " ".join(words) + " " if words else ""
 
 
 # ----------------------------------------------------------------------------------------------------------------

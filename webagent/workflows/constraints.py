@@ -3,6 +3,7 @@
     step       ::= Click(elementSet) | Type(elementSet, string) | Type(elementSet, Field(*))
     elementSet ::= Tag(tag) | Text(string) | Like(string) | Near(elementSet) | SameRow(elementSet)
                  | SameCol(elementSet) | InGroup(elementSet) | And(elementSet, Class(classes))
+                 | And(elementSet, Class(Field(name)))
     string     ::= "literal" | Field(name) | After(anchor[, n])
 
 ``After("to", 2)`` is our string constraint for natural-language goals that have no structured fields: the
@@ -19,6 +20,11 @@ button of @emile's tweet" where no 30 px rule, row or column does.
 Semantics follow the authors' code (see the notes): Like/Text compare punctuation- and space-free lower-cased
 text and consider only elements that have text; Near is the 30 px rule of ``scene.Scene.near``; the Class
 filter keeps elements sharing at least one class.
+
+``Class(Field("button"))`` is ours too: the elements whose class names, split at ``-`` and ``_``, contain the
+goal field's words ("Like" -> ``class="like"``, "reply" -> ``class="email-reply"``). Icon buttons have no text,
+so without it a workflow can only name the demo's own button (``Class("like")``), which is wrong for every goal
+that asks for another one.
 """
 
 from __future__ import annotations
@@ -35,7 +41,7 @@ from webagent.core.actions import Click, Type
 from webagent.core.dom import DOMElement
 from webagent.core.goal import Goal
 from webagent.core.observation import Observation
-from webagent.workflows.scene import Scene, normalize_text, scene_of
+from webagent.workflows.scene import Scene, class_words, normalize_text, scene_of
 
 _UTTERANCE_TOKEN = re.compile(r"\w+|[^\w\s]")
 
@@ -226,20 +232,31 @@ class InGroup(_Related):
 
 @dataclass(frozen=True, eq=True)
 class And(ElementSetBase):
-    """``And(inner, Class(classes))``: elements of ``inner`` that carry at least one of ``classes``."""
+    """``And(inner, Class(classes))``: elements of ``inner`` that carry at least one of ``classes``;
+    ``And(inner, Class(Field(name)))``: those whose class words contain the words of goal field ``name``."""
 
     inner: ElementSet
-    classes: tuple[str, ...]
+    classes: tuple[str, ...] | Field
 
     def __post_init__(self) -> None:
         if not self.classes:
             raise ValueError("And(..., Class(...)) needs at least one class name")
 
     def compute(self, scene: Scene) -> np.ndarray:
+        if isinstance(self.classes, Field):
+            value = self.classes.resolve(scene.goal)
+            wanted = frozenset(class_words(value)) if value else frozenset()
+            named = np.array([bool(wanted) and wanted <= words for words in scene.class_words], dtype=bool)
+            return self.inner.mask(scene) & named
         return self.inner.mask(scene) & scene.class_mask(frozenset(self.classes))
 
     def __str__(self) -> str:
-        classes = _quote(self.classes[0]) if len(self.classes) == 1 else "[" + ",".join(map(_quote, self.classes)) + "]"
+        if isinstance(self.classes, Field):
+            classes = str(self.classes)
+        elif len(self.classes) == 1:
+            classes = _quote(self.classes[0])
+        else:
+            classes = "[" + ",".join(map(_quote, self.classes)) + "]"
         return f"And({self.inner},Class({classes}))"
 
 
@@ -311,8 +328,15 @@ class TypeStep:
 WorkflowStep = Union[ClickStep, TypeStep]
 
 
-def uses_goal(node: object) -> bool:
-    """Whether a step/set/string reads the goal (Field, Field(*), After): such steps transfer across goals."""
+def goal_reads(node: object) -> int:
+    """How many places of a step/set/string read the goal (Field, Field(*), After): steps that read it transfer
+    across goals, and more reads pin the step to the goal more tightly."""
     if isinstance(node, (Field, AnyField, After)):
-        return True
-    return any(uses_goal(getattr(node, name)) for name in ("elements", "string", "inner") if hasattr(node, name))
+        return 1
+    return sum(goal_reads(getattr(node, name)) for name in ("elements", "string", "inner", "classes")
+               if hasattr(node, name))
+
+
+def uses_goal(node: object) -> bool:
+    """Whether a step/set/string reads the goal at all."""
+    return goal_reads(node) > 0

@@ -37,11 +37,11 @@ from webagent.workflows.constraints import (
     Text,
     TypeStep,
     WorkflowStep,
-    uses_goal,
+    goal_reads,
     utterance_tokens,
 )
 from webagent.workflows.lattice import Edge, EdgeKind, WorkflowLattice, dom_diff
-from webagent.workflows.scene import Scene, normalize_text, scene_of, text_tokens
+from webagent.workflows.scene import Scene, class_words, normalize_text, scene_of, text_tokens
 
 
 @dataclass(frozen=True)
@@ -197,6 +197,10 @@ def typed_strings(goal: Goal, text: str, config: InductionConfig) -> list[Lit | 
 def _consistent_sets(scene: Scene, target_mask: np.ndarray, config: InductionConfig) -> list[ElementSet]:
     """Element sets (depth <= 2, plus a Class filter on spatial ones) that contain one of the target elements."""
     target_classes = sorted({c for k in np.flatnonzero(target_mask) for c in scene.elements[k].classes})
+    target_words = frozenset().union(*(scene.class_words[k] for k in np.flatnonzero(target_mask)))
+    # goal fields whose words a target's classes carry: Class(Field(...)) names the button the goal asks for
+    named_fields = [Field(name) for name, value in scene.goal.fields.items()
+                    if (words := frozenset(class_words(value))) and words <= target_words]
     relations: tuple[type[Near | SameRow | SameCol | InGroup], ...] = (Near, SameRow, SameCol)
     if config.group_relation:
         relations += (InGroup,)
@@ -214,12 +218,14 @@ def _consistent_sets(scene: Scene, target_mask: np.ndarray, config: InductionCon
             out.append(spatial)
             if target_classes:
                 out.append(And(spatial, tuple(target_classes)))
+            out += [And(spatial, field) for field in named_fields]
     return out
 
 
 def _rank(step: WorkflowStep, size: int) -> tuple[int, int, int, int]:
-    """Smallest action set first; among equals prefer steps that read the goal (they transfer), then shallow ones."""
-    return (size, 0 if uses_goal(step) else 1, step.elements.depth, len(str(step)))
+    """Smallest action set first; among equals prefer steps that read the goal more (they transfer:
+    ``Class(Field("button"))`` over the demo's ``Class("like")``), then shallow ones."""
+    return (size, -goal_reads(step), step.elements.depth, len(str(step)))
 
 
 def candidate_steps(obs: Observation, actions: Sequence[DemoAction], config: InductionConfig) -> list[tuple[WorkflowStep, int]]:

@@ -131,9 +131,16 @@ class _Parser:
         self.take(")")
         return out
 
-    def classes(self) -> tuple[str, ...]:
+    def classes(self) -> tuple[str, ...] | Field:
         self.take("Class")
         self.take("(")
+        if self.peek("Field"):  # Class(Field("button")): the classes that name the goal field's value
+            self.take("Field")
+            self.take("(")
+            field = Field(self.string_literal())
+            self.take(")")
+            self.take(")")
+            return field
         if self.peek("["):
             self.take("[")
             names = [self.string_literal()]

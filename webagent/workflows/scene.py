@@ -28,11 +28,18 @@ NEAR_VERTICAL_SCALE = 3.0
 
 _PUNCTUATION = re.compile(r"[^\w\s]")
 _WHITESPACE = re.compile(r"\s+")
+_CAMEL_CASE = re.compile(r"([a-z0-9])([A-Z])")
 
 
 def normalize_text(text: str) -> str:
     """Like/Text normalisation: punctuation -> spaces, then every space removed, lower-cased."""
     return _WHITESPACE.sub("", _PUNCTUATION.sub(" ", text)).lower()
+
+
+def class_words(name: str) -> list[str]:
+    """Lower-cased words of a class name, an id or a goal value, split at camelCase, ``-``, ``_`` and punctuation
+    ("email-reply" -> email, reply; "sendButton" -> send, button)."""
+    return _PUNCTUATION.sub(" ", _CAMEL_CASE.sub(r"\1 \2", name).replace("_", " ")).lower().split()
 
 
 def text_tokens(text: str) -> list[str]:
@@ -54,6 +61,8 @@ class Scene:
         self.clickable = np.array([e.is_leaf and not e.is_text for e in self.elements], dtype=bool)
         self.typeable = np.array([e.is_leaf and e.is_typeable for e in self.elements], dtype=bool)
         self.class_sets: list[frozenset[str]] = [frozenset(e.classes) for e in self.elements]
+        self.class_words: list[frozenset[str]] = [frozenset(w for c in e.classes for w in class_words(c))
+                                                  for e in self.elements]
         boxes = np.array([[e.left, e.top, e.right, e.bottom] for e in self.elements], dtype=float).reshape(-1, 4)
         self._left, self._top, self._right, self._bottom = boxes.T
         # Memo of element-set masks on this scene (keys are frozen constraint objects).
