@@ -86,11 +86,11 @@ def run_task(task: str, args: argparse.Namespace, runs_dir: Path, row: dict[str,
     return row
 
 
-def cell(mode_result: dict[str, Any] | None, neural: bool = True) -> str:
+def cell(mode_result: dict[str, Any] | None) -> str:
     if mode_result is None:
         return "-"
     low, high = mode_result["ci95"]
-    older = "" if not neural or mode_result.get("domnet_version", 1) == DOMNET_VERSION else " †"
+    older = "" if mode_result.get("domnet_version", 1) == DOMNET_VERSION else " †"
     return f"{mode_result['success']:.2f} [{low:.2f}, {high:.2f}]{older}"
 
 
@@ -110,12 +110,12 @@ def markdown(results: dict[str, Any]) -> str:
         spent = (f"{wge['training_seconds']:.0f} / {wge['training_episodes']} ({wge.get('budget_minutes', '?')} min)"
                  if wge else "-")
         ref = paper.get(task, {})
-        pi_w = cell(modes.get("workflow_only"), neural=False)
-        lines.append(f"| {task} | {len(row['demos'])} | {cell(bc)} | {pi_w} | {cell(wge)} | "
+        lines.append(f"| {task} | {len(row['demos'])} | {cell(bc)} | {cell(modes.get('workflow_only'))} | {cell(wge)} | "
                      f"{ratio} | {spent} | {ref.get('bc_rl', '-')} | {ref.get('pi_w_only', '-')} | {ref.get('wge', '-')} |")
-    lines += ["", f"† measured with an earlier DOMnet (the row's `domnet_version`: 1 scatter-max tree pooling; 2 run-mean "
-              f"pooling, hidden 128, three goal-match channels); the current one is version {DOMNET_VERSION} "
-              "(webagent/policies/domnet.py: id/class-name goal matching, hidden 64). pi_w rows use no DOMnet."]
+    lines += ["", f"† measured with an earlier version (the row's `domnet_version`: 1 scatter-max tree pooling; 2 run-mean "
+              f"pooling, hidden 128, three goal-match channels). The current one is version {DOMNET_VERSION} "
+              "(webagent/policies/domnet.py): goal matching by id/class names and WordNet synonyms, hidden 64, and in "
+              "the same change workflow induction gained Class(Field(...)), which changes pi_w too."]
     return "\n".join(lines) + "\n"
 
 

@@ -14,7 +14,8 @@ What the network sees per page:
 Text is tokenised with core's tokenizer and hashed, since no pretrained vectors can be downloaded here: each word
 gives one word bucket plus the buckets of its character 3-grams (fastText style, with ``<`` ``>`` word boundaries).
 An unseen name or password still shares 3-gram buckets with the same string elsewhere on the page or in the goal,
-so its embedding is matchable; explicit goal-match features (``match``) carry exact/substring matches regardless.
+so its embedding is matchable; explicit goal-match features (``match``, see MATCH_CHANNELS) carry exact and
+substring matches regardless, plus matches against id/class names and, with WordNet, synonyms.
 Hashing is crc32, stable across processes (Python's ``hash`` is salted per process).
 """
 
