@@ -28,7 +28,7 @@ import torch
 
 from webagent.core.errors import WebAgentError
 from webagent.core.files import atomic_write_text
-from webagent.policies.domnet import DOMNET_VERSION
+from webagent.policies.domnet import DOMNET_VERSION, NETWORKS
 from webagent.training.demo_source import select_demos
 from webagent.training.wge import TrainConfig, train
 
@@ -69,7 +69,8 @@ def run_task(task: str, args: argparse.Namespace, runs_dir: Path, row: dict[str,
             continue
         config = TrainConfig(task=f"miniwob:{task}", mode=mode, seed=args.seed, pages=args.pages,
                              max_minutes=args.minutes, test_episodes=args.test_episodes,
-                             neural_goal="language" if task in LANGUAGE_TASKS else "as_given")
+                             neural_goal="language" if task in LANGUAGE_TASKS else "as_given",
+                             network=NETWORKS[args.network])
         started = time.perf_counter()
         result = train(config, selection.demos, runs_dir / task / mode, show_progress=not args.quiet)
         assert result.test is not None
@@ -128,6 +129,7 @@ def main() -> int:
     parser.add_argument("--demos", type=int, default=10)
     parser.add_argument("--pages", type=int, default=4)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--network", choices=sorted(NETWORKS), default="narrow", help="DOMnet's width preset")
     parser.add_argument("--runs-dir", type=Path, default=Path(tempfile.gettempdir()) / "webagent-miniwob-success")
     parser.add_argument("--results", type=Path, default=RESULTS / "miniwob_success.json")
     parser.add_argument("--force", action="store_true", help="re-run (task, mode) pairs already in the results file")

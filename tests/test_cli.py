@@ -49,6 +49,11 @@ def test_demos_validate_names_bad_files_and_keeps_the_good(tmp_path: Path) -> No
     assert "truncated.json.gz" in result.stdout and "broken.json" in result.stdout
 
 
+def test_train_refuses_an_unknown_network_preset() -> None:
+    result = webagent("train", "--demos", str(WEBMAIL_DEMOS), "--network", "huge")
+    assert result.returncode == 2 and "--network must be one of narrow, wide, not 'huge'" in result.stderr
+
+
 def test_demos_show_summarises_goal_actions_and_outcome() -> None:
     out = webagent("demos", "show", str(WEBMAIL_DEMOS)).stdout
     assert "Forward" in out and "Click <button> 'Send'" in out and "reward 1 (success)" in out

@@ -11,6 +11,8 @@ import pytest
 import torch
 
 from tests.training_helpers import scripted_demos
+from webagent.policies.domnet import NETWORKS
+from webagent.policies.neural_policy import NeuralPolicy
 from webagent.training.checkpoint import load_checkpoint
 from webagent.training.demo_source import TrainingDemosError, select_demos
 from webagent.training.evaluate import wilson_interval
@@ -61,8 +63,11 @@ def test_baseline_modes_run_in_the_same_loop(tmp_path: Path, enter_text_demos: l
                  tmp_path / "pi_w", show_progress=False)
     assert only.neural is None and only.test is not None and only.test.success_rate >= 0.9, only.test
 
-    bc = train(TrainConfig(task="miniwob:enter-text", mode="bc_rl", **{**QUICK, "test_episodes": 20}),
-               enter_text_demos, tmp_path / "bc", show_progress=False)
+    # (with the wide width preset, so `--network wide` is exercised: the run trains and keeps those widths)
+    bc = train(TrainConfig(task="miniwob:enter-text", mode="bc_rl", network=NETWORKS["wide"],
+                           **{**QUICK, "test_episodes": 20}), enter_text_demos, tmp_path / "bc", show_progress=False)
+    assert bc.neural is not None and bc.neural.model.config == NETWORKS["wide"]
+    assert NeuralPolicy.load(tmp_path / "bc" / "policy.pt").model.config.hidden_dim == 128
     records = [json.loads(line) for line in (tmp_path / "bc" / "metrics.jsonl").read_text().splitlines()]
     bc_losses = [r["bc_loss"] for r in records if "bc_loss" in r]
     assert bc_losses and bc_losses[-1] < bc_losses[0]  # cloning the demos' actions

@@ -69,6 +69,9 @@ def train_command(
     neural_goal: str = typer.Option("as_given", "--neural-goal",
                                     help="as_given | language: DOMnet learns from the utterance alone (pi_w still "
                                          "uses fields); the policy then takes goals in words"),
+    network: str = typer.Option("narrow", "--network",
+                                help="narrow | wide: DOMnet's layer widths. wide (DOMnet 2's) did better on one "
+                                     "language task and runs a 200-element forward in ~1.1 instead of ~0.8 ms"),
     backend: str = BACKEND_OPTION,
     address: Optional[str] = ADDRESS_OPTION,
     pages_per_worker: int = PAGES_PER_WORKER_OPTION,
@@ -79,8 +82,12 @@ def train_command(
     from webagent.training.demo_source import select_demos
     from webagent.training.wge import TrainConfig, train
 
+    from webagent.policies.domnet import NETWORKS
+
     if mode not in MODES:
         raise typer.BadParameter(f"--mode must be one of {', '.join(MODES)}, not {mode!r}")
+    if network not in NETWORKS:
+        raise typer.BadParameter(f"--network must be one of {', '.join(NETWORKS)}, not {network!r}")
     if demos is None:
         raise typer.BadParameter("--demos DIR is required: every mode learns from demonstrations")
     try:
@@ -99,7 +106,7 @@ def train_command(
         pages = ray_config.pages if ray_config is not None else workers  # one episode per page per step
         config = TrainConfig(task=spec, mode=mode, seed=seed, pages=pages, max_minutes=minutes,  # type: ignore[arg-type]
                              max_episodes=episodes, test_episodes=test_episodes,
-                             neural_goal=neural_goal)  # type: ignore[arg-type]
+                             neural_goal=neural_goal, network=NETWORKS[network])  # type: ignore[arg-type]
         run_dir = out or Path("runs") / f"{_slug(spec)}-{mode}"
         rollouts = None
         if ray_config is not None:

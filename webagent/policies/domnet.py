@@ -80,6 +80,14 @@ class DOMnetConfig(BaseModel):
     max_span_tokens: int = Field(default=12, description="longest utterance span DOMnet can type")
 
 
+# Named width presets for `webagent train --network`: the defaults, and DOMnet 2's wider ones, which did better on
+# one language task (email-inbox-forward-nl) at about 1.1 instead of 0.8 ms per 200-element forward.
+NETWORKS: dict[str, DOMnetConfig] = {
+    "narrow": DOMnetConfig(),
+    "wide": DOMnetConfig(piece_dim=64, text_dim=64, tree_dim=64, hidden_dim=128, head_dim=96),
+}
+
+
 class DOMnetOutput(NamedTuple):
     element_logp: Tensor  # [B, E] log pi(element); -inf on non-targets and padding
     type_logp: Tensor  # [B, E, 2] log pi(click | e), log pi(type | e); type is -inf on non-typeable elements

@@ -38,7 +38,7 @@ from webagent.core.errors import WebAgentError
 from webagent.core.files import atomic_write_text
 from webagent.core.policy import Policy
 from webagent.demos.format import Demo
-from webagent.policies.domnet import action_log_probs
+from webagent.policies.domnet import DOMnetConfig, action_log_probs
 from webagent.policies.featurize import ActionIndex, ActionNotRepresentableError, Features, FeaturizerConfig, \
     encode_action, stack_action_indices
 from webagent.policies.neural_policy import NeuralPolicy
@@ -67,6 +67,8 @@ class TrainConfig(BaseModel):
     neural_goal: Literal["as_given", "language"] = Field(
         default="as_given", description="'language': DOMnet sees only the utterance (pi_w still uses the fields), "
                                         "as in the paper's email-inbox-nl; the exported policy takes language goals")
+    network: DOMnetConfig = Field(default_factory=DOMnetConfig, description="DOMnet's layer widths "
+                                  "(webagent.policies.domnet.NETWORKS has the named presets)")
     seed: int = 0
     pages: int = Field(default=4, ge=1, description="parallel pages (authors: 6 browsers; 4 suit a 2-core machine)")
     max_steps: int | None = Field(default=None, description="episode step limit; None = the task's default")
@@ -249,7 +251,8 @@ async def train_async(
     workflows = WorkflowPolicy([induce_lattice(d) for d in demos], WorkflowPolicyConfig(
         learning_rate=config.workflow_learning_rate, baseline_alpha=config.workflow_baseline_alpha))
     neural = (None if config.mode == "workflow_only"
-              else NeuralPolicy(FeaturizerConfig(goal_view="language" if config.neural_goal == "language" else "as_given")))
+              else NeuralPolicy(FeaturizerConfig(goal_view="language" if config.neural_goal == "language" else "as_given"),
+                                config.network))
     greedy_neural = None
     optimizer = None
     if neural is not None:
