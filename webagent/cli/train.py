@@ -70,8 +70,8 @@ def train_command(
                                     help="as_given | language: DOMnet learns from the utterance alone (pi_w still "
                                          "uses fields); the policy then takes goals in words"),
     network: str = typer.Option("narrow", "--network",
-                                help="narrow | wide: DOMnet's layer widths. wide (DOMnet 2's) did better on one "
-                                     "language task and runs a 200-element forward in ~1.1 instead of ~0.8 ms"),
+                                help="narrow | wide: DOMnet's layer widths. wide (DOMnet 2's) runs a "
+                                     "200-element forward in ~1.1 instead of ~0.8 ms"),
     backend: str = BACKEND_OPTION,
     address: Optional[str] = ADDRESS_OPTION,
     pages_per_worker: int = PAGES_PER_WORKER_OPTION,

@@ -80,8 +80,9 @@ class DOMnetConfig(BaseModel):
     max_span_tokens: int = Field(default=12, description="longest utterance span DOMnet can type")
 
 
-# Named width presets for `webagent train --network`: the defaults, and DOMnet 2's wider ones, which did better on
-# one language task (email-inbox-forward-nl) at about 1.1 instead of 0.8 ms per 200-element forward.
+# Named width presets for `webagent train --network`: the defaults, and DOMnet 2's wider ones (about 1.1 instead
+# of 0.8 ms per 200-element forward; on email-inbox-forward-nl two seeds of each gave 0.90 / 0.93 narrow and
+# 0.986 / 0.808 wide, so no width wins there beyond seed-to-seed variance).
 NETWORKS: dict[str, DOMnetConfig] = {
     "narrow": DOMnetConfig(),
     "wide": DOMnetConfig(piece_dim=64, text_dim=64, tree_dim=64, hidden_dim=128, head_dim=96),
