@@ -79,10 +79,9 @@ def train_command(
 ) -> None:
     """Train a policy from demonstrations with workflow-guided exploration (or a baseline)."""
     from webagent.core.errors import WebAgentError
+    from webagent.policies.domnet import NETWORKS
     from webagent.training.demo_source import select_demos
     from webagent.training.wge import TrainConfig, train
-
-    from webagent.policies.domnet import NETWORKS
 
     if mode not in MODES:
         raise typer.BadParameter(f"--mode must be one of {', '.join(MODES)}, not {mode!r}")

@@ -52,11 +52,12 @@ def session_options(threads: int) -> ort.SessionOptions:
 class OnnxPolicy:
     """``OnnxPolicy.load(manifest)``: checks existence, sha256 and loadability before returning."""
 
-    def __init__(self, manifest: PolicyManifest, manifest_path: Path, session: ort.InferenceSession) -> None:
+    def __init__(self, manifest: PolicyManifest, manifest_path: Path, session: ort.InferenceSession,
+                 match_width: int) -> None:
         self.manifest, self.manifest_path, self.session = manifest, manifest_path, session
         # Goal-match channels are only ever appended, so a graph exported by an older webagent takes a prefix of
         # ours (DOMnet 2: three). Its featurizer then skips what the graph cannot read, WordNet included.
-        self.match_width = next(i.shape[-1] for i in session.get_inputs() if i.name == "match")
+        self.match_width = match_width
         config = manifest.featurizer
         if self.match_width <= MATCH_CHANNELS.index("similar_to_unit"):
             config = config.model_copy(update={"synonyms": "none"})
@@ -92,7 +93,7 @@ class OnnxPolicy:
             raise ModelLoadError(model_path, f"the graph lacks {missing}, which a policy for {manifest.goal_kind} "
                                              f"goals decodes (it has {sorted(outputs)})")
         try:
-            return cls(manifest, manifest_path, session)
+            return cls(manifest, manifest_path, session, match_width)
         except FeaturizationError as error:  # the featurizer the policy was trained with cannot run here
             raise ModelLoadError(manifest_path, str(error)) from error
 

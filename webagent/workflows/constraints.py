@@ -335,8 +335,3 @@ def goal_reads(node: object) -> int:
         return 1
     return sum(goal_reads(getattr(node, name)) for name in ("elements", "string", "inner", "classes")
                if hasattr(node, name))
-
-
-def uses_goal(node: object) -> bool:
-    """Whether a step/set/string reads the goal at all."""
-    return goal_reads(node) > 0

@@ -61,8 +61,6 @@ class Scene:
         self.clickable = np.array([e.is_leaf and not e.is_text for e in self.elements], dtype=bool)
         self.typeable = np.array([e.is_leaf and e.is_typeable for e in self.elements], dtype=bool)
         self.class_sets: list[frozenset[str]] = [frozenset(e.classes) for e in self.elements]
-        self.class_words: list[frozenset[str]] = [frozenset(w for c in e.classes for w in class_words(c))
-                                                  for e in self.elements]
         boxes = np.array([[e.left, e.top, e.right, e.bottom] for e in self.elements], dtype=float).reshape(-1, 4)
         self._left, self._top, self._right, self._bottom = boxes.T
         # Memo of element-set masks on this scene (keys are frozen constraint objects).
@@ -76,6 +74,11 @@ class Scene:
 
     def class_mask(self, classes: frozenset[str]) -> np.ndarray:
         return np.array([not s.isdisjoint(classes) for s in self.class_sets], dtype=bool)
+
+    @cached_property
+    def class_words(self) -> list[frozenset[str]]:
+        """Per element, the words of its class names (for Class(Field(...)); only scenes that ask pay for it)."""
+        return [frozenset(w for c in e.classes for w in class_words(c)) for e in self.elements]
 
     @cached_property
     def _row_overlap(self) -> np.ndarray:
