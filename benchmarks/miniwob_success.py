@@ -28,7 +28,7 @@ import torch
 
 from webagent.core.errors import WebAgentError
 from webagent.core.files import atomic_write_text
-from webagent.policies.domnet import DOMNET_VERSION, NETWORKS
+from webagent.policies.domnet import CURRENT_SINCE, DOMNET_VERSION, NETWORKS
 from webagent.training.demo_source import select_demos
 from webagent.training.wge import TrainConfig, train
 
@@ -87,11 +87,12 @@ def run_task(task: str, args: argparse.Namespace, runs_dir: Path, row: dict[str,
     return row
 
 
-def cell(mode_result: dict[str, Any] | None) -> str:
+def cell(mode_result: dict[str, Any] | None, task: str) -> str:
     if mode_result is None:
         return "-"
     low, high = mode_result["ci95"]
-    older = "" if mode_result.get("domnet_version", 1) == DOMNET_VERSION else " †"
+    since = CURRENT_SINCE["language" if task in LANGUAGE_TASKS else "structured"]
+    older = "" if mode_result.get("domnet_version", 1) >= since else " †"
     return f"{mode_result['success']:.2f} [{low:.2f}, {high:.2f}]{older}"
 
 
@@ -111,12 +112,14 @@ def markdown(results: dict[str, Any]) -> str:
         spent = (f"{wge['training_seconds']:.0f} / {wge['training_episodes']} ({wge.get('budget_minutes', '?')} min)"
                  if wge else "-")
         ref = paper.get(task, {})
-        lines.append(f"| {task} | {len(row['demos'])} | {cell(bc)} | {cell(modes.get('workflow_only'))} | {cell(wge)} | "
+        lines.append(f"| {task} | {len(row['demos'])} | {cell(bc, task)} | {cell(modes.get('workflow_only'), task)} | {cell(wge, task)} | "
                      f"{ratio} | {spent} | {ref.get('bc_rl', '-')} | {ref.get('pi_w_only', '-')} | {ref.get('wge', '-')} |")
     lines += ["", f"† measured with an earlier version (the row's `domnet_version`: 1 scatter-max tree pooling; 2 run-mean "
-              f"pooling, hidden 128, three goal-match channels). The current one is version {DOMNET_VERSION} "
-              "(webagent/policies/domnet.py): goal matching by id/class names and WordNet synonyms, hidden 64, and in "
-              "the same change workflow induction gained Class(Field(...)), which changes pi_w too."]
+              "pooling, hidden 128, three goal-match channels; 3 goal matching by id/class names and WordNet synonyms, "
+              "hidden 64, and workflow induction with Class(Field(...)), which changes pi_w too). The current one is "
+              f"version {DOMNET_VERSION} (webagent/policies/domnet.py); 4 gave utterance tokens word-shape keys, which "
+              "changes only the language-goal tasks "
+              f"({', '.join(sorted(LANGUAGE_TASKS))}), so structured-goal rows of version 3 are current."]
     return "\n".join(lines) + "\n"
 
 

@@ -31,10 +31,15 @@ from webagent.policies.featurize import (
     MATCH_CHANNELS,
     FeaturizerConfig,
     Features,
+    _bucket,
     collate,
     decode_action,
     encode_action,
+    text_pieces,
+    UTTERANCE_SHAPES,
 )
+from webagent.policies.manifest import load_manifest
+from webagent.policies.wordnet import find_wordnet
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -175,6 +180,54 @@ def test_id_and_class_names_match_goal_words() -> None:
     language = Featurizer().featurize(Observation(goal=Goal(utterance="Reply to Bob"), elements=page))
     reply = language.unit_texts.index("Reply")
     assert np.flatnonzero(language.arrays["match"][:, reply, names]).tolist() == [language.index_of(2)]
+
+
+def test_utterance_tokens_carry_word_shapes() -> None:
+    """A language goal's units are keyed by word shape: what tells the two names of an unseen phrasing apart
+    (the sender is on the page, the recipient is not; neither is a dictionary word) from the words around them."""
+    page = (DOMElement(ref=1, tag="body", is_leaf=False, width=400.0, height=400.0),
+            DOMElement(ref=2, parent=1, depth=2, tag="div", text="Opal", width=40.0, height=10.0))
+    goal = Goal(utterance='Barbra needs to receive the email that Opal sent, and say "Hi there."')
+    featurizer = Featurizer(FeaturizerConfig(synonyms="none"))
+    f = featurizer.featurize(Observation(goal=goal, elements=page))
+    keys = f.arrays["unit_key_pieces"]
+
+    def shapes(token: str) -> set[str]:
+        row = keys[f.unit_texts.index(token)]
+        names = {_bucket("s:" + s, featurizer.config.text_buckets): s for s in UTTERANCE_SHAPES}
+        return {names[int(b)] for b in row if b}
+
+    assert shapes("Barbra") == {"capitalized", "initial"}
+    assert shapes("receive") == {"lower"}  # no WordNet in this featurizer, so no "known"
+    assert shapes("Opal") == {"capitalized", "on_page"}
+    assert shapes(",") == {"punctuation"}
+    assert shapes("Hi") == {"capitalized", "quoted"}
+    if featurizer_with_wordnet := _wordnet_featurizer():
+        with_wordnet = featurizer_with_wordnet.featurize(Observation(goal=goal, elements=page))
+        known = _bucket("s:known", featurizer.config.text_buckets)
+        units = with_wordnet.unit_texts
+        assert known in with_wordnet.arrays["unit_key_pieces"][units.index("receive")]
+        assert known not in with_wordnet.arrays["unit_key_pieces"][units.index("Barbra")]
+    # structured goals keep their field names as keys, and "none" leaves utterance keys empty (DOMnet 3 and older)
+    structured = featurizer.featurize(Observation(goal=Goal(fields={"by": "Opal"}), elements=page))
+    assert set(structured.arrays["unit_key_pieces"][0]) - {0} == set(text_pieces("by", 8192, 32))
+    plain = Featurizer(FeaturizerConfig(synonyms="none", utterance_keys="none"))
+    assert not plain.featurize(Observation(goal=goal, elements=page)).arrays["unit_key_pieces"].any()
+
+
+def _wordnet_featurizer() -> Featurizer | None:
+    return Featurizer(FeaturizerConfig(synonyms="wordnet")) if find_wordnet() is not None else None
+
+
+def test_stored_configs_keep_the_settings_they_were_trained_with() -> None:
+    """A checkpoint or manifest written before ``utterance_keys`` existed was trained without word shapes."""
+    old = FeaturizerConfig().model_dump()
+    del old["utterance_keys"]
+    assert FeaturizerConfig.from_stored(old).utterance_keys == "none"
+    assert FeaturizerConfig.from_stored(FeaturizerConfig().model_dump()).utterance_keys == "shape"
+    assert FeaturizerConfig().utterance_keys == "shape"
+    shipped = load_manifest(REPO / "policies" / "miniwob-email-inbox-forward-nl.json")  # a DOMnet 2 export
+    assert shipped.featurizer.utterance_keys == "none"
 
 
 def test_masks_and_unseen_strings_share_pieces() -> None:

@@ -48,8 +48,12 @@ from webagent.policies.featurize import (
 )
 
 # 1: scatter-max tree pooling over tree_groups; 2: run means over tree_spans, one shared neighbour map;
-# 3: a fourth goal-match channel (id / class names) and narrower default widths.
-DOMNET_VERSION = 3
+# 3: a fourth goal-match channel (id / class names) and narrower default widths;
+# 4: utterance tokens carry word-shape keys (FeaturizerConfig.utterance_keys; the graph is unchanged).
+DOMNET_VERSION = 4
+# The last version that changed what a policy for each goal kind computes (4 changed language goals only), so a
+# benchmark row measured since then is current.
+CURRENT_SINCE: dict[str, int] = {"structured": 3, "language": 4}
 NEG = -1e9  # masked score before a softmax (finite, so an all-masked row gives no NaN)
 ONNX_OPSET = 18
 

@@ -51,6 +51,20 @@ MATCH_CHANNELS: tuple[str, ...] = (
     "similar_to_unit",  # a word of a short element text and a word of the unit are WordNet-related ("huge" for
     #                     the goal's "big"); all zeros when the featurizer runs without WordNet (``synonyms``)
 )
+# Word shapes of utterance tokens, the keys of a language goal's units (``FeaturizerConfig.utterance_keys``).
+# Hashed pieces say what a word is spelt like; these say what the paper's frozen GloVe vectors (and its random
+# vectors for first names) told its DOMnet, and what unseen phrasings need: which tokens are names. A name is
+# capitalised, usually not sentence-initial, unknown to WordNet, and the sender is on the page while the
+# recipient is not; a reply's message is quoted.
+UTTERANCE_SHAPES: tuple[str, ...] = (
+    "capitalized", "upper", "lower", "number", "punctuation",  # exactly one of these
+    "initial",  # first token, or first after . ! ? :
+    "quoted",  # inside double quotes
+    "known",  # WordNet has the word (only when the featurizer has WordNet, see ``synonyms``)
+    "on_page",  # some element's text mentions it (the text_mentions_unit channel)
+)
+SENTENCE_ENDS = frozenset(".!?:")
+QUOTE_CHARS = frozenset('"\u201c\u201d')
 SIMILAR_MAX_WORDS = 3  # texts and units longer than this are not compared word by word (body text, sentences)
 SIMILAR_MIN_CHARS = 3  # shorter words ("to", "a") have too many unrelated senses
 CLICK, TYPE = 0, 1
@@ -107,6 +121,21 @@ class FeaturizerConfig(BaseModel):
                     "says where it looks), 'none' leaves it zero, 'auto' becomes one of the two when a Featurizer "
                     "is made, and the resolved value is what a checkpoint or manifest stores",
     )
+    utterance_keys: Literal["none", "shape"] = Field(
+        default="shape",
+        description="the key of an utterance token's unit: 'shape' = its UTTERANCE_SHAPES (case, sentence-initial, "
+                    "quoted, known word, on the page), 'none' = empty, as before DOMnet 4",
+    )
+
+    @classmethod
+    def from_stored(cls, data: dict[str, object]) -> FeaturizerConfig:
+        """The config a checkpoint or manifest stored. Settings added since then take the value that reproduces how
+        that policy was trained, not today's default."""
+        return cls.model_validate({**STORED_BEFORE, **data})
+
+
+# What a stored featurizer config without a setting meant: its value before the setting existed.
+STORED_BEFORE: dict[str, object] = {"utterance_keys": "none"}
 
 
 class ActionIndex(NamedTuple):
@@ -294,6 +323,35 @@ def goal_units(goal: Goal, config: FeaturizerConfig) -> tuple[list[str], list[st
     return keys, texts, spans
 
 
+def utterance_shapes(utterance: str, spans: Sequence[tuple[int, int]], on_page: Sequence[bool],
+                     wordnet: WordNet | None) -> list[list[str]]:
+    """The UTTERANCE_SHAPES of each token of ``utterance`` (``spans`` from ``goal_units``)."""
+    out, previous, quotes = [], "", 0
+    for i, (a, b) in enumerate(spans):
+        token = utterance[a:b]
+        if not token[0].isalnum():
+            shape = ["punctuation"]
+        elif any(ch.isdigit() for ch in token):
+            shape = ["number"]
+        elif token.isupper() and len(token) > 1:
+            shape = ["upper"]
+        else:
+            shape = ["capitalized" if token[0].isupper() else "lower"]
+        if i == 0 or previous in SENTENCE_ENDS:
+            shape.append("initial")
+        is_quote = token in QUOTE_CHARS
+        if quotes % 2 and not is_quote:
+            shape.append("quoted")
+        if wordnet is not None and token.isalpha() and wordnet.senses(token.lower()):
+            shape.append("known")
+        if on_page[i]:
+            shape.append("on_page")
+        quotes += is_quote
+        previous = token
+        out.append(shape)
+    return out
+
+
 def match_features(leaves: Sequence[DOMElement], unit_texts: Sequence[str], wordnet: WordNet | None = None,
                    ) -> np.ndarray:
     """[E, U, len(MATCH_CHANNELS)] float32 of 0/1; see MATCH_CHANNELS."""
@@ -357,6 +415,15 @@ class Featurizer:
     def _pieces(self, text: str) -> tuple[int, ...]:
         return text_pieces(text, self.config.text_buckets, self.config.max_text_pieces)
 
+    def _key_pieces(self, goal: Goal, keys: list[str], spans: list[tuple[int, int]], match: np.ndarray
+                    ) -> list[tuple[int, ...]]:
+        """Field names for a structured goal; for a language goal its tokens' word shapes (or nothing)."""
+        if goal.kind == "structured" or self.config.utterance_keys == "none":
+            return [self._pieces(k) for k in keys]
+        on_page = match[:, :, MATCH_CHANNELS.index("text_mentions_unit")].any(axis=0)
+        shapes = utterance_shapes(goal.utterance or "", spans, on_page, self.wordnet)
+        return [tuple(_bucket("s:" + s, self.config.text_buckets) for s in shape) for shape in shapes]
+
     def _leaves(self, obs: Observation) -> tuple[np.ndarray, list[DOMElement]]:
         index = preorder_leaf_index(obs)
         if index.size > self.config.max_elements:
@@ -373,6 +440,7 @@ class Featurizer:
         goal = goal_view(obs.goal, cfg)
         keys, unit_texts, spans = goal_units(goal, cfg)
         spatial_idx, spatial_mask = spatial_neighbours(leaf_index, obs, cfg)
+        match = match_features(leaves, unit_texts, self.wordnet)
         scale = cfg.position_scale
         arrays: dict[str, np.ndarray] = {
             "text_pieces": _pad_rows([self._pieces(e.text) for e in leaves]),
@@ -392,10 +460,10 @@ class Featurizer:
             "spatial_idx": spatial_idx,
             "spatial_mask": spatial_mask,
             "tree_spans": tree_spans(leaves, obs),
-            "unit_key_pieces": _pad_rows([self._pieces(k) for k in keys]),
+            "unit_key_pieces": _pad_rows(self._key_pieces(goal, keys, spans, match)),
             "unit_value_pieces": _pad_rows([self._pieces(t) for t in unit_texts]),
             "unit_mask": np.ones(len(unit_texts), dtype=bool),
-            "match": match_features(leaves, unit_texts, self.wordnet),
+            "match": match,
             "goal_is_language": np.array(goal.kind == "language"),
         }
         return Features(
