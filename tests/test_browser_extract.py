@@ -96,3 +96,20 @@ def test_actions_on_local_page(run, page, local_url):
     assert ids["name"].value == "Ada"
     assert run(page.evaluate("() => document.title")) == "offscreen clicked"
     assert ids["offscreen"].tampered
+
+
+def test_typing_sends_the_key_events_playwright_sends(run, page, local_url):
+    """Typing sends every key at once (one round trip, not two per character); the page must see the very events,
+    in the same order, that Playwright's key-by-key ``keyboard.type`` produces, and end with the same value."""
+    text = 'Hi, Bob! "Re: 42" -- ok? (a_b@c.de) ~100% é\n'
+    run(page.goto(local_url("keys.html")))
+    ids = _by_id(run(page.observe()))
+    run(page.act(Type(ref=ids["a"].ref, text=text)))
+    ours = run(page.evaluate("() => window.keyLog.splice(0)"))
+    run(page.raw.focus("#b"))
+    run(page.raw.keyboard.type(text))
+    theirs = run(page.evaluate("() => window.keyLog.splice(0)"))
+    assert ours == theirs
+    assert len(ours) > 3 * len(text)  # keydown, keypress, input, keyup for (nearly) every character
+    values = run(page.evaluate("() => [document.querySelector('#a').value, document.querySelector('#b').value]"))
+    assert values[0] == values[1] == text.rstrip("\n")

@@ -8,7 +8,7 @@ from collections.abc import Awaitable, Callable
 from pathlib import Path
 from typing import Any, TypeVar
 
-from playwright.async_api import BrowserContext, Page
+from playwright.async_api import BrowserContext, CDPSession, Page
 from playwright.async_api import Error as PlaywrightError
 from playwright.async_api import TimeoutError as PlaywrightTimeoutError
 from pydantic import BaseModel, ConfigDict
@@ -22,6 +22,7 @@ from webagent.browser.errors import (
     PageCrashedError,
     StaleRefError,
 )
+from webagent.browser.keys import key_events
 from webagent.core import Click, DOMElement, InvalidActionError, Terminate, Type
 
 EXTRACT_JS_PATH = Path(__file__).with_name("extract_dom.js")
@@ -124,6 +125,7 @@ class BrowserPage:
         self.crashed = False
         self.closed = False
         self._doc_id: str | None = None  # the document of the last observation; acts must target it
+        self._cdp: CDPSession | None | bool = None  # None: not tried yet; False: not a Chromium page
         page.on("crash", self._on_crash)
 
     def _on_crash(self, _page: Page) -> None:
@@ -202,7 +204,8 @@ class BrowserPage:
         """Perform ``action`` with real input events on the element observed under its ref.
 
         Click: scroll the element into view, then a mouse click at its centre. Type: scroll into view, focus and
-        select-all in the page, then key-by-key typing (some widgets only react to real key events).
+        select-all in the page, then key-by-key typing (some widgets only react to real key events), all keys
+        sent at once on Chromium (``keys.py``).
         """
         if isinstance(action, Terminate):
             return
@@ -220,7 +223,20 @@ class BrowserPage:
         else:  # locate() already focused the element and selected its content
             # Typing time grows with the text; allow for it on top of the per-call timeout.
             limit = (self.timeout_s if timeout_s is None else timeout_s) + 0.05 * len(action.text)
-            await self._guard(what, self.raw.keyboard.type(action.text), limit)
+            await self._guard(what, self._type(action.text), limit)
+
+    async def _type(self, text: str) -> None:
+        if self._cdp is None:
+            try:
+                self._cdp = await self._context.new_cdp_session(self.raw)
+            except PlaywrightError:  # Firefox or WebKit: no DevTools protocol
+                self._cdp = False
+        if self._cdp is False:
+            await self.raw.keyboard.type(text)
+            return
+        session = self._cdp
+        assert isinstance(session, CDPSession)
+        await asyncio.gather(*(session.send(method, params) for method, params in key_events(text)))
 
     async def close(self) -> None:
         if self.closed:
