@@ -70,7 +70,7 @@ def run_task(task: str, args: argparse.Namespace, runs_dir: Path, row: dict[str,
         config = TrainConfig(task=f"miniwob:{task}", mode=mode, seed=args.seed, pages=args.pages,
                              max_minutes=args.minutes, test_episodes=args.test_episodes,
                              neural_goal="language" if task in LANGUAGE_TASKS else "as_given",
-                             network=NETWORKS[args.network])
+                             network=NETWORKS[args.network], word_dropout=args.word_dropout)
         started = time.perf_counter()
         result = train(config, selection.demos, runs_dir / task / mode, show_progress=not args.quiet)
         assert result.test is not None
@@ -82,6 +82,7 @@ def run_task(task: str, args: argparse.Namespace, runs_dir: Path, row: dict[str,
             "budget_minutes": args.minutes, "domnet_version": DOMNET_VERSION, "command": args.command}
         if result.neural is not None:
             row["modes"][mode]["network"] = result.neural.model.config.model_dump()
+            row["modes"][mode]["word_dropout"] = args.word_dropout
         print(f"  {task} {mode}: {result.test}", flush=True)
         save(row, mode)
     return row
@@ -133,6 +134,8 @@ def main() -> int:
     parser.add_argument("--pages", type=int, default=4)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--network", choices=sorted(NETWORKS), default="narrow", help="DOMnet's width preset")
+    parser.add_argument("--word-dropout", type=float, default=TrainConfig.model_fields["word_dropout"].default,
+                        help="TrainConfig.word_dropout: hide utterance words in DOMnet updates")
     parser.add_argument("--runs-dir", type=Path, default=Path(tempfile.gettempdir()) / "webagent-miniwob-success")
     parser.add_argument("--results", type=Path, default=RESULTS / "miniwob_success.json")
     parser.add_argument("--force", action="store_true", help="re-run (task, mode) pairs already in the results file")

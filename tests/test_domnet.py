@@ -40,7 +40,7 @@ from webagent.policies.featurize import (
     encode_action,
     stack_action_indices,
 )
-from webagent.policies.neural_policy import NeuralPolicy, PolicyLoadError
+from webagent.policies.neural_policy import NeuralPolicy, PolicyLoadError, WordDropout
 
 # (page, demonstrated action) pairs a trained pi_n should reproduce.
 DEMO_PAIRS: list[tuple[Observation, Click | Type]] = [
@@ -380,3 +380,29 @@ def test_real_demonstrations_are_scored(task: str) -> None:
     assert torch.isfinite(log_probs).all() and (log_probs < 0).all()
     (-log_probs.sum()).backward()
     assert policy.model.element_proj.weight.grad.abs().sum() > 0
+
+
+def test_word_dropout_hides_utterance_words_in_training_forwards_only() -> None:
+    """WordDropout zeroes utterance tokens' word pieces in a training forward (shape keys and matches stay);
+    structured goals and acting are untouched."""
+    torch.manual_seed(0)
+    policy = NeuralPolicy()
+    language, structured = email_forward_page("Forward Kiley's email from Ilka to Kiley."), login_user_page()
+    pages = policy.featurize([language, structured])
+    batch = collate(pages)
+    WordDropout(1.0 - 1e-9, np.random.default_rng(0)).apply(batch)
+    assert not batch["unit_value_pieces"][0].any() and batch["unit_key_pieces"][0].any()
+    assert batch["match"][0].any()
+    np.testing.assert_array_equal(batch["unit_value_pieces"][1], collate(pages)["unit_value_pieces"][1])
+    some = collate(pages)
+    WordDropout(0.5, np.random.default_rng(0)).apply(some)
+    hidden = ~some["unit_value_pieces"][0].any(-1) & collate(pages)["unit_value_pieces"][0].any(-1)
+    assert 0 < hidden.sum() < pages[0].n_units
+    before = policy.forward(pages).element_logp.detach()
+    actor_before = policy.start(language.goal, np.random.default_rng(1)).act(language)
+    plain = NeuralPolicy(policy.featurizer.config, policy.model.config, model=policy.model)
+    policy.word_dropout = WordDropout(1.0 - 1e-9, np.random.default_rng(0))
+    assert not torch.allclose(policy.forward(pages).span_logp[0], plain.forward(pages).span_logp[0])
+    assert policy.start(language.goal, np.random.default_rng(1)).act(language) == actor_before
+    policy.word_dropout = None
+    torch.testing.assert_close(policy.forward(pages).element_logp.detach(), before)

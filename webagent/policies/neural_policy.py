@@ -54,6 +54,23 @@ class EpisodeLogProbs:
     skipped: int
 
 
+@dataclass
+class WordDropout:
+    """Hide each utterance token's word pieces with probability ``rate`` in a training forward (acting never
+    drops). Its shape key, position and goal-match features stay, which is what an unseen phrasing leaves."""
+
+    rate: float
+    rng: np.random.Generator
+
+    def apply(self, batch: dict[str, np.ndarray]) -> None:
+        if self.rate <= 0:
+            return
+        pieces = batch["unit_value_pieces"]
+        hidden = self.rng.random(pieces.shape[:2]) < self.rate
+        hidden &= batch["goal_is_language"].astype(bool)[:, None]
+        pieces[hidden] = 0
+
+
 class NeuralActor:
     """One episode of pi_n: samples from DOMnet (or takes the argmax when greedy)."""
 
@@ -81,6 +98,7 @@ class NeuralPolicy:
         self.featurizer = Featurizer(featurizer_config)
         self.model = model or DOMnet(self.featurizer.config, model_config)
         self.greedy = greedy
+        self.word_dropout: WordDropout | None = None  # training sets it; see WordDropout
 
     def start(self, goal: Goal, rng: np.random.Generator) -> NeuralActor:
         return NeuralActor(self, rng, self.greedy)
@@ -91,7 +109,11 @@ class NeuralPolicy:
         return [self.featurizer.featurize(o) for o in observations]
 
     def forward(self, features: Sequence[Features]) -> DOMnetOutput:
-        return self.model.run(to_tensors(collate(features)))
+        """A training forward (the gradient paths below); acting runs the model itself and never drops words."""
+        batch = collate(features)
+        if self.word_dropout is not None:
+            self.word_dropout.apply(batch)
+        return self.model.run(to_tensors(batch))
 
     def log_probs_from_features(self, features: Sequence[Features], indices: Sequence[ActionIndex]) -> Tensor:
         """[N] log pi_n of encoded actions on already featurised pages (a replay buffer may keep Features)."""
