@@ -5,7 +5,9 @@ Part 1 times one forward (batch 1; for ORT the graph ``export_policy`` writes, w
 decoding reads, as shipped policies do; for torch the full forward, which cannot skip heads) on synthetic pages of
 50 / 200 / 500 leaf elements, one thread each (``intra_op_num_threads=1``, ``torch.set_num_threads(1)``), in
 alternating blocks of 10 calls so machine load hits both alike. Part 2 runs the exported policy with
-``Agent.arun`` on real MiniWoB episodes and reports the runtime's own per-step timings.
+``Agent.arun`` on real MiniWoB episodes and reports the runtime's own per-step timings. Part 3 times typing a
+28-character message: our act (locate, then every key event sent at once) against Playwright's focus +
+``keyboard.type`` (one key at a time), alternating on the same page.
 
     python benchmarks/inference.py [--reps 200] [--episodes 8]
 """
@@ -28,6 +30,8 @@ import numpy as np
 import onnxruntime
 import torch
 
+from webagent.browser import Browser
+from webagent.core import Type
 from webagent.export import export_policy
 from webagent.export.example import synthetic_page
 from webagent.policies.domnet import to_tensors
@@ -144,13 +148,41 @@ async def end_to_end(agent: Agent, episodes: int) -> dict:
     return out
 
 
+TYPED = "Adipiscing aliquet pharetra."
+TYPING_PAGE = "<input id='ours'><input id='playwright'>"
+
+
+async def typing(reps: int) -> dict:
+    """Median ms to type TYPED into an input: ours (BrowserPage.act) vs Playwright's keyboard.type."""
+    async with await Browser.launch() as browser:
+        page = await browser.new_page()
+        await page.raw.set_content(TYPING_PAGE)
+        ours_s, theirs_s = [], []
+        for _ in range(reps):
+            ref = next(e.ref for e in await page.observe() if e.id == "ours")
+            t0 = time.perf_counter()
+            await page.act(Type(ref=ref, text=TYPED))
+            t1 = time.perf_counter()
+            await page.raw.focus("#playwright")
+            await page.raw.fill("#playwright", "")
+            await page.raw.keyboard.type(TYPED)
+            t2 = time.perf_counter()
+            ours_s.append(t1 - t0)
+            theirs_s.append(t2 - t1)
+        values = await page.evaluate("() => [...document.querySelectorAll('input')].map((i) => i.value)")
+        assert values == [TYPED, TYPED], values
+    ours, theirs = summary_ms(ours_s), summary_ms(theirs_s)
+    return {"characters": len(TYPED), "ours_ms": ours, "playwright_ms": theirs,
+            "speedup_median": theirs["median"] / ours["median"]}
+
+
 def machine_info() -> dict:
     return {"python": platform.python_version(), "platform": platform.platform(), "cpus": os.cpu_count(),
             "load_average_1m": os.getloadavg()[0], "onnxruntime": onnxruntime.__version__,
             "torch": torch.__version__, "threads": 1}
 
 
-def markdown(forwards: list[dict], e2e: dict, info: dict) -> str:
+def markdown(forwards: list[dict], e2e: dict, typed: dict, info: dict) -> str:
     lines = ["# Inference latency: ONNX Runtime vs torch eager (same DOMnet, batch 1, 1 thread)", "",
              "| elements | ONNX median ms | ONNX p95 ms | torch median ms | torch p95 ms | torch / ONNX | featurize median ms |",
              "|---:|---:|---:|---:|---:|---:|---:|"]
@@ -163,6 +195,10 @@ def markdown(forwards: list[dict], e2e: dict, info: dict) -> str:
     for task, t in e2e.items():
         lines.append(f"| {task} | {t['steps']} | {t['observe_ms']:.2f} | {t['featurize_ms']:.2f} | {t['infer_ms']:.2f} | "
                      f"{t['act_ms']:.2f} | {t['total_ms']:.2f} |")
+    lines += ["", f"# Typing {typed['characters']} characters (median ms; ours includes locating the input)", "",
+              "| ours (all keys at once) | Playwright keyboard.type | ratio |", "|---:|---:|---:|",
+              f"| {typed['ours_ms']['median']:.1f} | {typed['playwright_ms']['median']:.1f} | "
+              f"{typed['speedup_median']:.1f}x |"]
     command = " ".join([COMMAND, *sys.argv[1:]])
     lines += ["", f"Goals: {json.dumps(GOALS)}", "", f"Machine: `{json.dumps(info)}`", "", f"Reproduce: `{command}`", ""]
     return "\n".join(lines)
@@ -172,6 +208,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--reps", type=int, default=200)
     parser.add_argument("--episodes", type=int, default=8)
+    parser.add_argument("--typing-reps", type=int, default=20)
     args = parser.parse_args()
     torch.set_num_threads(1)
     torch.manual_seed(0)
@@ -183,6 +220,7 @@ def main() -> None:
         forwards = [time_forwards(onnx, policy.model, n, args.reps) for n in SIZES]
         profile = profile_onnx(onnx, onnx.manifest.model_path(manifest), 200, args.reps, Path(tmp))
         e2e = asyncio.run(end_to_end(Agent(onnx), args.episodes))
+        typed = asyncio.run(typing(args.typing_reps))
     info = machine_info()
     for f in forwards:
         print(f"{f['elements']:>4} elements  onnx {f['onnx_ms']['median']:.3f} ms (p95 {f['onnx_ms']['p95']:.3f})  "
@@ -191,12 +229,14 @@ def main() -> None:
     for task, t in e2e.items():
         print(f"{task:>18}  {t['steps']:>3} steps  observe {t['observe_ms']:.2f}  featurize {t['featurize_ms']:.2f}  "
               f"infer {t['infer_ms']:.2f}  act {t['act_ms']:.2f}  total {t['total_ms']:.2f} ms")
+    print(f"typing {typed['characters']} characters: ours {typed['ours_ms']['median']:.1f} ms, Playwright "
+          f"keyboard.type {typed['playwright_ms']['median']:.1f} ms (x{typed['speedup_median']:.1f})")
     RESULTS.mkdir(parents=True, exist_ok=True)
     print(f"profile at 200 elements: {json.dumps(profile)}")
-    result = {"forwards": forwards, "onnx_profile": profile, "end_to_end": e2e, "goals": GOALS, "machine": info, "command": COMMAND,
+    result = {"forwards": forwards, "onnx_profile": profile, "end_to_end": e2e, "typing": typed, "goals": GOALS, "machine": info, "command": COMMAND,
               "argv": sys.argv[1:]}
     (RESULTS / "inference.json").write_text(json.dumps(result, indent=2) + "\n")
-    (RESULTS / "inference.md").write_text(markdown(forwards, e2e, info) + "\nONNX profile at 200 elements: `"
+    (RESULTS / "inference.md").write_text(markdown(forwards, e2e, typed, info) + "\nONNX profile at 200 elements: `"
                                           + json.dumps(profile) + "`\n")
 
 
