@@ -28,7 +28,7 @@ import torch
 
 from webagent.core.errors import WebAgentError
 from webagent.core.files import atomic_write_text
-from webagent.policies.domnet import CURRENT_SINCE, DOMNET_VERSION, NETWORKS
+from webagent.policies.domnet import DOMNET_VERSION, NETWORKS
 from webagent.training.demo_source import select_demos
 from webagent.training.wge import TrainConfig, train
 
@@ -70,7 +70,8 @@ def run_task(task: str, args: argparse.Namespace, runs_dir: Path, row: dict[str,
         config = TrainConfig(task=f"miniwob:{task}", mode=mode, seed=args.seed, pages=args.pages,
                              max_minutes=args.minutes, test_episodes=args.test_episodes,
                              neural_goal="language" if task in LANGUAGE_TASKS else "as_given",
-                             network=NETWORKS[args.network], word_dropout=args.word_dropout)
+                             network=NETWORKS[args.network], word_dropout=args.word_dropout,
+                             utterance_keys=args.utterance_keys)
         started = time.perf_counter()
         result = train(config, selection.demos, runs_dir / task / mode, show_progress=not args.quiet)
         assert result.test is not None
@@ -83,6 +84,7 @@ def run_task(task: str, args: argparse.Namespace, runs_dir: Path, row: dict[str,
         if result.neural is not None:
             row["modes"][mode]["network"] = result.neural.model.config.model_dump()
             row["modes"][mode]["word_dropout"] = args.word_dropout
+            row["modes"][mode]["utterance_keys"] = args.utterance_keys
         print(f"  {task} {mode}: {result.test}", flush=True)
         save(row, mode)
     return row
@@ -92,8 +94,9 @@ def cell(mode_result: dict[str, Any] | None, task: str) -> str:
     if mode_result is None:
         return "-"
     low, high = mode_result["ci95"]
-    since = CURRENT_SINCE["language" if task in LANGUAGE_TASKS else "structured"]
-    older = "" if mode_result.get("domnet_version", 1) >= since else " †"
+    older = "" if mode_result.get("domnet_version", 1) >= DOMNET_VERSION else " †"
+    if mode_result.get("utterance_keys", "none") == "shape":
+        older += " ‡"
     return f"{mode_result['success']:.2f} [{low:.2f}, {high:.2f}]{older}"
 
 
@@ -116,11 +119,11 @@ def markdown(results: dict[str, Any]) -> str:
         lines.append(f"| {task} | {len(row['demos'])} | {cell(bc, task)} | {cell(modes.get('workflow_only'), task)} | {cell(wge, task)} | "
                      f"{ratio} | {spent} | {ref.get('bc_rl', '-')} | {ref.get('pi_w_only', '-')} | {ref.get('wge', '-')} |")
     lines += ["", f"† measured with an earlier version (the row's `domnet_version`: 1 scatter-max tree pooling; 2 run-mean "
-              "pooling, hidden 128, three goal-match channels; 3 goal matching by id/class names and WordNet synonyms, "
-              "hidden 64, and workflow induction with Class(Field(...)), which changes pi_w too). The current one is "
-              f"version {DOMNET_VERSION} (webagent/policies/domnet.py); 4 gave utterance tokens word-shape keys, which "
-              "changes only the language-goal tasks "
-              f"({', '.join(sorted(LANGUAGE_TASKS))}), so structured-goal rows of version 3 are current."]
+              f"pooling, hidden 128, three goal-match channels). The current one is version {DOMNET_VERSION} "
+              "(webagent/policies/domnet.py): goal matching by id/class names and WordNet synonyms, hidden 64, and in "
+              "the same change workflow induction gained Class(Field(...)), which changes pi_w too. (A row of "
+              "`domnet_version` 4 ran while word-shape keys were on by default; they are a setting now.)",
+              "", "‡ trained with `--utterance-keys shape` (utterance tokens keyed by word shape; the default is none)."]
     return "\n".join(lines) + "\n"
 
 
@@ -134,6 +137,8 @@ def main() -> int:
     parser.add_argument("--pages", type=int, default=4)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--network", choices=sorted(NETWORKS), default="narrow", help="DOMnet's width preset")
+    parser.add_argument("--utterance-keys", choices=("none", "shape"), default="none",
+                        help="TrainConfig.utterance_keys (language-goal tasks): key utterance tokens by word shape")
     parser.add_argument("--word-dropout", type=float, default=TrainConfig.model_fields["word_dropout"].default,
                         help="TrainConfig.word_dropout: hide utterance words in DOMnet updates")
     parser.add_argument("--runs-dir", type=Path, default=Path(tempfile.gettempdir()) / "webagent-miniwob-success")

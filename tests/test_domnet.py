@@ -32,6 +32,7 @@ from webagent.policies.domnet import (
     to_tensors,
 )
 from webagent.policies.featurize import (
+    FeaturizerConfig,
     INPUT_NAMES,
     Featurizer,
     Features,
@@ -386,7 +387,7 @@ def test_word_dropout_hides_utterance_words_in_training_forwards_only() -> None:
     """WordDropout zeroes utterance tokens' word pieces in a training forward (shape keys and matches stay);
     structured goals and acting are untouched."""
     torch.manual_seed(0)
-    policy = NeuralPolicy()
+    policy = NeuralPolicy(FeaturizerConfig(utterance_keys="shape"))
     language, structured = email_forward_page("Forward Kiley's email from Ilka to Kiley."), login_user_page()
     pages = policy.featurize([language, structured])
     batch = collate(pages)

@@ -188,7 +188,7 @@ def test_utterance_tokens_carry_word_shapes() -> None:
     page = (DOMElement(ref=1, tag="body", is_leaf=False, width=400.0, height=400.0),
             DOMElement(ref=2, parent=1, depth=2, tag="div", text="Opal", width=40.0, height=10.0))
     goal = Goal(utterance='Barbra needs to receive the email that Opal sent, and say "Hi there."')
-    featurizer = Featurizer(FeaturizerConfig(synonyms="none"))
+    featurizer = Featurizer(FeaturizerConfig(synonyms="none", utterance_keys="shape"))
     f = featurizer.featurize(Observation(goal=goal, elements=page))
     keys = f.arrays["unit_key_pieces"]
 
@@ -197,7 +197,7 @@ def test_utterance_tokens_carry_word_shapes() -> None:
         names = {_bucket("s:" + s, featurizer.config.text_buckets): s for s in UTTERANCE_SHAPES}
         return {names[int(b)] for b in row if b}
 
-    assert shapes("Barbra") == {"capitalized", "initial"}
+    assert shapes("Barbra") == {"initial"}  # a sentence's first capital says nothing
     assert shapes("receive") == {"lower"}  # no WordNet in this featurizer, so no "known"
     assert shapes("Opal") == {"capitalized", "on_page"}
     assert shapes(",") == {"punctuation"}
@@ -208,26 +208,17 @@ def test_utterance_tokens_carry_word_shapes() -> None:
         units = with_wordnet.unit_texts
         assert known in with_wordnet.arrays["unit_key_pieces"][units.index("receive")]
         assert known not in with_wordnet.arrays["unit_key_pieces"][units.index("Barbra")]
-    # structured goals keep their field names as keys, and "none" leaves utterance keys empty (DOMnet 3 and older)
+    # structured goals keep their field names as keys, and "none" (the default) leaves utterance keys empty
     structured = featurizer.featurize(Observation(goal=Goal(fields={"by": "Opal"}), elements=page))
     assert set(structured.arrays["unit_key_pieces"][0]) - {0} == set(text_pieces("by", 8192, 32))
-    plain = Featurizer(FeaturizerConfig(synonyms="none", utterance_keys="none"))
+    plain = Featurizer(FeaturizerConfig(synonyms="none"))
     assert not plain.featurize(Observation(goal=goal, elements=page)).arrays["unit_key_pieces"].any()
+    shipped = load_manifest(REPO / "policies" / "miniwob-email-inbox-forward-nl.json")  # stored before the setting
+    assert shipped.featurizer.utterance_keys == "none"
 
 
 def _wordnet_featurizer() -> Featurizer | None:
-    return Featurizer(FeaturizerConfig(synonyms="wordnet")) if find_wordnet() is not None else None
-
-
-def test_stored_configs_keep_the_settings_they_were_trained_with() -> None:
-    """A checkpoint or manifest written before ``utterance_keys`` existed was trained without word shapes."""
-    old = FeaturizerConfig().model_dump()
-    del old["utterance_keys"]
-    assert FeaturizerConfig.from_stored(old).utterance_keys == "none"
-    assert FeaturizerConfig.from_stored(FeaturizerConfig().model_dump()).utterance_keys == "shape"
-    assert FeaturizerConfig().utterance_keys == "shape"
-    shipped = load_manifest(REPO / "policies" / "miniwob-email-inbox-forward-nl.json")  # a DOMnet 2 export
-    assert shipped.featurizer.utterance_keys == "none"
+    return Featurizer(FeaturizerConfig(synonyms="wordnet", utterance_keys="shape")) if find_wordnet() else None
 
 
 def test_masks_and_unseen_strings_share_pieces() -> None:

@@ -72,6 +72,11 @@ def train_command(
     network: str = typer.Option("narrow", "--network",
                                 help="narrow | wide: DOMnet's layer widths. wide (DOMnet 2's) runs a "
                                      "200-element forward in ~1.1 instead of ~0.8 ms"),
+    utterance_keys: str = typer.Option("none", "--utterance-keys",
+                                       help="none | shape: language goals only. shape tells DOMnet each word's "
+                                            "shape (capitalised, a dictionary word, quoted, on the page): it "
+                                            "helped on varied human phrasings (email-inbox-nl-turk) and hurt on "
+                                            "one unseen phrasing (email-inbox-forward-nl); see the README"),
     backend: str = BACKEND_OPTION,
     address: Optional[str] = ADDRESS_OPTION,
     pages_per_worker: int = PAGES_PER_WORKER_OPTION,
@@ -87,6 +92,8 @@ def train_command(
         raise typer.BadParameter(f"--mode must be one of {', '.join(MODES)}, not {mode!r}")
     if network not in NETWORKS:
         raise typer.BadParameter(f"--network must be one of {', '.join(NETWORKS)}, not {network!r}")
+    if utterance_keys not in ("none", "shape"):
+        raise typer.BadParameter(f"--utterance-keys must be none or shape, not {utterance_keys!r}")
     if demos is None:
         raise typer.BadParameter("--demos DIR is required: every mode learns from demonstrations")
     try:
@@ -105,7 +112,8 @@ def train_command(
         pages = ray_config.pages if ray_config is not None else workers  # one episode per page per step
         config = TrainConfig(task=spec, mode=mode, seed=seed, pages=pages, max_minutes=minutes,  # type: ignore[arg-type]
                              max_episodes=episodes, test_episodes=test_episodes,
-                             neural_goal=neural_goal, network=NETWORKS[network])  # type: ignore[arg-type]
+                             neural_goal=neural_goal, network=NETWORKS[network],  # type: ignore[arg-type]
+                             utterance_keys=utterance_keys)  # type: ignore[arg-type]
         run_dir = out or Path("runs") / f"{_slug(spec)}-{mode}"
         rollouts = None
         if ray_config is not None:

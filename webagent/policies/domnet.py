@@ -2,8 +2,10 @@
 
 Reads top to bottom as the paper describes it:
   1. base element embedding: text, value, tag, classes, checked state, flags, position, colours;
-  2. goal units: structured fields = [key; value] bags, language goals = utterance tokens + a width-3 convolution
-     for local word context; goal-matching embedding of each element from the featurizer's match features;
+  2. goal units: structured fields = [key; value] bags, language goals = [word shape; token] bags + a width-3
+     convolution for local word context (the optional shape stands in for the paper's GloVe vectors:
+     capitalised, sentence-initial, quoted, a dictionary word, on the page); goal-matching embedding of each element from
+     the featurizer's match features;
   3. neighbours see each other through one learned affine map of the aligned embedding (the paper's tree map, shared
      so the wide aligned vectors are never gathered); spatial neighbours (30 px rule): the mean of their maps;
   4. tree neighbours for LCA depth k = 3..6: mean pooling of the same map over each element's depth-k
@@ -48,12 +50,9 @@ from webagent.policies.featurize import (
 )
 
 # 1: scatter-max tree pooling over tree_groups; 2: run means over tree_spans, one shared neighbour map;
-# 3: a fourth goal-match channel (id / class names) and narrower default widths;
-# 4: utterance tokens carry word-shape keys (FeaturizerConfig.utterance_keys; the graph is unchanged).
-DOMNET_VERSION = 4
-# The last version that changed what a policy for each goal kind computes (4 changed language goals only), so a
-# benchmark row measured since then is current.
-CURRENT_SINCE: dict[str, int] = {"structured": 3, "language": 4}
+# 3: a fourth goal-match channel (id / class names) and narrower default widths. (Word-shape keys for utterance
+# tokens, FeaturizerConfig.utterance_keys, are a setting a policy's config records, off by default: no new version.)
+DOMNET_VERSION = 3
 NEG = -1e9  # masked score before a softmax (finite, so an all-masked row gives no NaN)
 ONNX_OPSET = 18
 

@@ -9,7 +9,7 @@ What the network sees per page:
   included: they are read (text, neighbours, goal matching) but masked out as targets (``target_mask``). Pre-order
   makes every subtree a contiguous run of elements, so tree neighbours are given as [start, end) runs;
 - the *goal units* are the goal fields (structured goal: key tokens + value tokens) or the utterance tokens
-  (language goal, when the goal has no fields).
+  (language goal, when the goal has no fields), optionally keyed by their word shape (UTTERANCE_SHAPES).
 
 Text is tokenised with core's tokenizer and hashed, since no pretrained vectors can be downloaded here: each word
 gives one word bucket plus the buckets of its character 3-grams (fastText style, with ``<`` ``>`` word boundaries).
@@ -57,7 +57,7 @@ MATCH_CHANNELS: tuple[str, ...] = (
 # capitalised, usually not sentence-initial, unknown to WordNet, and the sender is on the page while the
 # recipient is not; a reply's message is quoted.
 UTTERANCE_SHAPES: tuple[str, ...] = (
-    "capitalized", "upper", "lower", "number", "punctuation",  # exactly one of these
+    "capitalized", "upper", "lower", "number", "punctuation",  # at most one of these (none: a sentence's capital)
     "initial",  # first token, or first after . ! ? :
     "quoted",  # inside double quotes
     "known",  # WordNet has the word (only when the featurizer has WordNet, see ``synonyms``)
@@ -122,20 +122,12 @@ class FeaturizerConfig(BaseModel):
                     "is made, and the resolved value is what a checkpoint or manifest stores",
     )
     utterance_keys: Literal["none", "shape"] = Field(
-        default="shape",
-        description="the key of an utterance token's unit: 'shape' = its UTTERANCE_SHAPES (case, sentence-initial, "
-                    "quoted, known word, on the page), 'none' = empty, as before DOMnet 4",
+        default="none",
+        description="the key of an utterance token's unit: 'none' = empty; 'shape' = its UTTERANCE_SHAPES (case, "
+                    "sentence-initial, quoted, known word, on the page). Shapes took email-inbox-nl-turk's many "
+                    "unseen human phrasings from 0.90 to 0.95 and email-inbox-forward-nl's single unseen phrasing "
+                    "from 0.90 to 0.61, so a training run chooses (TrainConfig.utterance_keys)",
     )
-
-    @classmethod
-    def from_stored(cls, data: dict[str, object]) -> FeaturizerConfig:
-        """The config a checkpoint or manifest stored. Settings added since then take the value that reproduces how
-        that policy was trained, not today's default."""
-        return cls.model_validate({**STORED_BEFORE, **data})
-
-
-# What a stored featurizer config without a setting meant: its value before the setting existed.
-STORED_BEFORE: dict[str, object] = {"utterance_keys": "none"}
 
 
 class ActionIndex(NamedTuple):
@@ -329,15 +321,21 @@ def utterance_shapes(utterance: str, spans: Sequence[tuple[int, int]], on_page: 
     out, previous, quotes = [], "", 0
     for i, (a, b) in enumerate(spans):
         token = utterance[a:b]
+        initial = i == 0 or previous in SENTENCE_ENDS
         if not token[0].isalnum():
             shape = ["punctuation"]
         elif any(ch.isdigit() for ch in token):
             shape = ["number"]
         elif token.isupper() and len(token) > 1:
             shape = ["upper"]
+        elif token[0].isupper():
+            # every sentence starts with a capital, so there it says nothing: a policy that read "Get" in
+            # "Get NAME email ..." as capitalised took it for a name (0.31 on email-inbox-forward-nl's test
+            # phrasing; lower-cased "get" 28 of 30)
+            shape = [] if initial else ["capitalized"]
         else:
-            shape = ["capitalized" if token[0].isupper() else "lower"]
-        if i == 0 or previous in SENTENCE_ENDS:
+            shape = ["lower"]
+        if initial:
             shape.append("initial")
         is_quote = token in QUOTE_CHARS
         if quotes % 2 and not is_quote:

@@ -15,7 +15,7 @@ import os
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from webagent.core.errors import WebAgentError
 from webagent.core.files import atomic_write_text
@@ -81,11 +81,6 @@ class PolicyManifest(BaseModel):
     metrics: dict[str, Any] = Field(default_factory=dict)
     created: str = Field(description="ISO 8601 time of export")
     webagent_version: str
-
-    @field_validator("featurizer", mode="before")
-    @classmethod
-    def _stored_featurizer(cls, value: Any) -> Any:
-        return FeaturizerConfig.from_stored(value) if isinstance(value, dict) else value
 
     def model_path(self, manifest_path: str | os.PathLike[str]) -> Path:
         """Where the ONNX file lies for a manifest read from ``manifest_path``."""

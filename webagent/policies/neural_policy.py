@@ -179,7 +179,7 @@ class NeuralPolicy:
             raise PolicyLoadError(path, f"not a {CHECKPOINT_FORMAT} checkpoint")
         if blob.get("version") != CHECKPOINT_VERSION:
             raise PolicyLoadError(path, f"checkpoint version {blob.get('version')}, expected {CHECKPOINT_VERSION}")
-        policy = cls(FeaturizerConfig.from_stored(blob["featurizer"]), DOMnetConfig(**blob["model"]), greedy=greedy)
+        policy = cls(FeaturizerConfig(**blob["featurizer"]), DOMnetConfig(**blob["model"]), greedy=greedy)
         try:
             policy.model.load_state_dict(blob["state_dict"])
         except RuntimeError as error:

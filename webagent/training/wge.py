@@ -95,6 +95,8 @@ class TrainConfig(BaseModel):
                                          "(paper figure 1). Off by default, as in the authors' released config: on "
                                          "the webmail task it drove validation success from 0.74 down to 0.42")
     critic_weight: float = 1.0
+    utterance_keys: Literal["none", "shape"] = Field(default="none", description="FeaturizerConfig.utterance_keys: "
+                                                     "'shape' keys utterance tokens by word shape")
     word_dropout: float = Field(default=0.0, ge=0.0, lt=1.0, description="in DOMnet updates, the chance that an "
                                 "utterance token's word pieces are hidden (its shape, position and page matches "
                                 "stay), so the network cannot lean on one word of the phrasings it trains on")
@@ -254,8 +256,8 @@ async def train_async(
     workflows = WorkflowPolicy([induce_lattice(d) for d in demos], WorkflowPolicyConfig(
         learning_rate=config.workflow_learning_rate, baseline_alpha=config.workflow_baseline_alpha))
     neural = (None if config.mode == "workflow_only"
-              else NeuralPolicy(FeaturizerConfig(goal_view="language" if config.neural_goal == "language" else "as_given"),
-                                config.network))
+              else NeuralPolicy(FeaturizerConfig(goal_view="language" if config.neural_goal == "language" else "as_given",
+                                                 utterance_keys=config.utterance_keys), config.network))
     greedy_neural = None
     optimizer = None
     if neural is not None:
