@@ -22,13 +22,14 @@ import tempfile
 import time
 from pathlib import Path
 from collections.abc import Callable
-from typing import Any
+from typing import Any, get_args
 
 import torch
 
 from webagent.core.errors import WebAgentError
 from webagent.core.files import atomic_write_text
 from webagent.policies.domnet import DOMNET_VERSION, NETWORKS
+from webagent.policies.featurize import UtteranceKeys
 from webagent.training.demo_source import select_demos
 from webagent.training.wge import TrainConfig, train
 
@@ -90,7 +91,7 @@ def run_task(task: str, args: argparse.Namespace, runs_dir: Path, row: dict[str,
     return row
 
 
-def cell(mode_result: dict[str, Any] | None, task: str) -> str:
+def cell(mode_result: dict[str, Any] | None) -> str:
     if mode_result is None:
         return "-"
     low, high = mode_result["ci95"]
@@ -116,7 +117,7 @@ def markdown(results: dict[str, Any]) -> str:
         spent = (f"{wge['training_seconds']:.0f} / {wge['training_episodes']} ({wge.get('budget_minutes', '?')} min)"
                  if wge else "-")
         ref = paper.get(task, {})
-        lines.append(f"| {task} | {len(row['demos'])} | {cell(bc, task)} | {cell(modes.get('workflow_only'), task)} | {cell(wge, task)} | "
+        lines.append(f"| {task} | {len(row['demos'])} | {cell(bc)} | {cell(modes.get('workflow_only'))} | {cell(wge)} | "
                      f"{ratio} | {spent} | {ref.get('bc_rl', '-')} | {ref.get('pi_w_only', '-')} | {ref.get('wge', '-')} |")
     lines += ["", f"† measured with an earlier version (the row's `domnet_version`: 1 scatter-max tree pooling; 2 run-mean "
               f"pooling, hidden 128, three goal-match channels). The current one is version {DOMNET_VERSION} "
@@ -137,7 +138,7 @@ def main() -> int:
     parser.add_argument("--pages", type=int, default=4)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--network", choices=sorted(NETWORKS), default="narrow", help="DOMnet's width preset")
-    parser.add_argument("--utterance-keys", choices=("none", "shape"), default="none",
+    parser.add_argument("--utterance-keys", choices=get_args(UtteranceKeys), default="none",
                         help="TrainConfig.utterance_keys (language-goal tasks): key utterance tokens by word shape")
     parser.add_argument("--word-dropout", type=float, default=TrainConfig.model_fields["word_dropout"].default,
                         help="TrainConfig.word_dropout: hide utterance words in DOMnet updates")

@@ -54,6 +54,11 @@ def test_train_refuses_an_unknown_network_preset() -> None:
     assert result.returncode == 2 and "--network must be one of narrow, wide, not 'huge'" in result.stderr
 
 
+def test_train_refuses_an_unknown_utterance_key_setting() -> None:
+    result = webagent("train", "--demos", str(WEBMAIL_DEMOS), "--utterance-keys", "glove")
+    assert result.returncode == 2 and "--utterance-keys must be one of none, shape, not 'glove'" in result.stderr
+
+
 def test_demos_show_summarises_goal_actions_and_outcome() -> None:
     out = webagent("demos", "show", str(WEBMAIL_DEMOS)).stdout
     assert "Forward" in out and "Click <button> 'Send'" in out and "reward 1 (success)" in out

@@ -125,7 +125,8 @@ class BrowserPage:
         self.crashed = False
         self.closed = False
         self._doc_id: str | None = None  # the document of the last observation; acts must target it
-        self._cdp: CDPSession | None | bool = None  # None: not tried yet; False: not a Chromium page
+        self._cdp: CDPSession | None = None  # for typing; None off Chromium (and until the first Type)
+        self._cdp_tried = False
         page.on("crash", self._on_crash)
 
     def _on_crash(self, _page: Page) -> None:
@@ -226,17 +227,16 @@ class BrowserPage:
             await self._guard(what, self._type(action.text), limit)
 
     async def _type(self, text: str) -> None:
-        if self._cdp is None:
+        if not self._cdp_tried:
+            self._cdp_tried = True
             try:
                 self._cdp = await self._context.new_cdp_session(self.raw)
             except PlaywrightError:  # Firefox or WebKit: no DevTools protocol
-                self._cdp = False
-        if self._cdp is False:
+                self._cdp = None
+        if self._cdp is None:
             await self.raw.keyboard.type(text)
             return
-        session = self._cdp
-        assert isinstance(session, CDPSession)
-        await asyncio.gather(*(session.send(method, params) for method, params in key_events(text)))
+        await asyncio.gather(*(self._cdp.send(method, params) for method, params in key_events(text)))
 
     async def close(self) -> None:
         if self.closed:

@@ -6,7 +6,7 @@ import asyncio
 import json
 import re
 from pathlib import Path
-from typing import TYPE_CHECKING, Optional
+from typing import TYPE_CHECKING, Optional, get_args
 
 import typer
 from rich.console import Console
@@ -85,6 +85,7 @@ def train_command(
     """Train a policy from demonstrations with workflow-guided exploration (or a baseline)."""
     from webagent.core.errors import WebAgentError
     from webagent.policies.domnet import NETWORKS
+    from webagent.policies.featurize import UtteranceKeys
     from webagent.training.demo_source import select_demos
     from webagent.training.wge import TrainConfig, train
 
@@ -92,8 +93,9 @@ def train_command(
         raise typer.BadParameter(f"--mode must be one of {', '.join(MODES)}, not {mode!r}")
     if network not in NETWORKS:
         raise typer.BadParameter(f"--network must be one of {', '.join(NETWORKS)}, not {network!r}")
-    if utterance_keys not in ("none", "shape"):
-        raise typer.BadParameter(f"--utterance-keys must be none or shape, not {utterance_keys!r}")
+    if utterance_keys not in get_args(UtteranceKeys):
+        raise typer.BadParameter(f"--utterance-keys must be one of {', '.join(get_args(UtteranceKeys))}, "
+                                 f"not {utterance_keys!r}")
     if demos is None:
         raise typer.BadParameter("--demos DIR is required: every mode learns from demonstrations")
     try:

@@ -4,8 +4,8 @@ Reads top to bottom as the paper describes it:
   1. base element embedding: text, value, tag, classes, checked state, flags, position, colours;
   2. goal units: structured fields = [key; value] bags, language goals = [word shape; token] bags + a width-3
      convolution for local word context (the optional shape stands in for the paper's GloVe vectors:
-     capitalised, sentence-initial, quoted, a dictionary word, on the page); goal-matching embedding of each element from
-     the featurizer's match features;
+     capitalised, sentence-initial, quoted, a dictionary word, on the page); goal-matching embedding of each
+     element from the featurizer's match features;
   3. neighbours see each other through one learned affine map of the aligned embedding (the paper's tree map, shared
      so the wide aligned vectors are never gathered); spatial neighbours (30 px rule): the mean of their maps;
   4. tree neighbours for LCA depth k = 3..6: mean pooling of the same map over each element's depth-k

@@ -64,6 +64,7 @@ UTTERANCE_SHAPES: tuple[str, ...] = (
     "on_page",  # some element's text mentions it (the text_mentions_unit channel)
 )
 SENTENCE_ENDS = frozenset(".!?:")
+UtteranceKeys = Literal["none", "shape"]  # FeaturizerConfig.utterance_keys
 QUOTE_CHARS = frozenset('"\u201c\u201d')
 SIMILAR_MAX_WORDS = 3  # texts and units longer than this are not compared word by word (body text, sentences)
 SIMILAR_MIN_CHARS = 3  # shorter words ("to", "a") have too many unrelated senses
@@ -121,7 +122,7 @@ class FeaturizerConfig(BaseModel):
                     "says where it looks), 'none' leaves it zero, 'auto' becomes one of the two when a Featurizer "
                     "is made, and the resolved value is what a checkpoint or manifest stores",
     )
-    utterance_keys: Literal["none", "shape"] = Field(
+    utterance_keys: UtteranceKeys = Field(
         default="none",
         description="the key of an utterance token's unit: 'none' = empty; 'shape' = its UTTERANCE_SHAPES (case, "
                     "sentence-initial, quoted, known word, on the page). Shapes took email-inbox-nl-turk's many "

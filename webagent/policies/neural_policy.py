@@ -63,8 +63,6 @@ class WordDropout:
     rng: np.random.Generator
 
     def apply(self, batch: dict[str, np.ndarray]) -> None:
-        if self.rate <= 0:
-            return
         pieces = batch["unit_value_pieces"]
         hidden = self.rng.random(pieces.shape[:2]) < self.rate
         hidden &= batch["goal_is_language"].astype(bool)[:, None]

@@ -40,7 +40,7 @@ from webagent.core.policy import Policy
 from webagent.demos.format import Demo
 from webagent.policies.domnet import DOMnetConfig, action_log_probs
 from webagent.policies.featurize import ActionIndex, ActionNotRepresentableError, Features, FeaturizerConfig, \
-    encode_action, stack_action_indices
+    UtteranceKeys, encode_action, stack_action_indices
 from webagent.policies.neural_policy import NeuralPolicy, WordDropout
 from webagent.training.checkpoint import CheckpointError, file_bytes, from_file_bytes, load_checkpoint, \
     restore_rng, rng_state, save_checkpoint
@@ -95,7 +95,7 @@ class TrainConfig(BaseModel):
                                          "(paper figure 1). Off by default, as in the authors' released config: on "
                                          "the webmail task it drove validation success from 0.74 down to 0.42")
     critic_weight: float = 1.0
-    utterance_keys: Literal["none", "shape"] = Field(default="none", description="FeaturizerConfig.utterance_keys: "
+    utterance_keys: UtteranceKeys = Field(default="none", description="FeaturizerConfig.utterance_keys: "
                                                      "'shape' keys utterance tokens by word shape")
     word_dropout: float = Field(default=0.0, ge=0.0, lt=1.0, description="in DOMnet updates, the chance that an "
                                 "utterance token's word pieces are hidden (its shape, position and page matches "
@@ -263,7 +263,8 @@ async def train_async(
     if neural is not None:
         optimizer = torch.optim.Adam(neural.model.parameters(), lr=config.learning_rate)
         greedy_neural = NeuralPolicy(neural.featurizer.config, neural.model.config, greedy=True, model=neural.model)
-        neural.word_dropout = WordDropout(config.word_dropout, np.random.default_rng([config.seed, 11]))
+        if config.word_dropout > 0:
+            neural.word_dropout = WordDropout(config.word_dropout, np.random.default_rng([config.seed, 11]))
     buffer = ReplayBuffer(max_per_group=config.buffer_max_per_group)
     counters = Counters(next_train_seed=config.train_seed0, phase="bc" if config.mode == "bc_rl" else "explore")
     bc_rows = demo_examples(neural, demos) if config.mode == "bc_rl" and neural is not None else []
