@@ -29,7 +29,7 @@ import torch
 from webagent.core.errors import WebAgentError
 from webagent.core.files import atomic_write_text
 from webagent.policies.domnet import DOMNET_VERSION, NETWORKS
-from webagent.policies.featurize import UtteranceKeys
+from webagent.policies.featurizer_config import UtteranceKeys
 from webagent.training.demo_source import select_demos
 from webagent.training.wge import TrainConfig, train
 

@@ -31,16 +31,9 @@ from webagent.policies.domnet import (
     run_mean,
     to_tensors,
 )
-from webagent.policies.featurize import (
-    FeaturizerConfig,
-    INPUT_NAMES,
-    Featurizer,
-    Features,
-    collate,
-    decode_action,
-    encode_action,
-    stack_action_indices,
-)
+from webagent.policies.action_coding import decode_action, encode_action, stack_action_indices
+from webagent.policies.featurize import INPUT_NAMES, Features, Featurizer, collate
+from webagent.policies.featurizer_config import FeaturizerConfig
 from webagent.policies.neural_policy import NeuralPolicy, PolicyLoadError, WordDropout
 
 # (page, demonstrated action) pairs a trained pi_n should reproduce.

@@ -15,7 +15,8 @@ from webagent.core import Click, Observation, Type
 from webagent.export import ExportError, PolicyNameError, check_parity, export_policy
 from webagent.export.onnx_export import onnx_bytes
 from webagent.policies.domnet import OUTPUT_NAMES, to_tensors
-from webagent.policies.featurize import DECODE_OUTPUTS, collate, decode_action
+from webagent.policies.action_coding import decode_action
+from webagent.policies.featurize import DECODE_OUTPUTS, collate
 from webagent.policies.manifest import ManifestError, load_manifest, sha256_of
 from webagent.policies.neural_policy import NeuralPolicy
 from webagent.runtime.inference import OnnxPolicy

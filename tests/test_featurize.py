@@ -20,24 +20,18 @@ from test_domnet_pages import (
 )
 from webagent.core import Click, DOMElement, Goal, Observation, Terminate, Type, validate_action
 from webagent.demos import Unresolved
-from webagent.policies.featurize import (
+from webagent.policies.action_coding import (
     CLICK,
-    TREE_DEPTHS,
     TYPE,
     ActionIndex,
     ActionNotRepresentableError,
-    FeaturizationError,
-    Featurizer,
-    MATCH_CHANNELS,
-    FeaturizerConfig,
-    Features,
-    _bucket,
-    collate,
     decode_action,
     encode_action,
-    text_pieces,
-    UTTERANCE_SHAPES,
 )
+from webagent.policies.featurize import Features, Featurizer, _bucket, collate, text_pieces
+from webagent.policies.featurizer_config import FeaturizationError, FeaturizerConfig
+from webagent.policies.goal_units import MATCH_CHANNELS, UTTERANCE_SHAPES
+from webagent.policies.page_structure import TREE_DEPTHS
 from webagent.policies.manifest import load_manifest
 from webagent.policies.wordnet import find_wordnet
 

@@ -16,8 +16,8 @@ import torch
 from webagent.browser import BrowserPage
 from webagent.core import Click, Goal, Type
 from webagent.export import export_policy
-from webagent.policies.featurize import MATCH_CHANNELS
-from webagent.policies.manifest import ManifestError, load_manifest, sha256_of
+from webagent.policies.goal_units import MATCH_CHANNELS
+from webagent.policies.manifest import ManifestError, sha256_of
 from webagent.policies.neural_policy import NeuralPolicy
 from webagent.runtime import (
     Agent,

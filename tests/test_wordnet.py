@@ -9,7 +9,9 @@ import pytest
 
 from webagent.core import DOMElement, Goal, Observation
 from webagent.policies import featurize
-from webagent.policies.featurize import MATCH_CHANNELS, FeaturizationError, Featurizer, FeaturizerConfig
+from webagent.policies.featurize import Featurizer
+from webagent.policies.featurizer_config import FeaturizationError, FeaturizerConfig
+from webagent.policies.goal_units import MATCH_CHANNELS
 from webagent.policies.wordnet import find_wordnet, open_wordnet
 
 FOLDER = find_wordnet()

@@ -85,7 +85,7 @@ def train_command(
     """Train a policy from demonstrations with workflow-guided exploration (or a baseline)."""
     from webagent.core.errors import WebAgentError
     from webagent.policies.domnet import NETWORKS
-    from webagent.policies.featurize import UtteranceKeys
+    from webagent.policies.featurizer_config import UtteranceKeys
     from webagent.training.demo_source import select_demos
     from webagent.training.wge import TrainConfig, train
 

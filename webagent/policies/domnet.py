@@ -40,14 +40,11 @@ from pydantic import BaseModel, ConfigDict, Field
 from torch import Tensor, nn
 from torch.nn import functional as F
 
-from webagent.policies.featurize import (
-    FLAG_NAMES,
-    INPUT_NAMES,
-    MATCH_CHANNELS,
-    TREE_DEPTHS,
-    TYPE,
-    FeaturizerConfig,
-)
+from webagent.policies.action_coding import TYPE
+from webagent.policies.featurize import FLAG_NAMES, INPUT_NAMES
+from webagent.policies.featurizer_config import FeaturizerConfig
+from webagent.policies.goal_units import MATCH_CHANNELS
+from webagent.policies.page_structure import TREE_DEPTHS
 
 # 1: scatter-max tree pooling over tree_groups; 2: run means over tree_spans, one shared neighbour map;
 # 3: a fourth goal-match channel (id / class names) and narrower default widths. (Word-shape keys for utterance

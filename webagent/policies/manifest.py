@@ -19,7 +19,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from webagent.core.errors import WebAgentError
 from webagent.core.files import atomic_write_text
-from webagent.policies.featurize import INPUT_NAMES, FeaturizerConfig
+from webagent.policies.featurize import INPUT_NAMES
+from webagent.policies.featurizer_config import FeaturizerConfig
 
 MANIFEST_FORMAT = "webagent.policy"
 MANIFEST_VERSION = 2  # 2: DOMnet v2 takes tree_spans (document-ordered runs) instead of tree_groups

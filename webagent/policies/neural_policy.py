@@ -20,17 +20,15 @@ from webagent.core.files import atomic_write_bytes
 from webagent.core.goal import Goal
 from webagent.core.observation import Observation
 from webagent.policies.domnet import DOMnet, DOMnetConfig, DOMnetOutput, action_log_probs, to_tensors
-from webagent.policies.featurize import (
+from webagent.policies.action_coding import (
     ActionIndex,
     ActionNotRepresentableError,
-    Featurizer,
-    FeaturizerConfig,
-    Features,
-    collate,
     decode_action,
     encode_action,
     stack_action_indices,
 )
+from webagent.policies.featurize import Features, Featurizer, collate
+from webagent.policies.featurizer_config import FeaturizerConfig
 
 CHECKPOINT_FORMAT = "webagent.domnet"
 CHECKPOINT_VERSION = 1

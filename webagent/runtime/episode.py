@@ -14,7 +14,7 @@ from __future__ import annotations
 import time
 from collections import Counter
 from collections.abc import Callable, Generator
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 from urllib.parse import urlsplit
@@ -24,7 +24,8 @@ from webagent.core.actions import Action, Click, Terminate, Type
 from webagent.core.errors import WebAgentError
 from webagent.core.goal import Goal
 from webagent.core.observation import Observation
-from webagent.policies.featurize import FeaturizationError, goal_units
+from webagent.policies.featurizer_config import FeaturizationError
+from webagent.policies.goal_units import goal_units
 from webagent.runtime.errors import GoalNotSupportedError, UnsafeActionError
 from webagent.runtime.inference import OnnxPolicy
 from webagent.runtime.result import RunResult, StepRecord, StepTimings, StopReason

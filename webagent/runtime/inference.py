@@ -1,6 +1,6 @@
 """An exported DOMnet in ONNX Runtime: verify the file, then observation -> featurize -> infer -> greedy action.
 
-Uses exactly the training featurizer (``webagent.policies.featurize``, numpy only) with the settings stored in the
+Uses exactly the training featurizer (``webagent.policies.featurize`` and its modules, numpy only) with the settings stored in the
 manifest, so the network sees the arrays it was trained on. No torch anywhere on this path.
 """
 
@@ -16,15 +16,10 @@ import onnxruntime as ort
 
 from webagent.core.actions import Action
 from webagent.core.observation import Observation
-from webagent.policies.featurize import (
-    DECODE_OUTPUTS,
-    MATCH_CHANNELS,
-    FeaturizationError,
-    Featurizer,
-    Features,
-    collate,
-    decode_action,
-)
+from webagent.policies.action_coding import decode_action
+from webagent.policies.featurize import DECODE_OUTPUTS, Features, Featurizer, collate
+from webagent.policies.featurizer_config import FeaturizationError
+from webagent.policies.goal_units import MATCH_CHANNELS
 from webagent.policies.manifest import PolicyManifest, load_manifest, sha256_of
 from webagent.runtime.errors import ModelIntegrityError, ModelLoadError, ModelMissingError
 

@@ -39,8 +39,14 @@ from webagent.core.files import atomic_write_text
 from webagent.core.policy import Policy
 from webagent.demos.format import Demo
 from webagent.policies.domnet import DOMnetConfig, action_log_probs
-from webagent.policies.featurize import ActionIndex, ActionNotRepresentableError, Features, FeaturizerConfig, \
-    UtteranceKeys, encode_action, stack_action_indices
+from webagent.policies.action_coding import (
+    ActionIndex,
+    ActionNotRepresentableError,
+    encode_action,
+    stack_action_indices,
+)
+from webagent.policies.featurize import Features
+from webagent.policies.featurizer_config import FeaturizerConfig, UtteranceKeys
 from webagent.policies.neural_policy import NeuralPolicy, WordDropout
 from webagent.training.checkpoint import CheckpointError, file_bytes, from_file_bytes, load_checkpoint, \
     restore_rng, rng_state, save_checkpoint

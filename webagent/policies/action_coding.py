@@ -1,0 +1,128 @@
+"""Actions <-> network coordinates: a demo's or explorer's action as indices DOMnet can score (``encode_action``),
+and one page's network outputs back into a core Action (``decode_action``); numpy only."""
+
+from __future__ import annotations
+
+from typing import NamedTuple, Sequence
+
+import numpy as np
+
+from webagent.core.actions import Action, Click, Terminate, Type
+from webagent.core.errors import WebAgentError
+from webagent.core.goal import token_spans
+from webagent.policies.featurize import Features
+
+CLICK, TYPE = 0, 1
+
+
+class ActionNotRepresentableError(WebAgentError):
+    """An action DOMnet cannot express: Terminate, a non-target element, or typed text not taken from the goal."""
+
+
+
+class ActionIndex(NamedTuple):
+    """An action in network coordinates. ``field`` is -1 unless a structured Type; ``start``/``end`` (inclusive
+    token indices) are -1 unless a language-goal Type."""
+
+    element: int
+    kind: int  # CLICK or TYPE
+    field: int = -1
+    start: int = -1
+    end: int = -1
+
+
+
+
+def _typed_target(text: str, features: Features) -> tuple[int, int, int]:
+    """(field, start, end) of typed ``text``: the field whose value it is, or the utterance token span it spells."""
+    if not features.is_language:
+        for exact in (True, False):
+            for i, value in enumerate(features.unit_texts):
+                if value == text if exact else value.strip().casefold() == text.strip().casefold():
+                    return i, -1, -1
+        raise ActionNotRepresentableError(f"typed text {text!r} is no goal field value of {features.goal}")
+    wanted = [text[a:b].lower() for a, b in token_spans(text)]
+    tokens = [t.lower() for t in features.unit_texts]
+    utterance = features.goal.utterance or ""
+    fallback = None
+    for s in range(len(tokens) - len(wanted) + 1):
+        if wanted and tokens[s : s + len(wanted)] == wanted:
+            e = s + len(wanted) - 1
+            if utterance[features.token_char_spans[s][0] : features.token_char_spans[e][1]] == text:
+                return -1, s, e
+            fallback = fallback or (-1, s, e)
+    if fallback is None:
+        raise ActionNotRepresentableError(f"typed text {text!r} is no token span of the utterance {utterance!r}")
+    return fallback
+
+
+def encode_action(action: Action, features: Features) -> ActionIndex:
+    """The network's coordinates of ``action`` on the page ``features`` came from."""
+    if not isinstance(action, (Click, Type)):  # Terminate, or a demo's Unresolved placeholder
+        raise ActionNotRepresentableError(f"{action}: DOMnet outputs clicks and typing only")
+    element = features.index_of(action.ref)
+    if element is None or not features.arrays["target_mask"][element]:
+        raise ActionNotRepresentableError(f"{action}: ref {action.ref} is not a leaf, non-text element of the page")
+    if isinstance(action, Click):
+        return ActionIndex(element, CLICK)
+    if not features.arrays["typeable_mask"][element]:
+        raise ActionNotRepresentableError(f"{action}: ref {action.ref} does not accept typed text")
+    field, start, end = _typed_target(action.text, features)
+    return ActionIndex(element, TYPE, field, start, end)
+
+
+def span_text(features: Features, start: int, end: int) -> str:
+    """The utterance text of the inclusive token span [start, end]: what typing that span types."""
+    spans = features.token_char_spans
+    return (features.goal.utterance or "")[spans[start][0] : spans[end][1]]
+
+
+def same_text_spans(features: Features, start: int, end: int) -> list[tuple[int, int]]:
+    """Every token span that types exactly the text of [start, end] (itself included): a quoted name or a
+    repeated word occurs at several places, and the policy types the same string from any of them."""
+    text, length = span_text(features, start, end), end - start
+    return [(s, s + length) for s in range(features.n_units - length) if span_text(features, s, s + length) == text]
+
+
+def stack_action_indices(indices: Sequence[ActionIndex], features: Sequence[Features]) -> dict[str, np.ndarray]:
+    """[N] int64 arrays per ActionIndex field, for batched log-probabilities, plus ``spans`` [N, U, U] bool:
+    for a language-goal Type, every span typing the same text (log pi(text) sums over them). U is the padded
+    unit count of ``collate(features)``."""
+    out = {name: np.array([getattr(i, name) for i in indices], dtype=np.int64) for name in ActionIndex._fields}
+    n_units = max([f.n_units for f in features] + [1])
+    spans = np.zeros((len(indices), n_units, n_units), dtype=bool)
+    for row, (index, page) in enumerate(zip(indices, features, strict=True)):
+        if index.kind == TYPE and page.is_language and index.start >= 0:
+            for s, e in same_text_spans(page, index.start, index.end):
+                spans[row, s, e] = True
+    out["spans"] = spans
+    return out
+
+
+def _pick(logp: np.ndarray, rng: np.random.Generator | None) -> int:
+    """argmax (rng None) or a sample from log-probabilities that may contain -inf."""
+    flat = logp.reshape(-1)
+    if rng is None:
+        return int(np.argmax(flat))
+    p = np.exp(flat - flat.max())
+    return int(rng.choice(flat.size, p=p / p.sum()))
+
+
+def decode_action(
+    outputs: dict[str, np.ndarray], features: Features, rng: np.random.Generator | None = None
+) -> tuple[Action, ActionIndex]:
+    """Choose an action from one page's network outputs (no batch axis): greedy when ``rng`` is None, else sampled
+    step by step (element, then click/type, then field or span). Terminate when the page has no target."""
+    n, u = features.n_elements, features.n_units
+    element_logp = outputs["element_logp"][:n]
+    if n == 0 or not np.isfinite(element_logp).any():
+        return Terminate(), ActionIndex(-1, CLICK)
+    e = _pick(element_logp, rng)
+    ref = int(features.refs[e])
+    if _pick(outputs["type_logp"][e], rng) == CLICK or u == 0:
+        return Click(ref=ref), ActionIndex(e, CLICK)
+    if not features.is_language:
+        f = _pick(outputs["field_logp"][e, :u], rng)
+        return Type(ref=ref, text=features.unit_texts[f]), ActionIndex(e, TYPE, field=f)
+    s, t = divmod(_pick(outputs["span_logp"][e, :u, :u], rng), u)
+    return Type(ref=ref, text=span_text(features, s, t)), ActionIndex(e, TYPE, start=s, end=t)

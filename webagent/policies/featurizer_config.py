@@ -1,0 +1,55 @@
+"""The featurizer's settings (stored in a policy manifest, so training and runtime featurise identically) and its
+error type: the bottom of the featurisation modules, which all read them."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from webagent.core.errors import WebAgentError
+
+UtteranceKeys = Literal["none", "shape"]  # FeaturizerConfig.utterance_keys
+
+
+class FeaturizationError(WebAgentError):
+    """An observation the featurizer cannot turn into arrays (too many elements, a cycle in parent refs...)."""
+
+
+
+class FeaturizerConfig(BaseModel):
+    """Vocabulary sizes and caps; stored in a policy manifest so training and runtime featurise identically."""
+
+    model_config = ConfigDict(frozen=True)
+
+    text_buckets: int = Field(default=8192, ge=2, description="hash buckets for word and 3-gram pieces; 0 = padding")
+    tag_buckets: int = Field(default=128, ge=2)
+    class_buckets: int = Field(default=512, ge=2)
+    max_text_pieces: int = Field(default=32, ge=1, description="pieces kept per string; words first, then 3-grams")
+    max_classes: int = Field(default=4, ge=1, description="classes kept per element")
+    max_spatial_neighbours: int = Field(default=16, ge=1, description="nearest ones kept")
+    spatial_neighbours_need_text: bool = Field(default=True, description="the reference code pools only texty ones")
+    position_scale: float = Field(default=160.0, gt=0, description="pixels -> features (the task area is 160 wide)")
+    max_elements: int = Field(default=1024, ge=1, description="leaf elements kept per page")
+    max_goal_units: int = Field(default=64, ge=1, description="goal fields or utterance tokens kept")
+    on_overflow: Literal["error", "truncate"] = Field(
+        default="error", description="more elements/units than the caps: raise, or keep the first ones in order"
+    )
+    goal_view: Literal["as_given", "language"] = Field(
+        default="as_given",
+        description="'language': the network sees only the utterance even when fields are known (the paper's "
+                    "email-inbox-nl setting: pi_w explores with fields, DOMnet learns from words alone)",
+    )
+    synonyms: Literal["auto", "wordnet", "none"] = Field(
+        default="auto",
+        description="the similar_to_unit channel: 'wordnet' needs a WordNet database (webagent.policies.wordnet "
+                    "says where it looks), 'none' leaves it zero, 'auto' becomes one of the two when a Featurizer "
+                    "is made, and the resolved value is what a checkpoint or manifest stores",
+    )
+    utterance_keys: UtteranceKeys = Field(
+        default="none",
+        description="the key of an utterance token's unit: 'none' = empty; 'shape' = its UTTERANCE_SHAPES (case, "
+                    "sentence-initial, quoted, known word, on the page). Shapes took email-inbox-nl-turk's many "
+                    "unseen human phrasings from 0.90 to 0.95 and email-inbox-forward-nl's single unseen phrasing "
+                    "from 0.90 to 0.61, so a training run chooses (TrainConfig.utterance_keys)",
+    )

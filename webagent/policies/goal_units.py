@@ -1,0 +1,158 @@
+"""Goal units (one per field of a structured goal, one per token of an utterance), the word shapes of utterance
+tokens, and the goal-match features of each element against each unit (numpy only)."""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from typing import Sequence
+
+import numpy as np
+
+from webagent.core.dom import DOMElement
+from webagent.core.goal import Goal, token_spans
+from webagent.policies.featurizer_config import FeaturizationError, FeaturizerConfig
+from webagent.policies.wordnet import WordNet
+from webagent.workflows.scene import class_words, normalize_text
+
+# Goal-match channels of ``match[e, u, c]``.
+MATCH_CHANNELS: tuple[str, ...] = (
+    "unit_contains_text",  # the reference code's rule: the goal value contains the element's normalised text
+    "text_mentions_unit",  # the element's words contain the unit's words as a contiguous phrase
+    "value_mentions_unit",  # the element's current value contains the unit's words (e.g. already typed)
+    "names_mention_unit",  # the element's id and class names contain the unit's words: icon buttons such as
+    #                        <span class="email-reply"> have no text, and "reply" in the goal names them
+    "similar_to_unit",  # a word of a short element text and a word of the unit are WordNet-related ("huge" for
+    #                     the goal's "big"); all zeros when the featurizer runs without WordNet (``synonyms``)
+)
+# Word shapes of utterance tokens, the keys of a language goal's units (``FeaturizerConfig.utterance_keys``).
+# Hashed pieces say what a word is spelt like; these say what the paper's frozen GloVe vectors (and its random
+# vectors for first names) told its DOMnet, and what unseen phrasings need: which tokens are names. A name is
+# capitalised, usually not sentence-initial, unknown to WordNet, and the sender is on the page while the
+# recipient is not; a reply's message is quoted.
+UTTERANCE_SHAPES: tuple[str, ...] = (
+    "capitalized", "upper", "lower", "number", "punctuation",  # at most one of these (none: a sentence's capital)
+    "initial",  # first token, or first after . ! ? :
+    "quoted",  # inside double quotes
+    "known",  # WordNet has the word (only when the featurizer has WordNet, see ``synonyms``)
+    "on_page",  # some element's text mentions it (the text_mentions_unit channel)
+)
+SENTENCE_ENDS = frozenset(".!?:")
+QUOTE_CHARS = frozenset('"\u201c\u201d')
+SIMILAR_MAX_WORDS = 3  # texts and units longer than this are not compared word by word (body text, sentences)
+SIMILAR_MIN_CHARS = 3  # shorter words ("to", "a") have too many unrelated senses
+
+
+@lru_cache(maxsize=65536)
+def _words(text: str) -> str:
+    """Space-joined lower-cased word tokens (punctuation dropped), padded with spaces for phrase containment."""
+    words = [text[a:b].lower() for a, b in token_spans(text)]
+    return " " + " ".join(w for w in words if w[0].isalnum() or w[0] == "_") + " "
+
+
+@lru_cache(maxsize=65536)
+def _normalized(text: str) -> str:
+    return normalize_text(text)
+
+
+def goal_view(goal: Goal, config: FeaturizerConfig) -> Goal:
+    """The goal as the network sees it (see ``FeaturizerConfig.goal_view``)."""
+    if config.goal_view == "language" and goal.fields and goal.utterance:
+        return Goal(utterance=goal.utterance)
+    return goal
+
+
+def goal_units(goal: Goal, config: FeaturizerConfig) -> tuple[list[str], list[str], list[tuple[int, int]]]:
+    """(keys, unit texts, char spans): one unit per field for structured goals, per utterance token otherwise."""
+    if goal.kind == "structured":
+        keys, texts, spans = list(goal.fields), list(goal.fields.values()), []
+    else:
+        utterance = goal.utterance or ""
+        spans = token_spans(utterance)
+        keys, texts = [""] * len(spans), [utterance[a:b] for a, b in spans]
+    if len(texts) > config.max_goal_units:
+        if config.on_overflow == "error":
+            raise FeaturizationError(
+                f"goal {str(goal)[:60]!r}: {len(texts)} units > max_goal_units={config.max_goal_units}"
+            )
+        keys, texts, spans = keys[: config.max_goal_units], texts[: config.max_goal_units], spans[: config.max_goal_units]
+    return keys, texts, spans
+
+
+def utterance_shapes(utterance: str, spans: Sequence[tuple[int, int]], on_page: Sequence[bool],
+                     wordnet: WordNet | None) -> list[list[str]]:
+    """The UTTERANCE_SHAPES of each token of ``utterance`` (``spans`` from ``goal_units``)."""
+    out, previous, quotes = [], "", 0
+    for i, (a, b) in enumerate(spans):
+        token = utterance[a:b]
+        initial = i == 0 or previous in SENTENCE_ENDS
+        if not token[0].isalnum():
+            shape = ["punctuation"]
+        elif any(ch.isdigit() for ch in token):
+            shape = ["number"]
+        elif token.isupper() and len(token) > 1:
+            shape = ["upper"]
+        elif token[0].isupper():
+            # every sentence starts with a capital, so there it says nothing: a policy that read "Get" in
+            # "Get NAME email ..." as capitalised took it for a name (0.31 on email-inbox-forward-nl's test
+            # phrasing; lower-cased "get" 28 of 30)
+            shape = [] if initial else ["capitalized"]
+        else:
+            shape = ["lower"]
+        if initial:
+            shape.append("initial")
+        is_quote = token in QUOTE_CHARS
+        if quotes % 2 and not is_quote:
+            shape.append("quoted")
+        if wordnet is not None and token.isalpha() and wordnet.senses(token.lower()):
+            shape.append("known")
+        if on_page[i]:
+            shape.append("on_page")
+        quotes += is_quote
+        previous = token
+        out.append(shape)
+    return out
+
+
+def match_features(leaves: Sequence[DOMElement], unit_texts: Sequence[str], wordnet: WordNet | None = None,
+                   ) -> np.ndarray:
+    """[E, U, len(MATCH_CHANNELS)] float32 of 0/1; see MATCH_CHANNELS."""
+    out = np.zeros((len(leaves), len(unit_texts), len(MATCH_CHANNELS)), dtype=np.float32)
+    unit_norm = [_normalized(u) for u in unit_texts]
+    unit_words = [_words(u) for u in unit_texts]
+    unit_similar = [_similar_words(u) for u in unit_texts]
+    for e, el in enumerate(leaves):
+        text_norm, text_words = _normalized(el.text), _words(el.text)
+        value_words = _words(el.value) if el.value else ""
+        name_words = _name_words(el.id, el.classes)
+        text_similar = _similar_words(el.text) if wordnet is not None else ()
+        for u in range(len(unit_texts)):
+            if text_norm and text_norm in unit_norm[u]:
+                out[e, u, 0] = 1.0
+            if unit_words[u].strip():
+                out[e, u, 1] = unit_words[u] in text_words
+                out[e, u, 2] = bool(value_words) and unit_words[u] in value_words
+                out[e, u, 3] = bool(name_words) and unit_words[u] in name_words
+            if text_similar and unit_similar[u]:
+                out[e, u, 4] = any(wordnet.related(a, b) for a in text_similar for b in unit_similar[u])
+    return out
+
+
+@lru_cache(maxsize=65536)
+def _similar_words(text: str) -> tuple[str, ...]:
+    """The words ``similar_to_unit`` compares: those of a text of at most SIMILAR_MAX_WORDS, alphabetic and long
+    enough; none for longer texts."""
+    words = _words(text).split()
+    if len(words) > SIMILAR_MAX_WORDS:
+        return ()
+    return tuple(w for w in words if w.isalpha() and len(w) >= SIMILAR_MIN_CHARS)
+
+
+@lru_cache(maxsize=65536)
+def _name_words(element_id: str, classes: tuple[str, ...]) -> str:
+    """An element's id and class words, as ``_words`` pads them ("email-reply" -> " email reply ")."""
+    words = [w for name in (element_id, *classes) for w in class_words(name)]
+    return " " + " ".join(words) + " " if words else ""
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# The featurizer
