@@ -4,7 +4,9 @@ MiniWoB pages split into observe / featurize / infer / act.
 Part 1 times one forward (batch 1; for ORT the graph ``export_policy`` writes, which holds only the outputs greedy
 decoding reads, as shipped policies do; for torch the full forward, which cannot skip heads) on synthetic pages of
 50 / 200 / 500 leaf elements, one thread each (``intra_op_num_threads=1``, ``torch.set_num_threads(1)``), in
-alternating blocks of 10 calls so machine load hits both alike. Part 2 runs the exported policy with
+alternating blocks of 10 calls so machine load hits both alike; a straight-line fit over the three sizes splits
+each engine's time into a fixed cost and a cost per element. Part 1b times the same forwards on a 52-element page
+after the process sat idle 10 ms, as it does in a run while the browser acts and observes. Part 2 runs the exported policy with
 ``Agent.arun`` on real MiniWoB episodes and reports the runtime's own per-step timings. Part 3 times typing a
 28-character message: our act (locate, then every key event sent at once) against Playwright's focus +
 ``keyboard.type`` (one key at a time), alternating on the same page.
@@ -48,6 +50,7 @@ SIZES = (50, 200, 500)
 E2E_TASKS = ("click-button", "login-user", "click-checkboxes", "email-inbox", "enter-text")
 BLOCK = 10  # calls per engine before switching to the other
 GOALS = {"onnx_median_ms_at_200": 1.0, "speedup_vs_torch": 3.0, "step_median_ms": 30.0}
+COLD_ELEMENTS, COLD_PAUSE_S = 52, 0.010
 
 
 def summary_ms(seconds: list[float]) -> dict[str, float]:
@@ -84,6 +87,43 @@ def time_forwards(onnx: OnnxPolicy, model: torch.nn.Module, n_elements: int, rep
             time_calls(lambda: onnx.featurizer.featurize(obs), featurize_s)
     ort, eager = summary_ms(ort_s), summary_ms(torch_s)
     return {"elements": features.n_elements, "onnx_ms": ort, "torch_ms": eager, "featurize_ms": summary_ms(featurize_s),
+            "speedup_median": eager["median"] / ort["median"]}
+
+
+def cost_model(forwards: list[dict]) -> dict:
+    """median ms = fixed + per element x elements, fitted per engine over the sizes timed. The ratio of the two
+    per-element costs is what torch / ONNX tends to on large pages; the last entry is the per-element cost ONNX
+    would need to be 3x faster than torch at 200 elements with its fixed cost as measured."""
+    elements = np.array([f["elements"] for f in forwards], dtype=np.float64)
+    out: dict = {}
+    for engine in ("onnx", "torch"):
+        per_ms, fixed_ms = np.polyfit(elements, [f[f"{engine}_ms"]["median"] for f in forwards], 1)
+        out[engine] = {"fixed_ms": float(fixed_ms), "per_element_us": float(per_ms * 1e3)}
+    torch_at_200 = out["torch"]["fixed_ms"] + out["torch"]["per_element_us"] * 200 / 1e3
+    out["ratio_on_large_pages"] = out["torch"]["per_element_us"] / out["onnx"]["per_element_us"]
+    out["onnx_per_element_us_for_3x_at_200"] = (torch_at_200 / 3 - out["onnx"]["fixed_ms"]) / 200 * 1e3
+    return out
+
+
+def time_cold_forwards(onnx: OnnxPolicy, model: torch.nn.Module, reps: int) -> dict:
+    """Both engines on a COLD_ELEMENTS page, each call after COLD_PAUSE_S of sleep (alternating engines): in a
+    run, a forward follows ~20 ms of waiting on the browser, and after an idle pause the first forward is
+    several times slower than back-to-back calls (the runtime's step log shows it as infer time)."""
+    features = onnx.featurizer.featurize(synthetic_page(COLD_ELEMENTS))
+    batch = collate([features])
+    tensors = to_tensors(batch)
+    feeds = {name: batch[name] for name in onnx.manifest.model.input_names}
+    decode_outputs = list(DECODE_OUTPUTS[False])
+    ort_s: list[float] = []
+    torch_s: list[float] = []
+    with torch.no_grad():
+        for _ in range(reps):
+            for call, seconds in ((lambda: onnx.session.run(decode_outputs, feeds), ort_s),
+                                  (lambda: model.run(tensors), torch_s)):
+                time.sleep(COLD_PAUSE_S)
+                time_calls(call, seconds, n=1)
+    ort, eager = summary_ms(ort_s), summary_ms(torch_s)
+    return {"elements": features.n_elements, "pause_ms": COLD_PAUSE_S * 1e3, "onnx_ms": ort, "torch_ms": eager,
             "speedup_median": eager["median"] / ort["median"]}
 
 
@@ -182,7 +222,7 @@ def machine_info() -> dict:
             "torch": torch.__version__, "threads": 1}
 
 
-def markdown(forwards: list[dict], e2e: dict, typed: dict, info: dict) -> str:
+def markdown(forwards: list[dict], fit: dict, cold: dict, e2e: dict, typed: dict, info: dict) -> str:
     lines = ["# Inference latency: ONNX Runtime vs torch eager (same DOMnet, batch 1, 1 thread)", "",
              "| elements | ONNX median ms | ONNX p95 ms | torch median ms | torch p95 ms | torch / ONNX | featurize median ms |",
              "|---:|---:|---:|---:|---:|---:|---:|"]
@@ -190,6 +230,14 @@ def markdown(forwards: list[dict], e2e: dict, typed: dict, info: dict) -> str:
         lines.append(f"| {f['elements']} | {f['onnx_ms']['median']:.3f} | {f['onnx_ms']['p95']:.3f} | "
                      f"{f['torch_ms']['median']:.3f} | {f['torch_ms']['p95']:.3f} | {f['speedup_median']:.1f}x | "
                      f"{f['featurize_ms']['median']:.3f} |")
+    lines += ["", "Fit over the three sizes (median ms = fixed + per element x elements):", "",
+              "| engine | fixed ms | per element us |", "|---|---:|---:|"]
+    lines += [f"| {engine} | {fit[engine]['fixed_ms']:.3f} | {fit[engine]['per_element_us']:.2f} |" for engine in ("onnx", "torch")]
+    lines += ["", f"torch / ONNX on large pages tends to {fit['ratio_on_large_pages']:.1f}x; 3x at 200 elements would "
+              f"need ONNX at {fit['onnx_per_element_us_for_3x_at_200']:.2f} us per element.", "",
+              f"After {cold['pause_ms']:.0f} ms idle ({cold['elements']} elements, as in a run): ONNX "
+              f"{cold['onnx_ms']['median']:.3f} ms, torch {cold['torch_ms']['median']:.3f} ms "
+              f"({cold['speedup_median']:.1f}x)."]
     lines += ["", "# End-to-end step on MiniWoB pages (Agent.arun, medians in ms)", "",
               "| task | steps | observe | featurize | infer | act | total |", "|---|---:|---:|---:|---:|---:|---:|"]
     for task, t in e2e.items():
@@ -218,6 +266,8 @@ def main() -> None:
         manifest = export_policy(policy, "bench", models_dir=Path(tmp), policies_dir=Path(tmp))
         onnx = OnnxPolicy.load(manifest, threads=1)
         forwards = [time_forwards(onnx, policy.model, n, args.reps) for n in SIZES]
+        fit = cost_model(forwards)
+        cold = time_cold_forwards(onnx, policy.model, max(args.reps // 4, 20))
         profile = profile_onnx(onnx, onnx.manifest.model_path(manifest), 200, args.reps, Path(tmp))
         e2e = asyncio.run(end_to_end(Agent(onnx), args.episodes))
         typed = asyncio.run(typing(args.typing_reps))
@@ -226,6 +276,11 @@ def main() -> None:
         print(f"{f['elements']:>4} elements  onnx {f['onnx_ms']['median']:.3f} ms (p95 {f['onnx_ms']['p95']:.3f})  "
               f"torch {f['torch_ms']['median']:.3f} ms (p95 {f['torch_ms']['p95']:.3f})  "
               f"x{f['speedup_median']:.1f}  featurize {f['featurize_ms']['median']:.3f} ms")
+    print(f"fit: onnx {fit['onnx']['fixed_ms']:.3f} ms + {fit['onnx']['per_element_us']:.2f} us/element, torch "
+          f"{fit['torch']['fixed_ms']:.3f} ms + {fit['torch']['per_element_us']:.2f} us/element; 3x at 200 needs onnx "
+          f"at {fit['onnx_per_element_us_for_3x_at_200']:.2f} us/element")
+    print(f"after {cold['pause_ms']:.0f} ms idle at {cold['elements']} elements: onnx {cold['onnx_ms']['median']:.3f} ms, "
+          f"torch {cold['torch_ms']['median']:.3f} ms (x{cold['speedup_median']:.1f})")
     for task, t in e2e.items():
         print(f"{task:>18}  {t['steps']:>3} steps  observe {t['observe_ms']:.2f}  featurize {t['featurize_ms']:.2f}  "
               f"infer {t['infer_ms']:.2f}  act {t['act_ms']:.2f}  total {t['total_ms']:.2f} ms")
@@ -233,10 +288,10 @@ def main() -> None:
           f"keyboard.type {typed['playwright_ms']['median']:.1f} ms (x{typed['speedup_median']:.1f})")
     RESULTS.mkdir(parents=True, exist_ok=True)
     print(f"profile at 200 elements: {json.dumps(profile)}")
-    result = {"forwards": forwards, "onnx_profile": profile, "end_to_end": e2e, "typing": typed, "goals": GOALS, "machine": info, "command": COMMAND,
+    result = {"forwards": forwards, "cost_model": fit, "cold_forwards": cold, "onnx_profile": profile, "end_to_end": e2e, "typing": typed, "goals": GOALS, "machine": info, "command": COMMAND,
               "argv": sys.argv[1:]}
     (RESULTS / "inference.json").write_text(json.dumps(result, indent=2) + "\n")
-    (RESULTS / "inference.md").write_text(markdown(forwards, e2e, typed, info) + "\nONNX profile at 200 elements: `"
+    (RESULTS / "inference.md").write_text(markdown(forwards, fit, cold, e2e, typed, info) + "\nONNX profile at 200 elements: `"
                                           + json.dumps(profile) + "`\n")
 
 
