@@ -119,12 +119,14 @@ def markdown(results: dict[str, Any]) -> str:
         ref = paper.get(task, {})
         lines.append(f"| {task} | {len(row['demos'])} | {cell(bc)} | {cell(modes.get('workflow_only'))} | {cell(wge)} | "
                      f"{ratio} | {spent} | {ref.get('bc_rl', '-')} | {ref.get('pi_w_only', '-')} | {ref.get('wge', '-')} |")
-    lines += ["", f"† measured with an earlier version (the row's `domnet_version`: 1 scatter-max tree pooling; 2 run-mean "
-              f"pooling, hidden 128, three goal-match channels). The current one is version {DOMNET_VERSION} "
-              "(webagent/policies/domnet.py): goal matching by id/class names and WordNet synonyms, hidden 64, and in "
-              "the same change workflow induction gained Class(Field(...)), which changes pi_w too. (A row of "
-              "`domnet_version` 4 ran while word-shape keys were on by default; they are a setting now.)",
-              "", "‡ trained with `--utterance-keys shape` (utterance tokens keyed by word shape; the default is none)."]
+    table = "\n".join(lines)
+    if " †" in table:  # footnotes only for marks the table uses
+        lines += ["", f"† measured with an earlier version (the row's `domnet_version`: 1 scatter-max tree pooling; 2 "
+                  f"run-mean pooling, hidden 128, three goal-match channels). The current one is version {DOMNET_VERSION} "
+                  "(webagent/policies/domnet.py): goal matching by id/class names and WordNet synonyms, hidden 64, and "
+                  "in the same change workflow induction gained Class(Field(...)), which changes pi_w too."]
+    if " ‡" in table:
+        lines += ["", "‡ trained with `--utterance-keys shape` (utterance tokens keyed by word shape; the default is none)."]
     return "\n".join(lines) + "\n"
 
 
