@@ -33,7 +33,7 @@ import onnxruntime
 import torch
 
 from webagent.browser import Browser
-from webagent.core import Type
+from webagent.core import Observation, Type
 from webagent.export import export_policy
 from webagent.export.example import synthetic_page
 from webagent.policies.domnet import to_tensors
@@ -74,6 +74,9 @@ def time_forwards(onnx: OnnxPolicy, model: torch.nn.Module, n_elements: int, rep
     decode_outputs = list(DECODE_OUTPUTS[False])  # the synthetic pages have structured goals
     feeds = {name: batch[name] for name in onnx.manifest.model.input_names}
     ort_s, torch_s, featurize_s = [], [], []
+    # Featurising gets a new Observation each call, as every step does: one object reused would serve its
+    # cached document order from the first call.
+    fresh = iter([Observation(goal=obs.goal, elements=obs.elements, url=obs.url) for _ in range(reps + BLOCK)])
     with torch.no_grad():
         for _ in range(10):  # warm-up: allocator arenas, lazy inits
             onnx.session.run(decode_outputs, feeds)
@@ -84,7 +87,7 @@ def time_forwards(onnx: OnnxPolicy, model: torch.nn.Module, n_elements: int, rep
         for _ in range(max(reps // BLOCK, 1)):
             time_calls(lambda: onnx.session.run(decode_outputs, feeds), ort_s)
             time_calls(lambda: model.run(tensors), torch_s)
-            time_calls(lambda: onnx.featurizer.featurize(obs), featurize_s)
+            time_calls(lambda: onnx.featurizer.featurize(next(fresh)), featurize_s)
     ort, eager = summary_ms(ort_s), summary_ms(torch_s)
     return {"elements": features.n_elements, "onnx_ms": ort, "torch_ms": eager, "featurize_ms": summary_ms(featurize_s),
             "speedup_median": eager["median"] / ort["median"]}

@@ -20,6 +20,7 @@ from test_domnet_pages import (
 )
 from webagent.core import Click, DOMElement, Goal, Observation, Terminate, Type, validate_action
 from webagent.demos import Unresolved
+from webagent.export.example import synthetic_page
 from webagent.policies.action_coding import (
     CLICK,
     TYPE,
@@ -31,9 +32,10 @@ from webagent.policies.action_coding import (
 from webagent.policies.featurize import Features, Featurizer, _bucket, collate, text_pieces
 from webagent.policies.featurizer_config import FeaturizationError, FeaturizerConfig
 from webagent.policies.goal_units import MATCH_CHANNELS, UTTERANCE_SHAPES
-from webagent.policies.page_structure import TREE_DEPTHS
+from webagent.policies.page_structure import NEAR_CHUNK, TREE_DEPTHS
 from webagent.policies.manifest import load_manifest
 from webagent.policies.wordnet import find_wordnet
+from webagent.workflows.scene import scene_of
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -87,6 +89,22 @@ def test_spatial_neighbours_follow_the_30px_rule_exactly() -> None:
     assert _neighbour_refs(with_empty, 14) == {16}
     nearest = Featurizer(FeaturizerConfig(max_spatial_neighbours=1)).featurize(_box_dom())
     assert _neighbour_refs(nearest, 10) == {13}  # D's centre is 18 px from A's, B's 45 px: the cap keeps D
+
+
+@pytest.mark.parametrize("n_elements", [40, 300, 900])
+def test_spatial_neighbours_on_large_pages_match_the_dense_rule(n_elements: int) -> None:
+    """Pages are compared in chunks of NEAR_CHUNK rows against the candidates within vertical reach; the neighbour
+    sets must be exactly the dense all-pairs 30 px rule of the constraint language's Scene."""
+    obs = synthetic_page(n_elements)
+    cap = 64
+    f = Featurizer(FeaturizerConfig(spatial_neighbours_need_text=False, max_spatial_neighbours=cap)).featurize(obs)
+    assert (f.n_elements > 2 * NEAR_CHUNK) == (n_elements > 2 * NEAR_CHUNK)
+    assert f.arrays["spatial_mask"].sum(axis=1).max() < cap  # no row was cut by the cap
+    near = scene_of(obs).near  # dense, over every element of the page
+    index = {e.ref: k for k, e in enumerate(obs.elements)}
+    refs = [int(r) for r in f.refs]
+    for ref in refs:
+        assert _neighbour_refs(f, ref) == {other for other in refs if near[index[ref], index[other]]}, ref
 
 
 def _lca_depth(obs: Observation, a: int, b: int) -> int:

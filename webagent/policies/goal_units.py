@@ -49,11 +49,6 @@ def _words(text: str) -> str:
     return " " + " ".join(w for w in words if w[0].isalnum() or w[0] == "_") + " "
 
 
-@lru_cache(maxsize=65536)
-def _normalized(text: str) -> str:
-    return normalize_text(text)
-
-
 def goal_view(goal: Goal, config: FeaturizerConfig) -> Goal:
     """The goal as the network sees it (see ``FeaturizerConfig.goal_view``)."""
     if config.goal_view == "language" and goal.fields and goal.utterance:
@@ -117,11 +112,11 @@ def match_features(leaves: Sequence[DOMElement], unit_texts: Sequence[str], word
                    ) -> np.ndarray:
     """[E, U, len(MATCH_CHANNELS)] float32 of 0/1; see MATCH_CHANNELS."""
     out = np.zeros((len(leaves), len(unit_texts), len(MATCH_CHANNELS)), dtype=np.float32)
-    unit_norm = [_normalized(u) for u in unit_texts]
+    unit_norm = [normalize_text(u) for u in unit_texts]
     unit_words = [_words(u) for u in unit_texts]
     unit_similar = [_similar_words(u) for u in unit_texts]
     for e, el in enumerate(leaves):
-        text_norm, text_words = _normalized(el.text), _words(el.text)
+        text_norm, text_words = normalize_text(el.text), _words(el.text)
         value_words = _words(el.value) if el.value else ""
         name_words = _name_words(el.id, el.classes)
         text_similar = _similar_words(el.text) if wordnet is not None else ()

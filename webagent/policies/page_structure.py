@@ -10,7 +10,7 @@ import numpy as np
 from webagent.core.dom import DOMElement
 from webagent.core.observation import Observation
 from webagent.policies.featurizer_config import FeaturizationError, FeaturizerConfig
-from webagent.workflows.scene import scene_of
+from webagent.workflows.scene import NEAR_PIXELS, NEAR_VERTICAL_SCALE, boxes_of, near_pairs, normalize_text
 
 # Tree neighbours are grouped by the depth of the least common ancestor (root depth 1), as in the paper.
 TREE_DEPTHS: tuple[int, ...] = (3, 4, 5, 6)
@@ -65,13 +65,17 @@ def spatial_neighbours(
     leaf_index: np.ndarray, obs: Observation, config: FeaturizerConfig
 ) -> tuple[np.ndarray, np.ndarray]:
     """[E, K] neighbour indices (into the embedded elements) and mask: the constraint language's 30 px rule
-    (``Scene.near``), restricted to elements with text when configured, nearest (by centre distance) first."""
-    scene = scene_of(obs)
-    near = scene.near[np.ix_(leaf_index, leaf_index)]
+    (``near_pairs``, as ``Scene.near``), restricted to elements with text when configured, nearest (by centre
+    distance) first."""
+    leaves = [obs.elements[i] for i in leaf_index]
+    boxes = boxes_of(leaves)
+    candidates = np.arange(len(leaves))
     if config.spatial_neighbours_need_text:
-        near = near & scene.has_text[leaf_index][None, :]
-    centres = np.array([obs.elements[i].center for i in leaf_index], dtype=np.float64).reshape(-1, 2)
-    rows, cols = np.nonzero(near)
+        candidates = np.flatnonzero([bool(normalize_text(e.text)) for e in leaves]).astype(np.int64)
+    rows, cols = _near_pair_indices(boxes, candidates)
+    other = rows != cols
+    rows, cols = rows[other], cols[other]
+    centres = np.array([e.center for e in leaves], dtype=np.float64).reshape(-1, 2)
     dist = np.hypot(*(centres[rows] - centres[cols]).T)
     order = np.lexsort((cols, dist, rows))  # by row, then nearest first (ties: page order)
     rows, cols = rows[order], cols[order]
@@ -85,5 +89,25 @@ def spatial_neighbours(
     return idx, mask
 
 
-# ----------------------------------------------------------------------------------------------------------------
-# Goal units and matching
+# Rows compared at once against the candidates within vertical reach of them: a 1,000-element page compares a few
+# hundred thousand box pairs instead of a million.
+NEAR_CHUNK = 128
+# A near pair's vertical gap is at most NEAR_PIXELS / NEAR_VERTICAL_SCALE; the margin keeps the pruning a
+# superset whatever the rounding (near_pairs decides).
+VERTICAL_REACH = NEAR_PIXELS / NEAR_VERTICAL_SCALE + 1.0
+
+
+def _near_pair_indices(boxes: np.ndarray, candidates: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(rows, cols): every pair (i, j), j in ``candidates``, that ``near_pairs`` accepts (i == j included). Rows
+    go in chunks by their top edge, each against the candidates that reach its vertical band."""
+    candidate_boxes = boxes[candidates]
+    by_top = np.argsort(boxes[:, 1], kind="stable")
+    rows, cols = [np.zeros(0, dtype=np.int64)], [np.zeros(0, dtype=np.int64)]
+    for start in range(0, len(by_top), NEAR_CHUNK):
+        chunk = by_top[start : start + NEAR_CHUNK]
+        band_top, band_bottom = boxes[chunk, 1].min() - VERTICAL_REACH, boxes[chunk, 3].max() + VERTICAL_REACH
+        reach = np.flatnonzero((candidate_boxes[:, 1] <= band_bottom) & (candidate_boxes[:, 3] >= band_top))
+        r, c = np.nonzero(near_pairs(boxes[chunk], candidate_boxes[reach]))
+        rows.append(chunk[r])
+        cols.append(candidates[reach[c]])
+    return np.concatenate(rows), np.concatenate(cols)

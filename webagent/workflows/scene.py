@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import re
 from collections import OrderedDict
-from functools import cached_property
-from typing import Any
+from functools import cached_property, lru_cache
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -31,6 +31,7 @@ _WHITESPACE = re.compile(r"\s+")
 _CAMEL_CASE = re.compile(r"([a-z0-9])([A-Z])")
 
 
+@lru_cache(maxsize=65536)
 def normalize_text(text: str) -> str:
     """Like/Text normalisation: punctuation -> spaces, then every space removed, lower-cased."""
     return _WHITESPACE.sub("", _PUNCTUATION.sub(" ", text)).lower()
@@ -40,6 +41,22 @@ def class_words(name: str) -> list[str]:
     """Lower-cased words of a class name, an id or a goal value, split at camelCase, ``-``, ``_`` and punctuation
     ("email-reply" -> email, reply; "sendButton" -> send, button)."""
     return _PUNCTUATION.sub(" ", _CAMEL_CASE.sub(r"\1 \2", name).replace("_", " ")).lower().split()
+
+
+def near_pairs(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """[i, j]: the 30 px rule between boxes ``a[i]`` and ``b[j]`` (rows of left, top, right, bottom): same row and a
+    horizontal gap of at most NEAR_PIXELS, or same column and NEAR_VERTICAL_SCALE x the vertical gap at most
+    NEAR_PIXELS. A box is near itself; callers drop the diagonal."""
+    a_left, a_top, a_right, a_bottom = (column[:, None] for column in a.T)
+    b_left, b_top, b_right, b_bottom = (column[None, :] for column in b.T)
+    h_gap = np.maximum(a_left, b_left) - np.minimum(a_right, b_right)  # <= 0: the horizontal intervals overlap
+    v_gap = np.maximum(a_top, b_top) - np.minimum(a_bottom, b_bottom)
+    return ((v_gap <= 0) & (h_gap <= NEAR_PIXELS)) | ((h_gap <= 0) & (NEAR_VERTICAL_SCALE * v_gap <= NEAR_PIXELS))
+
+
+def boxes_of(elements: Sequence[DOMElement]) -> np.ndarray:
+    """[N, 4] float64 left, top, right, bottom."""
+    return np.array([[e.left, e.top, e.right, e.bottom] for e in elements], dtype=float).reshape(-1, 4)
 
 
 def text_tokens(text: str) -> list[str]:
@@ -61,8 +78,8 @@ class Scene:
         self.clickable = np.array([e.is_leaf and not e.is_text for e in self.elements], dtype=bool)
         self.typeable = np.array([e.is_leaf and e.is_typeable for e in self.elements], dtype=bool)
         self.class_sets: list[frozenset[str]] = [frozenset(e.classes) for e in self.elements]
-        boxes = np.array([[e.left, e.top, e.right, e.bottom] for e in self.elements], dtype=float).reshape(-1, 4)
-        self._left, self._top, self._right, self._bottom = boxes.T
+        self._boxes = boxes_of(self.elements)
+        self._left, self._top, self._right, self._bottom = self._boxes.T
         # Memo of element-set masks on this scene (keys are frozen constraint objects).
         self.memo: dict[Any, np.ndarray] = {}
 
@@ -105,12 +122,8 @@ class Scene:
 
     @cached_property
     def near(self) -> np.ndarray:
-        """[i, j]: the 30 px rule (same row and horizontal gap <= 30, or same column and 3 x vertical gap <= 30)."""
-        h_gap = np.maximum(0.0, np.maximum.outer(self._left, self._left) - np.minimum.outer(self._right, self._right))
-        v_gap = np.maximum(0.0, np.maximum.outer(self._top, self._top) - np.minimum.outer(self._bottom, self._bottom))
-        close_in_row = self._row_overlap & (h_gap <= NEAR_PIXELS)
-        close_in_col = self._col_overlap & (NEAR_VERTICAL_SCALE * v_gap <= NEAR_PIXELS)
-        return self._not_self(close_in_row | close_in_col)
+        """[i, j]: the 30 px rule (``near_pairs``), i != j."""
+        return self._not_self(near_pairs(self._boxes, self._boxes))
 
     @cached_property
     def same_group(self) -> np.ndarray:
