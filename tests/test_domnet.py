@@ -266,6 +266,20 @@ def test_actor_acts_validly_and_greedy_is_deterministic() -> None:
         assert greedy.start(obs.goal, np.random.default_rng(2)).act(obs) == first
 
 
+def test_features_are_made_once_per_observation_object() -> None:
+    """Replay re-scores buffered observations: the policy featurises each observation object once."""
+    policy = NeuralPolicy()
+    for make in ALL_PAGES:
+        obs = make()
+        first = policy.features_of(obs)
+        assert policy.features_of(obs) is first
+        again = make()  # an equal page in another object: featurised afresh, to the same arrays
+        other = policy.features_of(again)
+        assert other is not first
+        for name in INPUT_NAMES:
+            np.testing.assert_array_equal(other.arrays[name], first.arrays[name])
+
+
 def test_episode_log_probs_sum_steps_and_skip_terminate() -> None:
     torch.manual_seed(0)
     policy = NeuralPolicy()

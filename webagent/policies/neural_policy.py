@@ -14,6 +14,7 @@ import torch
 from torch import Tensor
 
 from webagent.core.actions import Action
+from webagent.core.cache import IdentityCache
 from webagent.core.episode import Episode
 from webagent.core.errors import WebAgentError
 from webagent.core.files import atomic_write_bytes
@@ -32,6 +33,8 @@ from webagent.policies.featurizer_config import FeaturizerConfig
 
 CHECKPOINT_FORMAT = "webagent.domnet"
 CHECKPOINT_VERSION = 1
+# Observations whose features a policy keeps: a replay buffer's worth of MiniWoB pages (~30 KB each).
+FEATURE_CACHE_SIZE = 2048
 
 
 class PolicyLoadError(WebAgentError):
@@ -74,7 +77,7 @@ class NeuralActor:
         self.policy, self.rng, self.greedy = policy, rng, greedy
 
     def act(self, obs: Observation) -> Action:
-        features = self.policy.featurizer.featurize(obs)
+        features = self.policy.features_of(obs)
         with torch.no_grad():
             out = self.policy.model.run(to_tensors(collate([features])))
         one = {name: value[0].numpy() for name, value in out._asdict().items()}
@@ -95,14 +98,21 @@ class NeuralPolicy:
         self.model = model or DOMnet(self.featurizer.config, model_config)
         self.greedy = greedy
         self.word_dropout: WordDropout | None = None  # training sets it; see WordDropout
+        # Replay re-scores the same buffered observations many times (30 updates every 5 steps by default):
+        # featurising them once took about a tenth of a training run's time off its main thread.
+        self._features: IdentityCache[Observation, Features] = IdentityCache(FEATURE_CACHE_SIZE)
 
     def start(self, goal: Goal, rng: np.random.Generator) -> NeuralActor:
         return NeuralActor(self, rng, self.greedy)
 
     # --- batched helpers for training -----------------------------------------------------------------------
 
+    def features_of(self, obs: Observation) -> Features:
+        """The features of ``obs`` (cached by observation identity: observations are frozen)."""
+        return self._features.get(obs, self.featurizer.featurize)
+
     def featurize(self, observations: Sequence[Observation]) -> list[Features]:
-        return [self.featurizer.featurize(o) for o in observations]
+        return [self.features_of(o) for o in observations]
 
     def forward(self, features: Sequence[Features]) -> DOMnetOutput:
         """A training forward (the gradient paths below); acting runs the model itself and never drops words."""
@@ -132,7 +142,7 @@ class NeuralPolicy:
         features, indices, owner, skipped = [], [], [], 0
         for i, episode in enumerate(episodes):
             for step in episode.steps:
-                page = self.featurizer.featurize(step.observation)
+                page = self.features_of(step.observation)
                 try:
                     indices.append(encode_action(step.action, page))
                 except ActionNotRepresentableError:

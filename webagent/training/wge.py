@@ -177,7 +177,7 @@ def a2c_loss(policy: NeuralPolicy, episodes: Sequence[Episode], critic_weight: f
     returns: list[float] = []
     for episode in episodes:
         for step in episode.steps:
-            page = policy.featurizer.featurize(step.observation)
+            page = policy.features_of(step.observation)
             try:
                 indices.append(encode_action(step.action, page))
             except ActionNotRepresentableError:
@@ -209,7 +209,7 @@ def demo_examples(policy: NeuralPolicy, demos: Sequence[Demo]) -> list[list[tupl
     for demo in demos:
         rows = []
         for step in demo.steps:
-            page = policy.featurizer.featurize(step.observation)
+            page = policy.features_of(step.observation)
             try:
                 rows.append((page, encode_action(step.action, page)))  # type: ignore[arg-type]
             except ActionNotRepresentableError:

@@ -8,12 +8,12 @@ action targets) and lazily the three pairwise spatial relations of the constrain
 from __future__ import annotations
 
 import re
-from collections import OrderedDict
 from functools import cached_property, lru_cache
 from typing import Any, Sequence
 
 import numpy as np
 
+from webagent.core.cache import IdentityCache
 from webagent.core.dom import DOMElement
 from webagent.core.goal import Goal
 from webagent.core.observation import Observation
@@ -145,19 +145,9 @@ class Scene:
         return [self.elements[k] for k in np.flatnonzero(mask)]
 
 
-_CACHE_SIZE = 256
-_scenes: OrderedDict[int, tuple[Observation, Scene]] = OrderedDict()
+_scenes: IdentityCache[Observation, Scene] = IdentityCache(maxsize=256)
 
 
 def scene_of(obs: Observation) -> Scene:
-    """The (cached) Scene of ``obs``; the cache holds the observation itself so an id is never reused while cached."""
-    key = id(obs)
-    hit = _scenes.get(key)
-    if hit is not None and hit[0] is obs:
-        _scenes.move_to_end(key)
-        return hit[1]
-    scene = Scene(obs)
-    _scenes[key] = (obs, scene)
-    if len(_scenes) > _CACHE_SIZE:
-        _scenes.popitem(last=False)
-    return scene
+    """The (cached) Scene of ``obs``."""
+    return _scenes.get(obs, Scene)
