@@ -200,6 +200,18 @@ def test_replay_buffer_groups_caps_and_round_trips(tmp_path) -> None:
         ReplayBuffer.load(tmp_path / "bad.json")
 
 
+def test_saving_again_after_evictions_writes_exactly_the_kept_episodes(tmp_path) -> None:
+    """Saves reuse each episode's JSON; an evicted episode's JSON goes with it."""
+    buffer = ReplayBuffer(max_per_group=2)
+    step = EpisodeStep(observation=login_page(), action=Click(ref=5))
+    for k in range(6):
+        buffer.add(Episode(task="t", goal=GOAL, steps=(step,), reward=1.0, seed=k))  # unreferenced: ids recycle
+        loaded = ReplayBuffer.load(buffer.save(tmp_path / "buffer.json.gz"))
+        assert [e.seed for e in loaded.groups["username"]] == [max(0, k - 1), k][-min(k + 1, 2):]
+        assert list(loaded.groups["username"]) == list(buffer.groups["username"])
+        assert len(buffer._json) <= len(buffer)  # what the buffer no longer holds, it no longer encodes
+
+
 def test_parsed_paper_step_evaluates() -> None:
     step = parse_step('Type(Near(Like("Username")),Field("username"))')
     assert step.actions(login_page()) == [Type(ref=4, text="bob")]

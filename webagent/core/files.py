@@ -25,11 +25,11 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
     return target
 
 
-def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
-    """Like atomic_write_bytes; gzip-compressed when the name ends in ``.gz``."""
+def atomic_write_text(path: str | os.PathLike[str], text: str, compresslevel: int = 9) -> Path:
+    """Like atomic_write_bytes; gzip-compressed (at ``compresslevel``) when the name ends in ``.gz``."""
     data = text.encode("utf-8")
     if str(path).endswith(".gz"):
-        data = gzip.compress(data, mtime=0)
+        data = gzip.compress(data, compresslevel=compresslevel, mtime=0)
     return atomic_write_bytes(path, data)
 
 

@@ -32,6 +32,9 @@ class ReplayBuffer:
         self.max_per_group = max_per_group
         self.min_reward = min_reward  # authors keep only episodes with return +1
         self.groups: dict[str, deque[Episode]] = {}
+        # Each stored episode's JSON, made once: training checkpoints save the whole buffer every 20 steps, and
+        # re-encoding it all took 1.3 s for 300 email-inbox episodes (the pages wait meanwhile).
+        self._json: dict[int, tuple[Episode, str]] = {}  # by id; the episode is kept so a hit is never stale
 
     def __len__(self) -> int:
         return sum(len(g) for g in self.groups.values())
@@ -40,7 +43,10 @@ class ReplayBuffer:
         """Store ``episode`` if it earned the reward; returns whether it was stored."""
         if episode.reward < self.min_reward or not episode.steps:
             return False
-        self.groups.setdefault(goal_group(episode), deque(maxlen=self.max_per_group)).append(episode)
+        group = self.groups.setdefault(goal_group(episode), deque(maxlen=self.max_per_group))
+        if len(group) == group.maxlen:  # the oldest drops out, and its JSON with it
+            self._json.pop(id(group[0]), None)
+        group.append(episode)
         return True
 
     def sample(self, n: int, rng: np.random.Generator, min_group_size: int = 1) -> list[Episode]:
@@ -52,12 +58,20 @@ class ReplayBuffer:
         return [eligible[k][int(rng.integers(len(eligible[k])))] for k in picks]
 
     def save(self, path: str | Path) -> Path:
-        data = {
-            "format": "webagent.replay-buffer", "version": 1,
-            "max_per_group": self.max_per_group, "min_reward": self.min_reward,
-            "episodes": [e.model_dump(mode="json") for g in self.groups.values() for e in g],
-        }
-        return atomic_write_text(path, json.dumps(data))
+        """One JSON document (gzipped when ``path`` ends in .gz, at the fastest level: a checkpoint is written
+        often and read on resume only)."""
+        header = json.dumps({"format": "webagent.replay-buffer", "version": 1, "max_per_group": self.max_per_group,
+                             "min_reward": self.min_reward})
+        episodes = ",".join(self._encoded(e) for g in self.groups.values() for e in g)
+        return atomic_write_text(path, f'{header[:-1]}, "episodes": [{episodes}]}}', compresslevel=1)
+
+    def _encoded(self, episode: Episode) -> str:
+        hit = self._json.get(id(episode))
+        if hit is not None and hit[0] is episode:
+            return hit[1]
+        text = episode.model_dump_json()
+        self._json[id(episode)] = (episode, text)
+        return text
 
     @classmethod
     def load(cls, path: str | Path) -> ReplayBuffer:
