@@ -89,8 +89,8 @@ def spatial_neighbours(
     return idx, mask
 
 
-# Rows compared at once against the candidates within vertical reach of them: a 1,000-element page compares a few
-# hundred thousand box pairs instead of a million.
+# Rows compared at once against the candidates within vertical reach of them: the synthetic 1,000-element page
+# compares 132,000 box pairs instead of a million.
 NEAR_CHUNK = 128
 # A near pair's vertical gap is at most NEAR_PIXELS / NEAR_VERTICAL_SCALE; the margin keeps the pruning a
 # superset whatever the rounding (near_pairs decides).
