@@ -26,6 +26,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
+from typing import NamedTuple
 from pathlib import Path
 
 import numpy as np
@@ -37,7 +38,7 @@ from webagent.core import Observation, Type
 from webagent.export import export_policy
 from webagent.export.example import synthetic_page
 from webagent.policies.domnet import to_tensors
-from webagent.policies.featurize import DECODE_OUTPUTS, collate
+from webagent.policies.featurize import DECODE_OUTPUTS, Features, collate
 from webagent.policies.neural_policy import NeuralPolicy
 from webagent.runtime import Agent, RunResult
 from webagent.runtime.inference import OnnxPolicy
@@ -66,13 +67,26 @@ def time_calls(call: Callable[[], object], seconds: list[float], n: int = BLOCK)
         seconds.append(time.perf_counter() - t0)
 
 
-def time_forwards(onnx: OnnxPolicy, model: torch.nn.Module, n_elements: int, reps: int) -> dict:
+class EngineInputs(NamedTuple):
+    """One synthetic page as both engines take it."""
+
+    obs: Observation
+    features: Features
+    feeds: dict[str, np.ndarray]  # ONNX Runtime
+    tensors: dict[str, torch.Tensor]  # torch
+    outputs: list[str]  # what the runtime fetches (the synthetic pages have structured goals)
+
+
+def engine_inputs(onnx: OnnxPolicy, n_elements: int) -> EngineInputs:
     obs = synthetic_page(n_elements)
     features = onnx.featurizer.featurize(obs)
     batch = collate([features])
-    tensors = to_tensors(batch)
-    decode_outputs = list(DECODE_OUTPUTS[False])  # the synthetic pages have structured goals
     feeds = {name: batch[name] for name in onnx.manifest.model.input_names}
+    return EngineInputs(obs, features, feeds, to_tensors(batch), list(DECODE_OUTPUTS[False]))
+
+
+def time_forwards(onnx: OnnxPolicy, model: torch.nn.Module, n_elements: int, reps: int) -> dict:
+    obs, features, feeds, tensors, decode_outputs = engine_inputs(onnx, n_elements)
     ort_s, torch_s, featurize_s = [], [], []
     # Featurising gets a new Observation each call, as every step does: one object reused would serve its
     # cached document order from the first call.
@@ -112,11 +126,7 @@ def time_cold_forwards(onnx: OnnxPolicy, model: torch.nn.Module, reps: int) -> d
     """Both engines on a COLD_ELEMENTS page, each call after COLD_PAUSE_S of sleep (alternating engines): in a
     run, a forward follows ~20 ms of waiting on the browser, and after an idle pause the first forward is
     several times slower than back-to-back calls (the runtime's step log shows it as infer time)."""
-    features = onnx.featurizer.featurize(synthetic_page(COLD_ELEMENTS))
-    batch = collate([features])
-    tensors = to_tensors(batch)
-    feeds = {name: batch[name] for name in onnx.manifest.model.input_names}
-    decode_outputs = list(DECODE_OUTPUTS[False])
+    _, features, feeds, tensors, decode_outputs = engine_inputs(onnx, COLD_ELEMENTS)
     ort_s: list[float] = []
     torch_s: list[float] = []
     with torch.no_grad():
@@ -134,9 +144,7 @@ def profile_onnx(onnx: OnnxPolicy, model_path: Path, n_elements: int, reps: int,
     """Where ONNX time goes at ``n_elements``: per op type (ORT's profiler) and per graph optimisation level."""
     from webagent.runtime.inference import session_options
 
-    batch = collate([onnx.featurizer.featurize(synthetic_page(n_elements))])
-    feeds = {name: batch[name] for name in onnx.manifest.model.input_names}
-    outputs = list(DECODE_OUTPUTS[False])
+    _, _, feeds, _, outputs = engine_inputs(onnx, n_elements)
     levels = {}
     for level in ("ORT_DISABLE_ALL", "ORT_ENABLE_BASIC", "ORT_ENABLE_EXTENDED", "ORT_ENABLE_ALL"):
         options = session_options(1)

@@ -12,10 +12,11 @@ V = TypeVar("V")
 
 
 class IdentityCache(Generic[K, V]):
-    """``cache.get(key, make)``: ``make(key)`` once per key object, kept for the ``maxsize`` most recently used.
-    Each entry holds its key, so the key's id cannot be reused by another object while the entry lives."""
+    """``cache.get(key, make)``: ``make(key)`` once per key object, kept for the ``maxsize`` most recently used
+    (all, when None). Each entry holds its key, so the key's id cannot be reused by another object while the
+    entry lives."""
 
-    def __init__(self, maxsize: int) -> None:
+    def __init__(self, maxsize: int | None) -> None:
         self.maxsize = maxsize
         self._entries: OrderedDict[int, tuple[K, V]] = OrderedDict()
 
@@ -26,9 +27,15 @@ class IdentityCache(Generic[K, V]):
             return hit[1]
         value = make(key)
         self._entries[id(key)] = (key, value)
-        if len(self._entries) > self.maxsize:
+        if self.maxsize is not None and len(self._entries) > self.maxsize:
             self._entries.popitem(last=False)
         return value
+
+    def discard(self, key: K) -> None:
+        """Forget ``key``'s value (nothing if it has none)."""
+        hit = self._entries.get(id(key))
+        if hit is not None and hit[0] is key:
+            del self._entries[id(key)]
 
     def __len__(self) -> int:
         return len(self._entries)

@@ -1,7 +1,7 @@
 """An exported DOMnet in ONNX Runtime: verify the file, then observation -> featurize -> infer -> greedy action.
 
-Uses exactly the training featurizer (``webagent.policies.featurize`` and its modules, numpy only) with the settings stored in the
-manifest, so the network sees the arrays it was trained on. No torch anywhere on this path.
+Uses exactly the training featurizer (``webagent.policies.featurize`` and its modules, numpy only) with the
+settings stored in the manifest, so the network sees the arrays it was trained on. No torch anywhere on this path.
 """
 
 from __future__ import annotations

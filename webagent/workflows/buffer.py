@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 from pydantic import ValidationError
 
+from webagent.core.cache import IdentityCache
 from webagent.core.episode import Episode
 from webagent.core.errors import WebAgentError
 from webagent.core.files import atomic_write_text, read_text
@@ -34,7 +35,7 @@ class ReplayBuffer:
         self.groups: dict[str, deque[Episode]] = {}
         # Each stored episode's JSON, made once: training checkpoints save the whole buffer every 20 steps, and
         # re-encoding it all took 1.3 s for 300 email-inbox episodes (the pages wait meanwhile).
-        self._json: dict[int, tuple[Episode, str]] = {}  # by id; the episode is kept so a hit is never stale
+        self._json: IdentityCache[Episode, str] = IdentityCache(maxsize=None)
 
     def __len__(self) -> int:
         return sum(len(g) for g in self.groups.values())
@@ -45,7 +46,7 @@ class ReplayBuffer:
             return False
         group = self.groups.setdefault(goal_group(episode), deque(maxlen=self.max_per_group))
         if len(group) == group.maxlen:  # the oldest drops out, and its JSON with it
-            self._json.pop(id(group[0]), None)
+            self._json.discard(group[0])
         group.append(episode)
         return True
 
@@ -62,16 +63,8 @@ class ReplayBuffer:
         often and read on resume only)."""
         header = json.dumps({"format": "webagent.replay-buffer", "version": 1, "max_per_group": self.max_per_group,
                              "min_reward": self.min_reward})
-        episodes = ",".join(self._encoded(e) for g in self.groups.values() for e in g)
+        episodes = ",".join(self._json.get(e, Episode.model_dump_json) for g in self.groups.values() for e in g)
         return atomic_write_text(path, f'{header[:-1]}, "episodes": [{episodes}]}}', compresslevel=1)
-
-    def _encoded(self, episode: Episode) -> str:
-        hit = self._json.get(id(episode))
-        if hit is not None and hit[0] is episode:
-            return hit[1]
-        text = episode.model_dump_json()
-        self._json[id(episode)] = (episode, text)
-        return text
 
     @classmethod
     def load(cls, path: str | Path) -> ReplayBuffer:
