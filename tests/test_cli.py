@@ -111,3 +111,48 @@ def test_run_on_a_miniwob_task_uses_its_own_instruction_and_shipped_policy() -> 
     assert "policy miniwob-email-inbox-forward-nl (language goals)" in result.stdout
     assert "Give Othilie the message you received from Sarette" in result.stdout
     assert "MiniWoB reward +1" in result.stdout
+
+
+def test_train_resume_without_a_checkpoint_is_an_error_and_deletes_nothing(tmp_path: Path) -> None:
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    (run_dir / "metrics.jsonl").write_text('{"kind": "step", "step": 1}\n')
+    result = webagent("train", "--demos", str(ROOT / "tests" / "fixtures" / "demos" / "login-user"), "--resume",
+                      "--out", str(run_dir), "--minutes", "0.1", "--workers", "1", "--test-episodes", "0")
+    assert result.returncode == 1, result.stdout + result.stderr
+    assert "no checkpoint to resume from" in result.stdout and "Traceback" not in result.stderr
+    assert (run_dir / "metrics.jsonl").read_text() == '{"kind": "step", "step": 1}\n'
+    assert sorted(p.name for p in run_dir.iterdir()) == ["metrics.jsonl"]
+
+
+def test_a_failed_export_after_training_keeps_the_run_and_says_how_to_export_again(tmp_path: Path) -> None:
+    """Training finished but its network does not survive the ONNX check (here: NaN weights, a diverged run):
+    the run folder is left as it was, the message says what differed and how to export again, exit status 1."""
+    import torch
+    import typer
+
+    from webagent.cli.train import console, export_run
+    from webagent.policies.neural_policy import NeuralPolicy
+    from webagent.training.demo_source import select_demos
+    from webagent.training.wge import Counters, TrainConfig, TrainResult
+    from webagent.workflows.induction import induce_lattice
+    from webagent.workflows.policy import WorkflowPolicy
+
+    torch.manual_seed(0)
+    network = NeuralPolicy(greedy=True)
+    with torch.no_grad():
+        network.model.head.weight.fill_(float("nan"))
+    network.save(tmp_path / "policy.pt")
+    (tmp_path / "summary.json").write_text("{}")
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    demos = select_demos(ROOT / "tests" / "fixtures" / "demos" / "login-user").demos
+    result = TrainResult(TrainConfig(task="miniwob:login-user"), network,
+                         WorkflowPolicy([induce_lattice(d) for d in demos]), Counters(), None, tmp_path)
+    with console.capture() as shown, pytest.raises(typer.Exit) as exited:
+        export_run(result, "login-user", {}, [s.observation for d in demos for s in d.steps])
+    message = " ".join(shown.get().split())
+    assert exited.value.exit_code == 1
+    assert "the trained policy was not exported: output type_logp on the synthetic page" in message
+    assert "is NaN" in message and "nothing of it is lost" in message
+    assert f"webagent export {tmp_path} --name login-user --models-dir {tmp_path / 'models'}" in message
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before  # nothing written, nothing removed

@@ -2,18 +2,25 @@
 
 from __future__ import annotations
 
+import gzip
 import json
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
+from typer.testing import CliRunner
 
 from tests.demo_raw_builder import Recording
+from webagent.cli.main import app
 from webagent.core import Click, Type
-from webagent.demos.errors import EmptyDemoError, UnknownTaskError
+from webagent.demos.errors import DemoSchemaError, EmptyDemoError, ImportTargetError, UnknownTaskError
 from webagent.demos.format import Unresolved
 from webagent.demos.io import load_demo
 from webagent.demos.miniwob_dom import DUPLICATE_REF_BASE, convert_dom_tree, parse_color
 from webagent.demos.miniwob_import import convert_recording, import_miniwob_dir, import_miniwob_file
+from webagent.training.demo_source import select_demos
 
 FIXTURES = Path(__file__).parent / "fixtures" / "demos"
 PATH = Path("login-user/login-user_test.json")
@@ -112,3 +119,208 @@ def test_import_dir_writes_loadable_demos_and_reports_bad_files(tmp_path: Path) 
     assert [e.path.name for e in report.errors] == ["login-user_broken.json"]
     demo = load_demo(report.imported[0].destination)
     assert [s.action for s in demo.steps] == [Type(ref=4, text="ann"), Type(ref=6, text="pw"), Click(ref=7)]
+
+
+# --- hostile input: one bad file never stops an import -------------------------------------------------------
+
+ROOT = Path(__file__).parents[1]
+
+
+def webagent(*args: str | Path) -> tuple[int, str]:
+    """Run the CLI as a user does; its output must be UTF-8 text whatever the file names (strict decoding)."""
+    result = subprocess.run([sys.executable, "-m", "webagent.cli.main", *map(str, args)], capture_output=True,
+                            timeout=120, cwd=ROOT)
+    return result.returncode, (result.stdout + result.stderr).decode("utf-8")
+
+
+def webagent_in_process(*args: str | Path) -> tuple[int, str]:
+    """The CLI through typer's runner: the same commands, without starting a Python per call."""
+    result = CliRunner().invoke(app, [str(a) for a in args])
+    return result.exit_code, result.output
+
+
+def good_raw() -> dict:
+    return Recording().click(4).type(4, "ann").click(7).raw()
+
+
+def _states_ints(raw: dict) -> None:
+    raw["states"] = [1, 2]
+
+
+def _action_string(raw: dict) -> None:
+    raw["states"][1]["action"] = "mousedown"
+
+
+def _ref_not_a_number(raw: dict) -> None:
+    raw["states"][1]["dom"]["children"][0]["ref"] = "two"
+
+
+def _node_without_tag(raw: dict) -> None:
+    del raw["states"][1]["dom"]["children"][0]["children"][1]["tag"]
+
+
+def _key_code_string(raw: dict) -> None:
+    next(s for s in raw["states"] if s["action"] and s["action"]["type"] == "keydown")["action"]["keyCode"] = "A"
+
+
+def _char_code_not_a_character(raw: dict) -> None:
+    next(s for s in raw["states"] if s["action"] and s["action"]["type"] == "keypress")["action"]["charCode"] = 2**40
+
+
+def _children_not_a_list(raw: dict) -> None:
+    raw["states"][1]["dom"]["children"] = 5
+
+
+def _box_not_finite(raw: dict) -> None:
+    raw["states"][1]["dom"]["left"] = float("nan")
+
+
+def _dom_nested_too_deep(raw: dict) -> None:
+    node = raw["states"][1]["dom"]
+    for ref in range(100, 400):
+        child = {"tag": "DIV", "ref": ref, "children": []}
+        node["children"] = [child]
+        node = child
+
+
+@pytest.mark.parametrize(("mutate", "reason"), [
+    (_states_ints, "states[0] should be an object, found int"),
+    (_action_string, "states[1].action should be an object or null, found str"),
+    (_ref_not_a_number, "states[1].dom: DOM node <DIV>: 'ref' should be an integer, found str"),
+    (_node_without_tag, "'tag' should be a string, found null"),
+    (_key_code_string, "keyCode should be a character code, found 'A'"),
+    (_char_code_not_a_character, "charCode should be a character code"),
+    (_children_not_a_list, "DOM node ref 1: 'children' should be a list, found int"),
+    (_box_not_finite, "'left' should be a finite number, found nan"),
+    (_dom_nested_too_deep, "DOM nested deeper than"),
+])
+def test_a_recording_of_the_wrong_shape_is_a_named_error_and_the_rest_import(tmp_path: Path, mutate, reason: str) -> None:
+    src = tmp_path / "src" / "login-user"
+    src.mkdir(parents=True)
+    (src / "login-user_good.json").write_text(json.dumps(good_raw()))
+    bad = good_raw()
+    mutate(bad)
+    (src / "login-user_bad.json").write_text(json.dumps(bad))
+    report = import_miniwob_dir(tmp_path / "src", tmp_path / "out")
+    assert [f.source.name for f in report.imported] == ["login-user_good.json"]
+    (error,) = report.errors
+    assert isinstance(error, DemoSchemaError) and error.path == src / "login-user_bad.json"
+    assert reason in error.reason and str(error).startswith(f"{src / 'login-user_bad.json'}: ")
+
+
+def test_the_cli_import_goes_on_past_a_malformed_recording(tmp_path: Path) -> None:
+    src = tmp_path / "src" / "login-user"
+    src.mkdir(parents=True)
+    bad = good_raw()
+    _action_string(bad)
+    (src / "login-user_1bad.json").write_text(json.dumps(bad))
+    (src / "login-user_2good.json").write_text(json.dumps(good_raw()))
+    code, out = webagent("demos", "import-miniwob", tmp_path / "src", tmp_path / "out")
+    assert code == 0, out
+    assert "imported 1 of 2 files" in out and "login-user_1bad.json: states[1].action should be an object" in out
+    assert (tmp_path / "out" / "login-user" / "login-user_2good.json.gz").is_file()
+
+
+@pytest.mark.parametrize("value", [float("nan"), float("inf"), float("-inf")])
+def test_a_reward_that_is_not_a_finite_number_is_an_error_never_a_success(tmp_path: Path, value: float) -> None:
+    src = tmp_path / "src" / "login-user"
+    src.mkdir(parents=True)
+    raw = good_raw()
+    raw["rawReward"] = value
+    (src / "login-user_nan.json").write_text(json.dumps(raw))  # json writes the NaN / Infinity tokens
+    (src / "login-user_good.json").write_text(json.dumps(good_raw()))
+    report = import_miniwob_dir(tmp_path / "src", tmp_path / "out")
+    assert [e.reason for e in report.errors] == [f"'rawReward' is {value}, not a finite number"]
+    # training takes a demo without a reward for a success: the NaN one must not be among them
+    selection = select_demos(src)
+    assert [Path(f).name for f in selection.files] == ["login-user_good.json"]
+    assert selection.skipped == [f"login-user_nan.json: 'rawReward' is {value}, not a finite number"]
+
+
+def test_a_reward_of_the_wrong_type_is_an_error() -> None:
+    for value in ("lots", True, [1]):
+        with pytest.raises(DemoSchemaError, match="'rawReward' should be a number"):
+            convert_recording({**good_raw(), "rawReward": value}, "login-user", PATH)
+
+
+def test_file_names_that_are_not_utf8_are_imported_and_reported_printably(tmp_path: Path) -> None:
+    src = os.fsencode(tmp_path / "src" / "login-user")
+    os.makedirs(src)
+    with open(src + b"/login-user_good\xff.json", "w") as f:
+        f.write(json.dumps(good_raw()))
+    with open(src + b"/login-user_broken\xfe.json", "w") as f:
+        f.write("{not json")
+    code, out = webagent("demos", "import-miniwob", tmp_path / "src", tmp_path / "out")
+    assert code == 0, out
+    assert "imported 1 of 2 files" in out
+    assert "login-user_broken\\xfe.json: invalid JSON" in out  # the name's bytes, escaped
+    written = os.fsencode(tmp_path / "out" / "login-user") + b"/login-user_good\xff.json.gz"
+    assert os.path.isfile(written)  # the demo keeps the recording's name, bytes and all
+    demo = load_demo(os.fsdecode(written))
+    assert demo.provenance.source.endswith("login-user_good\\xff.json")
+    code, out = webagent("demos", "validate", tmp_path / "out")
+    assert code == 0 and "1 demos (1 successful)" in out, out
+
+
+def test_an_import_into_its_own_folder_or_one_inside_it_is_refused(tmp_path: Path) -> None:
+    src = tmp_path / "src" / "login-user"
+    src.mkdir(parents=True)
+    raw = src / "login-user_1.json.gz"
+    raw.write_bytes(gzip.compress(json.dumps(good_raw()).encode()))
+    before = raw.read_bytes()
+    for dst in (tmp_path / "src", tmp_path / "src" / "login-user", tmp_path / "src" / "out"):
+        code, out = webagent_in_process("demos", "import-miniwob", tmp_path / "src", dst)
+        assert code != 0 and "error:" in out, out
+        assert ("is the input folder" in out) or ("inside the input folder" in out), out
+    with pytest.raises(ImportTargetError, match="is the input folder"):
+        import_miniwob_dir(tmp_path / "src", tmp_path / "src")
+    assert raw.read_bytes() == before  # the raw recording is untouched
+    assert sorted(p.name for p in (tmp_path / "src").rglob("*")) == ["login-user", "login-user_1.json.gz"]
+
+
+def test_an_import_never_overwrites_an_existing_file(tmp_path: Path) -> None:
+    src = tmp_path / "src" / "login-user"
+    src.mkdir(parents=True)
+    (src / "login-user_1.json").write_text(json.dumps(good_raw()))
+    (src / "login-user_1.json.gz").write_bytes(gzip.compress(json.dumps(good_raw()).encode()))  # same destination
+    (src / "login-user_2.json").write_text(json.dumps(good_raw()))
+    kept = tmp_path / "out" / "login-user" / "login-user_2.json.gz"
+    kept.parent.mkdir(parents=True)
+    kept.write_bytes(b"an earlier import's file")
+    report = import_miniwob_dir(tmp_path / "src", tmp_path / "out")
+    assert [f.source.name for f in report.imported] == ["login-user_1.json"]
+    assert sorted(type(e).__name__ for e in report.errors) == ["DemoExistsError", "DemoExistsError"]
+    assert {e.path.name for e in report.errors} == {"login-user_1.json.gz", "login-user_2.json"}
+    assert all("already exists" in e.reason for e in report.errors)
+    assert kept.read_bytes() == b"an earlier import's file"
+    assert not [p for p in kept.parent.iterdir() if p.name.startswith(".")]  # no temporary files left
+
+
+def test_an_import_that_imports_nothing_exits_non_zero(tmp_path: Path) -> None:
+    (tmp_path / "empty").mkdir()
+    code, out = webagent_in_process("demos", "import-miniwob", tmp_path / "empty", tmp_path / "out")
+    assert code == 1 and "nothing imported" in out and "no .json / .json.gz files" in out, out
+    (tmp_path / "bad" / "login-user").mkdir(parents=True)
+    (tmp_path / "bad" / "login-user" / "login-user_1.json").write_text("[]")
+    code, out = webagent_in_process("demos", "import-miniwob", tmp_path / "bad", tmp_path / "out")
+    assert code == 1 and "nothing imported" in out and "all 1 files failed" in out, out
+    code, out = webagent_in_process("demos", "import-miniwob", tmp_path / "missing", tmp_path / "out")
+    assert code == 1 and "not a directory" in out and "Traceback" not in out, out
+
+
+def test_folders_named_like_demos_and_symlink_loops_are_reported(tmp_path: Path) -> None:
+    src = tmp_path / "src" / "login-user"
+    src.mkdir(parents=True)
+    (src / "login-user_1.json").write_text(json.dumps(good_raw()))
+    (src / "login-user_2.json").mkdir()  # a folder, not a recording
+    (src / "loop").symlink_to(src)  # a folder that contains itself
+    (src / "self.json").symlink_to(src / "self.json")  # a link to itself
+    report = import_miniwob_dir(tmp_path / "src", tmp_path / "out")
+    assert len(report.imported) == 1 and not report.errors
+    skipped = {s.path.name: s.reason for s in report.skipped}
+    assert skipped.keys() == {"login-user_2.json", "loop", "self.json"}
+    assert "a folder named like a demo file" in skipped["login-user_2.json"]
+    assert "symlink loop" in skipped["loop"] and "symlink loop" in skipped["self.json"]
+    code, out = webagent_in_process("demos", "import-miniwob", tmp_path / "src", tmp_path / "out2")
+    assert code == 0 and "imported 1 of 1 files" in out and "3 paths skipped" in out, out
+    assert out.count("WARNING skipped") == 3 and f"WARNING skipped {src / 'loop'}: symlink loop" in out

@@ -13,6 +13,7 @@ import torch
 
 from webagent.core import Click, Observation, Type
 from webagent.export import ExportError, PolicyNameError, check_parity, export_policy
+from webagent.export.example import synthetic_page
 from webagent.export.onnx_export import onnx_bytes
 from webagent.policies.domnet import OUTPUT_NAMES, to_tensors
 from webagent.policies.action_coding import decode_action
@@ -90,7 +91,7 @@ def test_export_keeps_only_what_its_goal_kind_decodes(tmp_path: Path) -> None:
         assert tuple(o.name for o in graph.get_outputs()) == manifest.model.output_names == DECODE_OUTPUTS[language]
     full = onnx_bytes(policy.model)  # the default keeps every output, critic included
     assert [o.name for o in onnxruntime.InferenceSession(full).get_outputs()] == list(OUTPUT_NAMES)
-    assert check_parity(policy.model, full) <= 1e-4
+    assert check_parity(policy.model, full).worst <= 1e-4
     with pytest.raises(ExportError, match="choose among"):
         onnx_bytes(policy.model, ("value", "logits"))
 
@@ -188,3 +189,82 @@ def test_export_cli_writes_a_loadable_policy(tmp_path: Path) -> None:
     assert OnnxPolicy.load(tmp_path / "policies" / "cli.json").manifest.name == "cli"
     missing = CliRunner().invoke(app, ["export", str(tmp_path / "nothing"), "--name", "x"])
     assert missing.exit_code != 0 and "neither a policy checkpoint" in missing.output
+
+
+def _sharpened(factor: float) -> NeuralPolicy:
+    """A network whose scores are ``factor`` times larger, as training makes them: log-probabilities of unlikely
+    actions in the thousands, where float32 rounds ONNX Runtime's and torch's results apart by more than 1e-4."""
+    torch.manual_seed(0)
+    policy = NeuralPolicy(greedy=True)
+    with torch.no_grad():
+        for name, parameter in policy.model.named_parameters():
+            if name.split(".")[0] in ("select_queries", "action_type", "value_queries", "head", "element_proj"):
+                parameter.mul_(factor)
+    return policy
+
+
+def test_parity_judges_probabilities_and_actions_not_raw_log_probabilities(tmp_path: Path) -> None:
+    """The reported failure: a trained policy stopped at 'ONNX outputs differ from torch by 3.05e-04 > 1e-04'.
+    Its probabilities and greedy actions agree; that is what the check compares, with a tolerance that grows
+    with the size of the log-probabilities."""
+    import onnxruntime
+
+    policy = _sharpened(30.0)
+    graph = onnx_bytes(policy.model, DECODE_OUTPUTS[False])
+    session = onnxruntime.InferenceSession(graph, providers=["CPUExecutionProvider"])
+    features = policy.featurizer.featurize(synthetic_page(41))
+    batch = collate([features])
+    raw = dict(zip(DECODE_OUTPUTS[False], session.run(list(DECODE_OUTPUTS[False]), {k: batch[k] for k in batch})))
+    with torch.no_grad():
+        want = policy.model.run(to_tensors(batch))
+    finite = np.isfinite(want.element_logp.numpy())
+    assert np.abs(raw["element_logp"][finite] - want.element_logp.numpy()[finite]).max() > 1e-4  # the old test fails
+    report = check_parity(policy.model, graph)
+    assert report.worst <= report.worst_allowed and report.pages == 3
+    manifest = export_policy(policy, "sharp", models_dir=tmp_path, policies_dir=tmp_path)
+    assert "same greedy action" in load_manifest(manifest).provenance["parity"]
+
+
+def test_parity_failures_say_what_differed(tmp_path: Path) -> None:
+    torch.manual_seed(1)
+    one, other = NeuralPolicy(), NeuralPolicy()
+    with pytest.raises(ExportError, match=r"(ONNX picks .* and torch picks|ONNX probabilities .* differ) .*on the "
+                                          r"synthetic page"):
+        check_parity(other.model, onnx_bytes(one.model))
+    broken = NeuralPolicy()  # a diverged run: NaN weights give NaN in both engines, which agree and are useless
+    with torch.no_grad():
+        broken.model.head.weight.fill_(float("nan"))
+    with pytest.raises(ExportError, match="is NaN .* the network itself is broken"):
+        check_parity(broken.model, onnx_bytes(broken.model))
+    with pytest.raises(ExportError, match="NaN"):
+        export_policy(broken, "broken", models_dir=tmp_path / "models", policies_dir=tmp_path / "policies")
+    assert not (tmp_path / "models").exists() and not (tmp_path / "policies").exists()  # nothing half-written
+
+
+@pytest.mark.browser
+def test_parity_runs_on_real_observations(exported: tuple[NeuralPolicy, Path],
+                                          real_observations: list[Observation]) -> None:
+    policy, _ = exported
+    report = check_parity(policy.model, onnx_bytes(policy.model, DECODE_OUTPUTS[False]), real_observations)
+    assert report.observations == 64 and report.pages == 3 + 64  # evenly spaced over all of them
+    assert report.worst <= 1e-4
+
+
+def test_export_cli_refuses_a_broken_network_and_keeps_the_checkpoint(tmp_path: Path) -> None:
+    from typer.testing import CliRunner
+
+    from webagent.cli.main import app
+
+    torch.manual_seed(0)
+    broken = NeuralPolicy()
+    with torch.no_grad():
+        broken.model.head.weight.fill_(float("nan"))
+    checkpoint = broken.save(tmp_path / "run" / "best.pt")
+    before = checkpoint.read_bytes()
+    args = ["export", str(tmp_path / "run"), "--name", "broken", "--models-dir", str(tmp_path / "models"),
+            "--policies-dir", str(tmp_path / "policies")]
+    done = CliRunner().invoke(app, args)
+    assert done.exit_code == 1 and "NaN" in done.output and "nothing was written" in done.output, done.output
+    assert checkpoint.read_bytes() == before and not (tmp_path / "models").exists()
+    too_many = CliRunner().invoke(app, [*args, "--max-steps", "5000"])
+    assert too_many.exit_code == 2 and "--max-steps" in too_many.output

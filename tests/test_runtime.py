@@ -144,7 +144,7 @@ def test_unusable_goals_and_policies_act_on_nothing(run, page: BrowserPage, agen
     language = Agent.load(policy_dir / "policies" / "language.json")
     cases = [
         (agent, "Type bob and submit", "no field parser"),  # structured policy, language goal, no parser
-        (agent, "   ", "empty goal"),
+        (agent, "   ", "goal is empty"),
         (language, Goal(fields={"username": "bob"}), "has no utterance"),
         (language, too_long, "max_goal_units"),
     ]

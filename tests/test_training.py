@@ -3,23 +3,32 @@ checkpoints and resume, the run's files, the CLI. Every run is short (seconds) b
 
 from __future__ import annotations
 
+import io
 import json
+import logging
 import os
+import signal
 from pathlib import Path
 
 import pytest
 import torch
+from rich.console import Console
 
 from tests.training_helpers import scripted_demos
+from webagent.browser import Browser
+from webagent.core import Click
 from webagent.policies.domnet import NETWORKS
 from webagent.policies.neural_policy import NeuralPolicy
-from webagent.training.checkpoint import load_checkpoint
+from webagent.tasks import EnvPool
+from webagent.training.checkpoint import CheckpointError, load_checkpoint
 from webagent.training.demo_source import TrainingDemosError, select_demos
 from webagent.training.evaluate import wilson_interval
+from webagent.training.progress import Progress
 from webagent.training.wge import TrainConfig, train
 
 SHARED = Path(os.environ.get("WEBAGENT_SHARED", Path(__file__).parents[1].parent / "shared"))
 HUMAN_DEMOS = SHARED / "demos" / "miniwob" / "2017-10-16_second-turk"
+FIXTURE_DEMOS = Path(__file__).parent / "fixtures" / "demos" / "login-user"
 needs_shared = pytest.mark.skipif(not HUMAN_DEMOS.is_dir(), reason=f"no human demos at {HUMAN_DEMOS}")
 
 # Short runs: 2 pages (the CI machine has 2 cores), validation on 20 seeds, early stop at 20/20.
@@ -103,6 +112,56 @@ def test_interrupted_run_resumes_from_its_checkpoint(tmp_path: Path, enter_text_
     assert straight.workflows.scores_json() == resumed.workflows.scores_json()
     for (name, a), b in zip(straight.neural.model.state_dict().items(), resumed.neural.model.state_dict().values()):
         assert torch.equal(a, b), name
+
+
+def test_resume_without_a_checkpoint_refuses_and_changes_nothing(tmp_path: Path) -> None:
+    """Resuming a folder with no checkpoint used to start over silently and delete its metrics.jsonl."""
+    record = '{"kind": "step", "step": 1}\n'
+    (tmp_path / "metrics.jsonl").write_text(record)
+    demos = select_demos(FIXTURE_DEMOS).demos
+    config = TrainConfig(task="miniwob:login-user", pages=1, max_control_steps=1, eval_episodes=1, test_episodes=0)
+    with pytest.raises(CheckpointError, match=r"checkpoint.pt: no checkpoint to resume from .*nothing in .* was "
+                                              r"changed"):
+        train(config, demos, tmp_path, resume=True, show_progress=False)
+    assert (tmp_path / "metrics.jsonl").read_text() == record and sorted(os.listdir(tmp_path)) == ["metrics.jsonl"]
+    with pytest.raises(CheckpointError, match="no such folder"):
+        train(config, demos, tmp_path / "absent", resume=True, show_progress=False)
+    assert not (tmp_path / "absent").exists()
+
+
+class _KillsTheBrowserOnce:
+    """A policy whose first action kills the pool's Chromium (SIGKILL, as the OOM killer does), then clicks."""
+
+    def __init__(self, browser: Browser) -> None:
+        self.browser, self.killed = browser, False
+
+    def start(self, goal, rng):
+        return self
+
+    def act(self, obs):
+        if not self.killed:
+            self.killed = True
+            os.kill(self.browser.pid, signal.SIGKILL)
+        return Click(ref=next(e.ref for e in obs.elements if e.tag == "button"))
+
+
+@pytest.mark.browser
+def test_a_browser_restart_during_rollouts_is_reported(run, caplog: pytest.LogCaptureFixture) -> None:
+    browser = run(Browser.launch())  # its own: this test kills it
+    pool = run(EnvPool.create("miniwob:click-button", n_pages=1, browser=browser))
+    shown = io.StringIO()
+    try:
+        with Progress("wge miniwob:click-button", console=Console(file=shown, width=300)), \
+                caplog.at_level(logging.WARNING, logger="webagent"):
+            episodes = run(pool.run(_KillsTheBrowserOnce(browser), seeds=[3]))
+    finally:
+        run(pool.close())
+        run(browser.close())
+    assert [e.seed for e in episodes] == [3] and pool.reruns == 1  # re-run, and it finished
+    [logged] = [r.getMessage() for r in caplog.records if r.name == "webagent.tasks.pool"]
+    assert "miniwob:click-button: episode seed 3 failed (BrowserCrashedError" in logged, logged
+    assert "re-running it on a new page" in logged and "(retry 1 of 2)" in logged
+    assert logged in shown.getvalue().replace("\n", "")  # the training display shows it too
 
 
 @needs_shared

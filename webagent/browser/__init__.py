@@ -7,12 +7,16 @@ from webagent.browser.errors import (
     BrowserNotFoundError,
     BrowserTimeoutError,
     DetachedElementError,
+    ElementCoveredError,
+    InvalidOriginError,
     NavigationError,
+    ObservationError,
+    OriginLockedError,
     PageCrashedError,
     StaleRefError,
 )
 from webagent.browser.install import LAUNCH_ARGS, BrowserInstall, find_browser
-from webagent.browser.page import BrowserPage, MiniWoBStatus, PageSnapshot
+from webagent.browser.page import BrowserPage, MiniWoBStatus, PageSnapshot, origin_of, parse_origin
 
 __all__ = [
     "DEFAULT_VIEWPORT",
@@ -25,10 +29,16 @@ __all__ = [
     "BrowserPage",
     "BrowserTimeoutError",
     "DetachedElementError",
+    "ElementCoveredError",
+    "InvalidOriginError",
     "MiniWoBStatus",
     "NavigationError",
+    "ObservationError",
+    "OriginLockedError",
     "PageCrashedError",
     "PageSnapshot",
     "StaleRefError",
     "find_browser",
+    "origin_of",
+    "parse_origin",
 ]

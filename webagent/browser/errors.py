@@ -33,3 +33,20 @@ class BrowserCrashedError(BrowserError):
 
 class BrowserTimeoutError(BrowserError, TimeoutError):
     """A browser call did not finish within its timeout."""
+
+
+class ElementCoveredError(StaleRefError):
+    """No visible point of the element hit-tests to it: other elements cover all of it, so a click would land on
+    them. A StaleRefError because, as with a vanished element, the observed target cannot be acted on now."""
+
+
+class ObservationError(BrowserError):
+    """The page answered an observation with something that is not one (its scripts tampered with our helper)."""
+
+
+class InvalidOriginError(BrowserError, ValueError):
+    """An origin given to allow (``--allow-origin``, ``allowed_origins``) that is not ``scheme://host[:port]``."""
+
+
+class OriginLockedError(NavigationError):
+    """The page is on an origin outside the ones this page is locked to, so no action may touch it."""

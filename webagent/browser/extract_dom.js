@@ -24,6 +24,19 @@
   // "Episode" key for tampered marks and ref validity: MiniWoB's episode id, else the document's lifetime.
   const epochKey = () => (isMiniWoB() ? 'e' + window.WOB_EPISODE_ID : 'p');
 
+  // The URL of a navigation to another document that this one has started, from the Navigation API's navigate
+  // event (it fires as a link click or a script starts one, before the click's input event is acknowledged):
+  // an observation taken meanwhile may be of a page about to go, so the runtime waits for it (see drivers.py).
+  // Same-document navigations (a #hash link, pushState) and downloads leave this document where it is.
+  let leaving = null;
+  if (window.navigation && typeof window.navigation.addEventListener === 'function') {
+    window.navigation.addEventListener('navigate', (event) => {
+      if (event.destination.sameDocument || event.downloadRequest !== null) return;
+      leaving = event.destination.url;
+      queueMicrotask(() => { if (event.defaultPrevented) leaving = null; });  // the page's scripts cancelled it
+    });
+  }
+
   // Our own tampered tracking (clicked this episode), independent of MiniWoB's core.js.
   document.addEventListener('click', (event) => {
     const target = event.target;
@@ -159,17 +172,81 @@
     state.byRef = new Map();
     state.epoch = ctx.eps;
     if (document.body) visit(document.body, null, 1, ctx);
-    return { doc: DOC_ID, url: location.href, rows: ctx.out, miniwob: miniwobStatus() };
+    return { doc: DOC_ID, url: location.href, rows: ctx.out, miniwob: miniwobStatus(), leaving };
   }
 
   // The same observation as one JSON string: Playwright's own value serialisation (in the page, in its driver
   // and in Python, value by value) costs ~3 ms per observation of a few hundred rows; a string crosses for free.
   const observeJSON = () => JSON.stringify(observe());
 
-  // Find the element behind `ref` from the last observation, scroll it into view, return its centre in
-  // viewport coordinates (where a real mouse click must land).
+  // What a real click at (x, y) (viewport coordinates) reaches, by the element the browser hit-tests there:
+  // 2 when `el` or inside it (a point in a shadow tree hit-tests to its host, which `el` then holds), or inside a
+  // <label> of `el` (clicking it activates `el`); 1 when an ancestor of `el`, which happens where `el` itself
+  // takes no click (pointer-events none, an SVG shape's empty corner) and is still no other element's cover;
+  // 0 when something else, or nothing, is there.
+  function reach(el, x, y) {
+    const hit = document.elementFromPoint(x, y);
+    if (hit === null) return 0;
+    if (hit === el || el.contains(hit)) return 2;
+    const label = hit.closest('label');
+    if (label !== null && label.control === el) return 2;
+    return hit.contains(el) ? 1 : 0;
+  }
+
+  // The part of `el`'s box (viewport coordinates) inside the window and inside every ancestor that clips it.
+  function visibleBox(el, r) {
+    let left = Math.max(r.left, 0), top = Math.max(r.top, 0);
+    let right = Math.min(r.right, window.innerWidth), bottom = Math.min(r.bottom, window.innerHeight);
+    for (let a = el.parentElement; a !== null && a !== document.body; a = a.parentElement) {
+      const style = getComputedStyle(a);
+      if (style.overflowX === 'visible' && style.overflowY === 'visible') continue;
+      const c = a.getBoundingClientRect();
+      left = Math.max(left, c.left); top = Math.max(top, c.top);
+      right = Math.min(right, c.right); bottom = Math.min(bottom, c.bottom);
+    }
+    return right > left && bottom > top ? { left, top, right, bottom } : null;
+  }
+
+  // Where a click on `el` lands on `el`: its centre when that hit-tests to it (the usual case, one test), else
+  // the point nearest the centre, on a grid over its visible part, that does; null when other elements cover
+  // every one of those points, or none of it is in view.
+  const GRID_MAX = 10, GRID_STEP_PX = 6;
+  function axis(lo, hi) {
+    const n = Math.min(GRID_MAX, Math.max(1, Math.ceil((hi - lo) / GRID_STEP_PX)));
+    const out = [];
+    for (let i = 0; i < n; i++) out.push(lo + (i + 0.5) * (hi - lo) / n);
+    if (hi - lo > 2) out.push(lo + 1, hi - 1);  // a sliver along an edge is still a place to click
+    return out;
+  }
+  function clickPoint(el, r) {
+    const cx = r.left + r.width / 2, cy = r.top + r.height / 2;
+    const centre = reach(el, cx, cy);
+    if (centre === 2 || (centre === 1 && getComputedStyle(el).pointerEvents === 'none')) return [cx, cy];
+    const box = visibleBox(el, r);
+    if (box === null) return null;
+    const points = [];
+    for (const x of axis(box.left, box.right)) for (const y of axis(box.top, box.bottom)) points.push([x, y]);
+    points.sort((a, b) => Math.hypot(a[0] - cx, a[1] - cy) - Math.hypot(b[0] - cx, b[1] - cy));
+    let through = centre === 1 ? [cx, cy] : null;  // failing a point on `el` itself, the nearest through it
+    for (const [x, y] of points) {
+      const reached = reach(el, x, y);
+      if (reached === 2) return [x, y];
+      if (reached === 1 && through === null) through = [x, y];
+    }
+    return through;
+  }
+
+  const describe = (node) => {
+    if (node === null) return 'nothing';
+    const classes = typeof node.className === 'string' ? node.className.trim().split(/\s+/).filter(Boolean) : [];
+    return '<' + node.tagName.toLowerCase() + '>' + (node.id ? '#' + node.id : '') +
+      classes.map((c) => '.' + c).join('');
+  };
+
+  // Find the element behind `ref` from the last observation, scroll it into view, and return where a real mouse
+  // click on it must land (viewport coordinates): a point that hit-tests to it, or status 'covered'.
   function locate(ref, doc, forTyping) {
-    if (doc !== DOC_ID) return { status: 'navigated', url: location.href };
+    if (doc !== DOC_ID) return { status: 'navigated' };
     if (state.epoch !== epochKey()) return { status: 'stale', why: 'a new episode started since it was observed' };
     const el = state.byRef.get(ref);
     if (el === undefined) return { status: 'stale', why: 'not in the last observation' };
@@ -189,10 +266,12 @@
       }
       return false;
     };
-    if (hidden(r)) {
+    const scroll = () => {
       el.scrollIntoView({ block: 'center', inline: 'center', behavior: 'instant' });
       r = el.getBoundingClientRect();
-    }
+    };
+    let scrolled = hidden(r);
+    if (scrolled) scroll();
     const typeable = el instanceof HTMLInputElement || el instanceof HTMLTextAreaElement ||
                      el instanceof HTMLSelectElement || el.isContentEditable;
     if (forTyping && !typeable) return { status: 'not_typeable', tag: el.tagName.toLowerCase() };
@@ -210,11 +289,24 @@
         const sel = window.getSelection(); sel.removeAllRanges(); sel.addRange(range);
       }
       el.setAttribute('data-webagent_tampered', epochKey());
+      return { status: 'ok', x: r.left + r.width / 2, y: r.top + r.height / 2 };
     }
-    return { status: 'ok', x: r.left + r.width / 2, y: r.top + r.height / 2 };
+    let point = clickPoint(el, r);
+    if (point === null && !scrolled) {  // centred in the window, what covers it now (a sticky header) may not
+      scrolled = true;
+      scroll();
+      point = clickPoint(el, r);
+    }
+    if (point === null) {  // say what is on top where it shows, or that none of it is in view
+      const box = visibleBox(el, r);
+      const on = box && document.elementFromPoint((box.left + box.right) / 2, (box.top + box.bottom) / 2);
+      return { status: 'covered', by: on ? describe(on) : null };
+    }
+    return { status: 'ok', x: point[0], y: point[1] };
   }
 
-  const api = { observe, observeJSON, locate, miniwobStatus, docId: DOC_ID };
+  // Frozen: a page's scripts cannot swap the functions observing and acting go through.
+  const api = Object.freeze({ observe, observeJSON, locate, miniwobStatus, docId: DOC_ID });
   Object.defineProperty(window, '__webagent', { value: api, enumerable: false });
   return api;
 })()

@@ -1,24 +1,40 @@
-"""One browser tab: navigate, observe (our DOM extraction) and act (real mouse and keyboard input)."""
+"""One browser tab: navigate, observe (our DOM extraction) and act (real mouse and keyboard input).
+
+What the page's scripts can change and what they cannot: an observation is the page's own DOM, read by our
+helper in the page's JavaScript world, so a page can make it say anything it could also just render. Its URL
+and which document it came from are the browser's: the URL is Playwright's (from the browser's navigation
+events), and observing and acting go through a handle on the helper in one document's JavaScript context, which
+the browser refuses to use once that document is gone. A page locked to some origins (``lock_origins``) has every
+navigation of its frames to another origin blocked before a request leaves the browser, and every window it
+opens elsewhere closed.
+"""
 
 from __future__ import annotations
 
 import asyncio
 import json
-from collections.abc import Awaitable, Callable
+import math
+import re
+from collections.abc import Awaitable, Callable, Iterable
 from pathlib import Path
 from typing import Any, TypeVar
+from urllib.parse import urlsplit
 
-from playwright.async_api import BrowserContext, CDPSession, Page
+from playwright.async_api import BrowserContext, CDPSession, Frame, JSHandle, Page, Request, Route
 from playwright.async_api import Error as PlaywrightError
 from playwright.async_api import TimeoutError as PlaywrightTimeoutError
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, Field
 
 from webagent.browser.errors import (
     BrowserCrashedError,
     BrowserError,
     BrowserTimeoutError,
     DetachedElementError,
+    ElementCoveredError,
+    InvalidOriginError,
     NavigationError,
+    ObservationError,
+    OriginLockedError,
     PageCrashedError,
     StaleRefError,
 )
@@ -28,24 +44,27 @@ from webagent.core import Click, DOMElement, InvalidActionError, Terminate, Type
 EXTRACT_JS_PATH = Path(__file__).with_name("extract_dom.js")
 EXTRACT_JS = EXTRACT_JS_PATH.read_text(encoding="utf-8")
 
-# Fast path: the init script already installed window.__webagent, so only a short call crosses the wire; a
-# document that missed it (e.g. opened before the init script was added) gets the whole source once. The
-# observation comes back as one JSON string (observeJSON in extract_dom.js): Playwright's value-by-value
-# conversion of the same object costs several ms.
-OBSERVE_JSON_JS = "() => window.__webagent ? window.__webagent.observeJSON() : null"
-INSTALL_AND_OBSERVE_JSON_JS = f"() => ({EXTRACT_JS}\n).observeJSON()"
+# The helper of the current document, as a handle (installed first where the init script did not run, e.g. a
+# document opened before it was added). Taken once per document; every observation and action then goes through
+# it, so only a short call crosses the wire. The observation comes back as one JSON string (observeJSON in
+# extract_dom.js): Playwright's value-by-value conversion of the same object costs several ms.
+HELPER_JS = f"() => ({EXTRACT_JS}\n)"
+OBSERVE_JS = "(api) => api.observeJSON()"
+LOCATE_JS = "(api, [ref, doc, typing]) => api.locate(ref, doc, typing)"
 # Run a caller's (synchronous) function and observe right after it, in the same page call: one round trip
 # instead of two. Not while an image is still loading (its box changes when it arrives, which a separate,
 # later observation would usually see): then no observation, and the caller observes in a call of its own.
-EVALUATE_THEN_OBSERVE_JS = """(arg) => {{
+EVALUATE_THEN_OBSERVE_JS = """(api, arg) => {{
   const result = ({js})(arg);
   const settled = Array.prototype.every.call(document.images, (img) => img.complete);
-  const observation = settled && window.__webagent ? window.__webagent.observe() : null;
+  const observation = settled ? api.observe() : null;
   return JSON.stringify({{result, observation}});
 }}"""
-LOCATE_JS = "([ref, doc, typing]) => window.__webagent ? window.__webagent.locate(ref, doc, typing) : null"
 
 DEFAULT_TIMEOUT_S = 10.0
+# Loading a document takes longer than one page call: a load gets this many of the page's call timeouts.
+LOAD_TIMEOUTS = 3
+WINDOW_SETTLE_S = 2.0  # see BrowserPage._settle_windows
 
 T = TypeVar("T")
 
@@ -62,20 +81,158 @@ class MiniWoBStatus(BaseModel):
 
 
 class PageSnapshot(BaseModel):
-    """Everything one observation call returns."""
+    """Everything one observation call returns. ``url`` is the browser's; ``refused`` lists what a locked page
+    was stopped from doing so far (navigations and new windows to other origins)."""
 
     model_config = ConfigDict(frozen=True)
     elements: tuple[DOMElement, ...]
     url: str
     doc_id: str
     miniwob: MiniWoBStatus | None = None
+    refused: tuple[str, ...] = ()
+    leaving: str | None = Field(default=None, description="the URL of a navigation the page says it had started "
+                                "and not finished when observed (its own word: only ever a reason to wait)")
 
 
-def row_to_element(row: list[Any]) -> DOMElement:
-    # The rows come from our own extract_dom.js with a fixed layout, so skip pydantic validation (it would cost
-    # ~1 ms per observation on a few hundred elements).
+# --- origins -------------------------------------------------------------------------------------------------
+
+_DEFAULT_PORTS = {"http": 80, "https": 443, "ws": 80, "wss": 443}
+
+
+def origin_of(url: str) -> str:
+    """``scheme://host[:port]`` of ``url``, normalised as browsers compare origins: lower case, IDNA host, no
+    default port, no user info. Non-network URLs get their scheme alone (``about://``, ``data://``, ``file://``)."""
+    parts = urlsplit(url.strip())
+    scheme = parts.scheme.lower()
+    if scheme == "blob":  # blob:https://host/uuid belongs to the origin that created it
+        return origin_of(url.strip()[5:])
+    try:
+        host, port = parts.hostname or "", parts.port
+    except ValueError:  # a port that is not a number: no origin a page can be on
+        return f"{scheme}://"
+    if not host.isascii():
+        try:
+            host = host.encode("idna").decode("ascii")
+        except UnicodeError:
+            pass
+    if ":" in host:
+        host = f"[{host}]"  # IPv6
+    if port is not None and port != _DEFAULT_PORTS.get(scheme):
+        return f"{scheme}://{host}:{port}"
+    return f"{scheme}://{host}"
+
+
+def parse_origin(value: object) -> str:
+    """An origin a person allows (``--allow-origin``, ``allowed_origins``), normalised like ``origin_of``;
+    InvalidOriginError unless it is exactly ``scheme://host[:port]``."""
+    example = "give scheme://host[:port], e.g. http://localhost:8765"
+    if not isinstance(value, str):
+        raise InvalidOriginError(f"an origin is a string ({example}), not {type(value).__name__} {value!r}")
+    text = value.strip()
+    if "://" not in text:
+        hint = f" (did you mean http://{text}?)" if text and " " not in text else ""
+        raise InvalidOriginError(f"{value!r} is not an origin: {example}{hint}")
+    parts = urlsplit(text)
+    try:
+        parts.port  # noqa: B018 - urlsplit checks the port only when asked for it
+    except ValueError:
+        raise InvalidOriginError(f"{value!r} is not an origin: its port is not a number from 0 to 65535; {example}"
+                                 ) from None
+    if not parts.scheme.isascii() or not parts.scheme.isalpha() or not parts.hostname:
+        raise InvalidOriginError(f"{value!r} is not an origin: it needs a scheme and a host; {example}")
+    if parts.username is not None or parts.password is not None:
+        raise InvalidOriginError(f"{value!r} is not an origin: an origin has no user name or password; {example}")
+    if parts.path not in ("", "/") or parts.query or parts.fragment or text.endswith(("?", "#")):
+        raise InvalidOriginError(f"{value!r} is not an origin: an origin has no path, query or fragment "
+                                 f"(allow {origin_of(text)!r}); {example}")
+    return origin_of(text)
+
+
+ERROR_PAGE_PREFIX = "chrome-error://"  # the document Chromium commits for a navigation that failed or was blocked
+
+
+class OriginLock:
+    """The origins a page may be on, and what it was stopped from doing. The async BrowserPage and the runtime's
+    sync driver both put every navigation request of the page through ``allows_request`` and close the windows
+    ``on_window`` refuses, so the rules are the same on every page path."""
+
+    def __init__(self, allowed: Iterable[str]) -> None:
+        self.allowed = frozenset(allowed)
+        self.refused: list[str] = []
+        self.blocked_page_url: str | None = None  # the last navigation of the page itself that was blocked
+        # What Playwright's routing (off Chromium) needs to see: every URL that does not start with an allowed
+        # origin, matched in Playwright's own process, so requests to those never wait for Python.
+        self.elsewhere = re.compile("^(?!(?:" + "|".join(re.escape(o) for o in sorted(self.allowed))
+                                    + r")(?:[/?#]|$))")
+
+    def allows(self, url: str) -> bool:
+        return origin_of(url) in self.allowed
+
+    def allows_request(self, url: str, is_navigation: bool, where: str) -> bool:
+        """Whether a request of the page may go ahead. ``where``: "page" (its top frame: a refusal ends the run)
+        or "frame" (a frame inside it: blocked without a word, since pages embed other origins' frames, ads and
+        videos, and the agent acts in none of them)."""
+        if not is_navigation or self.allows(url):
+            return True
+        if where == "page":
+            self.blocked_page_url = url
+            self.refused.append(f"blocked a navigation to {url}")
+        return False
+
+    def on_window(self, url: str) -> bool:
+        """Whether a window the page opened, now at ``url``, must be closed (it left the allowed origins)."""
+        if url in ("", "about:blank"):
+            return False  # not anywhere yet: it is judged again where it goes
+        if url.startswith(ERROR_PAGE_PREFIX):
+            return True  # its page failed to load: nothing there to keep
+        if self.allows(url):
+            return False
+        self.refused.append(f"closed a new window at {url}")
+        return True
+
+    def page_url(self, url: str) -> str:
+        """The page's URL as reported: where the browser shows its error page for a navigation blocked here, the
+        URL it was stopped from loading (what Chromium calls the frame's unreachable URL)."""
+        if url.startswith(ERROR_PAGE_PREFIX) and self.blocked_page_url is not None:
+            return self.blocked_page_url
+        return url
+
+
+def request_place(request: Any) -> str:
+    """"page" or "frame" for ``OriginLock.allows_request``, for a routed Playwright Request of either API."""
+    try:
+        return "page" if request.frame.parent_frame is None else "frame"
+    except PlaywrightError:  # no frame to tell (a service worker's): the strict answer
+        return "page"
+
+
+# --- observations ----------------------------------------------------------------------------------------------
+
+_NUMBER = (int, float)
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, _NUMBER) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _is_color(value: Any) -> bool:
+    return isinstance(value, list) and len(value) == 4 and all(_is_number(c) for c in value)
+
+
+def row_to_element(row: Any) -> DOMElement:
+    # Skip pydantic validation (it would cost ~1 ms per observation on a few hundred elements), but check the
+    # types the featurizer relies on: the page's scripts can change what our helper returns.
+    if not isinstance(row, list) or len(row) != 18:
+        raise ObservationError(f"an element row is not a list of 18 values: {str(row)[:200]}")
     (ref, parent, tag, text, value, checked, id_, classes, left, top, width, height, fg, bg, focused, tampered,
      is_leaf, depth) = row
+    if not (isinstance(ref, int) and not isinstance(ref, bool) and (parent is None or type(parent) is int)
+            and isinstance(tag, str) and isinstance(text, str) and (value is None or isinstance(value, str))
+            and (checked is None or isinstance(checked, bool)) and isinstance(id_, str) and isinstance(classes, str)
+            and _is_number(left) and _is_number(top) and _is_number(width) and _is_number(height)
+            and _is_color(fg) and _is_color(bg) and isinstance(focused, bool) and isinstance(tampered, bool)
+            and isinstance(is_leaf, bool) and type(depth) is int):
+        raise ObservationError(f"an element row has values of the wrong types: {str(row)[:200]}")
     return DOMElement.model_construct(
         ref=ref, parent=parent, tag=tag, text=text, value=value, checked=checked, id=id_,
         classes=tuple(classes.split()), left=left, top=top, width=width, height=height,
@@ -83,34 +240,60 @@ def row_to_element(row: list[Any]) -> DOMElement:
     )
 
 
-def snapshot_from_json(text: str) -> PageSnapshot:
-    """The PageSnapshot of one ``observeJSON()`` result of extract_dom.js."""
-    return snapshot_from_data(json.loads(text))
+def snapshot_from_json(text: Any, url: str, refused: tuple[str, ...] = ()) -> PageSnapshot:
+    """The PageSnapshot of one ``observeJSON()`` result of extract_dom.js, at the browser's ``url``."""
+    if not isinstance(text, str):
+        raise ObservationError(f"observe {url}: the page answered {type(text).__name__}, not an observation")
+    try:
+        data = json.loads(text)
+    except ValueError as error:
+        raise ObservationError(f"observe {url}: the page's answer is not JSON ({error})") from None
+    return snapshot_from_data(data, url, refused)
 
 
-def snapshot_from_data(data: dict[str, Any]) -> PageSnapshot:
-    """The PageSnapshot of one ``observe()`` result of extract_dom.js (shared by every page driver)."""
-    status = data["miniwob"]
-    return PageSnapshot(
-        elements=tuple(row_to_element(r) for r in data["rows"]), url=data["url"], doc_id=data["doc"],
-        miniwob=MiniWoBStatus.model_construct(**status) if status is not None else None,
-    )
+def snapshot_from_data(data: Any, url: str, refused: tuple[str, ...] = ()) -> PageSnapshot:
+    """The PageSnapshot of one ``observe()`` result of extract_dom.js (shared by every page driver). The URL is
+    the caller's, from the browser: the one in ``data`` is whatever the page's scripts made it."""
+    try:
+        status, rows, doc = data["miniwob"], data["rows"], data["doc"]
+        if not isinstance(rows, list) or not isinstance(doc, str):
+            raise TypeError("rows must be a list and doc a string")
+        miniwob = None if status is None else MiniWoBStatus.model_validate(status)
+        elements = tuple(row_to_element(r) for r in rows)
+        leaving = data.get("leaving")
+        if leaving is not None and not isinstance(leaving, str):
+            raise TypeError("leaving must be a URL or null")
+    except ObservationError as error:
+        raise ObservationError(f"observe {url}: {error}") from None
+    except (KeyError, TypeError, ValueError) as error:
+        raise ObservationError(f"observe {url}: the page's answer is not an observation ({error})") from None
+    return PageSnapshot(elements=elements, url=url, doc_id=doc, miniwob=miniwob, refused=refused, leaving=leaving)
 
 
-def check_located(what: str, ref: int, target: dict[str, Any] | None, url: str) -> dict[str, Any]:
+def check_located(what: str, ref: int, target: Any, url: str) -> dict[str, Any]:
     """Raise the typed error for a failed ``locate()`` of extract_dom.js; return the target when it is ok."""
-    if target is None:  # a new document without our helper: it cannot be the one we observed
-        raise NavigationError(f"{what}: the page navigated away (now {url}) since it was observed")
+    if not isinstance(target, dict) or not isinstance(target.get("status"), str):
+        raise ObservationError(f"{what}: the page answered {str(target)[:100]} where the element's place was due")
     status = target["status"]
     if status == "navigated":
-        raise NavigationError(f"{what}: the page navigated away (now {target['url']}) since it was observed")
+        raise NavigationError(f"{what}: the page navigated away (now {url}) since it was observed")
     if status == "detached":
         raise DetachedElementError(f"{what}: element ref {ref} was removed from the page")
     if status == "stale":
-        raise StaleRefError(f"{what}: ref {ref} is stale ({target['why']})")
+        raise StaleRefError(f"{what}: ref {ref} is stale ({target.get('why')})")
     if status == "not_typeable":
-        raise InvalidActionError(f"{what}: <{target['tag']}> (ref {ref}) does not accept typed text")
+        raise InvalidActionError(f"{what}: <{target.get('tag')}> (ref {ref}) does not accept typed text")
+    if status == "covered" and target.get("by") is None:
+        raise ElementCoveredError(f"{what}: element ref {ref} has no point in view to click, even scrolled to")
+    if status == "covered":
+        raise ElementCoveredError(f"{what}: element ref {ref} is covered at every point of it that is in view "
+                                  f"(by {target.get('by')}); a click would land on that instead")
+    if status != "ok" or not (_is_number(target.get("x")) and _is_number(target.get("y"))):
+        raise ObservationError(f"{what}: the page answered {str(target)[:100]} where the element's place was due")
     return target
+
+
+# --- the page --------------------------------------------------------------------------------------------------
 
 
 class BrowserPage:
@@ -124,17 +307,58 @@ class BrowserPage:
         self.timeout_s = timeout_s
         self.crashed = False
         self.closed = False
-        self._doc_id: str | None = None  # the document of the last observation; acts must target it
-        self._cdp: CDPSession | None = None  # for typing; None off Chromium (and until the first Type)
+        self._helper: JSHandle | None = None  # the helper in the current document (None: take it on next use)
+        self._observed: JSHandle | None = None  # the helper in the document of the last observation
+        self._doc_id: str | None = None  # the helper's id of that document
+        self._cdp: CDPSession | None = None  # for typing and the lock; None off Chromium (and until first needed)
         self._cdp_tried = False
+        self._windows_opened = 0  # by the page while locked (the DevTools protocol says so, before the click returns)
+        self._windows_judged = 0  # ... that have shown up since (Playwright's popup event)
+        self._window_judged = asyncio.Event()
+        self._watching = False  # the DevTools events the lock needs are subscribed to
+        self._top_frame_id: str | None = None
+        self.navigations = 0  # commits of the top document, and navigations of it the lock blocked
+        self._navigated = asyncio.Event()
+        self.lock: OriginLock | None = None
+        self._closing: set[asyncio.Task[None]] = set()  # windows the lock is closing
         page.on("crash", self._on_crash)
+        page.on("framenavigated", self._on_navigated)
 
     def _on_crash(self, _page: Page) -> None:
         self.crashed = True
 
+    def _on_navigated(self, frame: Frame) -> None:
+        if frame.parent_frame is None:  # the top document changed (or its URL did): take its helper anew
+            self._helper = None
+            self._count_navigation()
+
+    def _count_navigation(self) -> None:
+        self.navigations += 1
+        self._navigated.set()
+
+    def lock_refused(self) -> bool:
+        """Whether the origin lock has refused anything so far."""
+        return self.lock is not None and bool(self.lock.refused)
+
+    async def wait_for_navigation(self, since: int, timeout_s: float) -> bool:
+        """Whether the top document committed a navigation, or the lock blocked one, after ``navigations`` was
+        ``since`` (waiting up to ``timeout_s`` for it)."""
+        deadline = asyncio.get_running_loop().time() + timeout_s
+        while self.navigations == since:
+            self._navigated.clear()
+            left = deadline - asyncio.get_running_loop().time()
+            if left <= 0:
+                return False
+            try:
+                await asyncio.wait_for(self._navigated.wait(), left)
+            except asyncio.TimeoutError:
+                return False
+        return True
+
     @property
     def url(self) -> str:
-        return self.raw.url
+        """The browser's URL of the page (where a lock blocked a navigation: the URL it was stopped from loading)."""
+        return self.raw.url if self.lock is None else self.lock.page_url(self.raw.url)
 
     @property
     def is_usable(self) -> bool:
@@ -165,78 +389,263 @@ class BrowserPage:
             return NavigationError(f"{what}: the page navigated away during the call ({message})")
         return BrowserError(f"{what}: {message}")
 
-    async def goto(self, url: str, timeout_s: float = 30.0, wait_until: str = "load") -> None:
-        await self._guard(f"goto {url}", self.raw.goto(url, wait_until=wait_until, timeout=timeout_s * 1000),
-                          timeout_s + 1)
-        self._doc_id = None
+    async def goto(self, url: str, timeout_s: float | None = None, wait_until: str = "load") -> None:
+        """Open ``url`` (``timeout_s``: default LOAD_TIMEOUTS of the page's call timeouts)."""
+        limit = self.timeout_s * LOAD_TIMEOUTS if timeout_s is None else timeout_s
+        self._helper = self._observed = self._doc_id = None
+        await self._guard(f"goto {url}", self.raw.goto(url, wait_until=wait_until, timeout=limit * 1000), limit + 1)
 
     async def evaluate(self, js: str, arg: Any = None, timeout_s: float | None = None) -> Any:
         return await self._guard("evaluate", self.raw.evaluate(js, arg), timeout_s)
 
+    async def _call_helper(self, what: str, js: str, arg: Any, timeout_s: float | None) -> tuple[JSHandle, Any]:
+        """Call ``js`` on the current document's helper; the handle it ran on and the result. A handle taken
+        before the document changed fails without running anything: take the new document's and call again."""
+        for attempt in range(2):
+            fresh = self._helper is None
+            if fresh:
+                self._helper = await self._guard(what, self.raw.evaluate_handle(HELPER_JS), timeout_s)
+            helper = self._helper
+            try:
+                return helper, await self._guard(what, helper.evaluate(js, arg), timeout_s)
+            except NavigationError:
+                if self._helper is helper:
+                    self._helper = None
+                if fresh or attempt:
+                    raise
+        raise AssertionError("unreachable")
+
+    def _snapshot(self, helper: JSHandle, text: Any) -> PageSnapshot:
+        snapshot = snapshot_from_json(text, self.url, tuple(self.lock.refused) if self.lock is not None else ())
+        self._observed, self._doc_id = helper, snapshot.doc_id
+        return snapshot
+
     async def snapshot(self, timeout_s: float | None = None) -> PageSnapshot:
         """One page call: the visible elements, the URL, the document id and (on MiniWoB) the episode state."""
-        what = f"observe {self.raw.url}"
-        text = await self._guard(what, self.raw.evaluate(OBSERVE_JSON_JS), timeout_s)
-        if text is None:
-            text = await self._guard(what, self.raw.evaluate(INSTALL_AND_OBSERVE_JSON_JS), timeout_s)
-        snapshot = snapshot_from_json(text)
-        self._doc_id = snapshot.doc_id
-        return snapshot
+        helper, text = await self._call_helper(f"observe {self.url}", OBSERVE_JS, None, timeout_s)
+        return self._snapshot(helper, text)
 
     async def evaluate_then_snapshot(self, js: str, arg: Any = None, timeout_s: float | None = None
                                      ) -> tuple[Any, PageSnapshot | None]:
         """Evaluate the synchronous function ``js`` on ``arg`` and observe right after, in one page call.
 
-        The function's result must be JSON-serialisable. The snapshot is None on a document without our helper
-        or while images are loading (the caller then observes with ``snapshot()``).
+        The function's result must be JSON-serialisable. The snapshot is None while images are loading (the
+        caller then observes with ``snapshot()``).
         """
-        text = await self._guard("evaluate", self.raw.evaluate(EVALUATE_THEN_OBSERVE_JS.format(js=js), arg), timeout_s)
-        data = json.loads(text)
-        if data["observation"] is None:
-            return data["result"], None
-        snapshot = snapshot_from_data(data["observation"])
-        self._doc_id = snapshot.doc_id
-        return data["result"], snapshot
+        helper, text = await self._call_helper("evaluate", EVALUATE_THEN_OBSERVE_JS.format(js=js), arg, timeout_s)
+        try:
+            data = json.loads(text)
+            result, observation = data["result"], data["observation"]
+        except (TypeError, ValueError, KeyError) as error:
+            raise ObservationError(f"evaluate on {self.url}: the page's answer is malformed ({error})") from None
+        if observation is None:
+            return result, None
+        snapshot = snapshot_from_data(observation, self.url, tuple(self.lock.refused) if self.lock else ())
+        self._observed, self._doc_id = helper, snapshot.doc_id
+        return result, snapshot
 
     async def observe(self, timeout_s: float | None = None) -> list[DOMElement]:
         return list((await self.snapshot(timeout_s)).elements)
 
-    async def act(self, action: Click | Type | Terminate, timeout_s: float | None = None) -> None:
-        """Perform ``action`` with real input events on the element observed under its ref.
+    def _check_origin(self, what: str) -> None:
+        if self.lock is not None and not self.lock.allows(self.url):
+            raise OriginLockedError(f"{what}: the page is on {self.url}, outside {sorted(self.lock.allowed)}; "
+                                    "refusing to act on it")
 
-        Click: scroll the element into view, then a mouse click at its centre. Type: scroll into view, focus and
-        select-all in the page, then key-by-key typing (some widgets only react to real key events), all keys
-        sent at once on Chromium (``keys.py``).
+    async def act(self, action: Click | Type | Terminate, timeout_s: float | None = None) -> None:
+        """Perform ``action`` with real input events on the element observed under its ref, in the document that
+        observation came from (NavigationError once that document is gone).
+
+        Click: scroll the element into view if needed, then a mouse click at its centre, or, where something else
+        covers the centre, at the point nearest it that hit-tests to the element (ElementCoveredError when none
+        does). Type: scroll into view, focus and select-all in the page, then key-by-key typing (some widgets
+        only react to real key events), all keys sent at once on Chromium (``keys.py``).
         """
         if isinstance(action, Terminate):
             return
         if action.ref < 0:
             raise InvalidActionError(f"{action}: negative refs are text pseudo-elements, not targets")
-        if self._doc_id is None:
+        helper = self._observed
+        if self._doc_id is None or helper is None:
             raise StaleRefError(f"{action}: observe the page before acting on it")
-        what = f"{action} on {self.raw.url}"
+        what = f"{action} on {self.url}"
+        self._check_origin(what)
         typing = isinstance(action, Type)
-        target = await self._guard(what, self.raw.evaluate(LOCATE_JS, [action.ref, self._doc_id, typing]),
-                                   timeout_s)
-        check_located(what, action.ref, target, self.raw.url)
+        try:
+            target = await self._guard(what, helper.evaluate(LOCATE_JS, [action.ref, self._doc_id, typing]),
+                                       timeout_s)
+        except NavigationError as error:
+            raise NavigationError(f"{what}: the page navigated away (now {self.url}) since it was observed"
+                                  ) from error
+        check_located(what, action.ref, target, self.url)
+        self._check_origin(what)  # the helper's document is still the page's: no navigation committed meanwhile
+        opened = self._windows_opened
         if not typing:
             await self._guard(what, self.raw.mouse.click(target["x"], target["y"]), timeout_s)
         else:  # locate() already focused the element and selected its content
             # Typing time grows with the text; allow for it on top of the per-call timeout.
             limit = (self.timeout_s if timeout_s is None else timeout_s) + 0.05 * len(action.text)
             await self._guard(what, self._type(action.text), limit)
+        if self._windows_opened != opened:
+            await self._settle_windows(opened)
 
-    async def _type(self, text: str) -> None:
+    async def _devtools(self) -> CDPSession | None:
         if not self._cdp_tried:
             self._cdp_tried = True
             try:
                 self._cdp = await self._context.new_cdp_session(self.raw)
             except PlaywrightError:  # Firefox or WebKit: no DevTools protocol
                 self._cdp = None
-        if self._cdp is None:
+        return self._cdp
+
+    async def _type(self, text: str) -> None:
+        cdp = await self._devtools()
+        if cdp is None:
             await self.raw.keyboard.type(text)
             return
-        await asyncio.gather(*(self._cdp.send(method, params) for method, params in key_events(text)))
+        await asyncio.gather(*(cdp.send(method, params) for method, params in key_events(text)))
+
+    async def _settle_windows(self, opened_before: int) -> None:
+        """After an action that opened windows: wait until each has shown up with its first document (its first
+        navigation routed, refused or allowed, then committed), so the next observation already says what was
+        refused and a refused window is being closed. A window that never loads anything threatens nothing:
+        stop waiting after a while."""
+        deadline = asyncio.get_running_loop().time() + min(self.timeout_s, WINDOW_SETTLE_S)
+        while self.lock is not None and self._windows_judged - opened_before < self._windows_opened - opened_before:
+            self._window_judged.clear()
+            left = deadline - asyncio.get_running_loop().time()
+            if left <= 0:
+                return
+            try:
+                await asyncio.wait_for(self._window_judged.wait(), left)
+            except asyncio.TimeoutError:
+                return
+
+    def _judged_window(self) -> None:
+        self._windows_judged += 1
+        self._window_judged.set()
+
+    # --- the origin lock -----------------------------------------------------------------------------------------
+
+    async def lock_origins(self, allowed: Iterable[str]) -> OriginLock:
+        """Until ``unlock_origins()``: block every navigation of this page's top frame and of its frames to an
+        origin outside ``allowed`` before the browser sends it, close the windows it opens that go elsewhere, and
+        refuse to act while the page is on another origin. What was stopped shows in each snapshot's ``refused``.
+
+        On Chromium the browser pauses the page's document requests only (the DevTools protocol's Fetch domain),
+        so its other requests and its HTTP cache are untouched: Playwright's routing would send every request
+        through Python and turn the cache off, which changes when a page's images arrive and so what an
+        observation sees. Elsewhere, Playwright's routing it is."""
+        await self.unlock_origins()
+        lock = self.lock = OriginLock(allowed)
+        self.raw.on("popup", self._on_popup)
+        cdp = await self._devtools()
+        if cdp is None:
+            await self._guard("lock origins", self.raw.route(lock.elsewhere, self._route))
+            return lock
+        if not self._watching:
+            self._watching = True
+            cdp.on("Page.windowOpen", self._on_window_open)  # each window.open() or target=_blank, as it happens
+            cdp.on("Fetch.requestPaused", self._on_request_paused)
+        await self._guard("lock origins", cdp.send("Page.enable"))
+        tree = await self._guard("lock origins", cdp.send("Page.getFrameTree"))
+        self._top_frame_id = tree["frameTree"]["frame"]["id"]
+        await self._guard("lock origins", cdp.send("Fetch.enable", {"patterns": [
+            {"urlPattern": "*", "resourceType": "Document", "requestStage": "Request"}]}))
+        return lock
+
+    async def unlock_origins(self) -> None:
+        lock = self.lock
+        if lock is None:
+            return
+        self.lock = None
+        self.raw.remove_listener("popup", self._on_popup)
+        if not self.is_usable:
+            return
+        if self._closing:  # the caller gets the page back with the windows the lock refused gone
+            await asyncio.wait(self._closing, timeout=self.timeout_s)
+        try:
+            if self._cdp is not None:  # (only this session's: Playwright's own is untouched)
+                await asyncio.wait_for(self._cdp.send("Fetch.disable"), self.timeout_s)
+                await asyncio.wait_for(self._cdp.send("Page.disable"), self.timeout_s)
+            else:
+                await asyncio.wait_for(self.raw.unroute(lock.elsewhere, self._route), self.timeout_s)
+        except (asyncio.TimeoutError, PlaywrightError):
+            pass  # the page is going away
+
+    def _on_window_open(self, _event: Any) -> None:
+        if self.lock is not None:
+            self._windows_opened += 1
+
+    def _on_request_paused(self, event: dict[str, Any]) -> None:
+        asyncio.ensure_future(self._answer_paused(event))
+
+    async def _answer_paused(self, event: dict[str, Any]) -> None:
+        assert self._cdp is not None
+        lock, request_id = self.lock, event["requestId"]
+        place = "page" if event.get("frameId") == self._top_frame_id else "frame"
+        try:
+            if lock is None or lock.allows_request(event["request"]["url"], True, place):
+                await self._cdp.send("Fetch.continueRequest", {"requestId": request_id})
+            else:
+                if place == "page":
+                    self._count_navigation()
+                await self._cdp.send("Fetch.failRequest", {"requestId": request_id, "errorReason": "BlockedByClient"})
+        except PlaywrightError:
+            pass  # the page closed meanwhile
+
+    async def _route(self, route: Route) -> None:
+        request: Request = route.request
+        lock = self.lock
+        try:
+            place = request_place(request)
+            if lock is None or lock.allows_request(request.url, request.is_navigation_request(), place):
+                await route.fallback()  # to the user's own routes, if any, or the network
+            else:
+                if place == "page":
+                    self._count_navigation()
+                await route.abort("blockedbyclient")
+        except PlaywrightError:
+            pass  # the page closed meanwhile
+
+    def _on_popup(self, popup: Page) -> None:
+        lock = self.lock
+        if lock is None:
+            return
+        self._judged_window()  # it has its first document now: where it is can be judged
+        if lock.on_window(popup.url):
+            self._close_window(popup)
+            return
+
+        def navigated(frame: Frame) -> None:  # a window that was blank, or on an allowed origin, until now
+            if self.lock is lock and frame.parent_frame is None and lock.on_window(frame.url):
+                self._close_window(popup)
+
+        popup.on("framenavigated", navigated)
+
+    def _close_window(self, window: Page) -> None:
+        async def close() -> None:
+            try:
+                await asyncio.wait_for(window.close(), 5.0)
+            except (asyncio.TimeoutError, PlaywrightError):
+                pass
+
+        task = asyncio.ensure_future(close())
+        self._closing.add(task)
+        task.add_done_callback(self._closing.discard)
+
+    async def detach(self) -> None:
+        """Leave the Playwright page as it was before this BrowserPage took it: no lock, listeners or DevTools
+        session of ours (for a page that stays its owner's after a run)."""
+        await self.unlock_origins()
+        self.raw.remove_listener("crash", self._on_crash)
+        self.raw.remove_listener("framenavigated", self._on_navigated)
+        if self._cdp is not None:
+            try:
+                await asyncio.wait_for(self._cdp.detach(), self.timeout_s)
+            except (asyncio.TimeoutError, PlaywrightError):
+                pass
+            self._cdp, self._cdp_tried, self._watching = None, False, False
 
     async def close(self) -> None:
         if self.closed:

@@ -6,29 +6,44 @@ from pathlib import Path
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 
 app = typer.Typer(help="Show, validate, import and replay demonstrations.", no_args_is_help=True)
 console = Console(soft_wrap=True)  # long file names and reasons stay on one line (greppable)
 
 
+def _fail(error: Exception | str) -> typer.Exit:
+    # escaped: a file name such as "[b]x.json" is text, not console markup
+    console.print(f"[red]error:[/red] {escape(str(error))}", highlight=False)
+    return typer.Exit(1)
+
+
 @app.command()
 def show(directory: Path = typer.Argument(..., help="A folder of demos (.json / .json.gz).")) -> None:
     """A readable summary of every demo: goal, actions, outcome."""
+    from webagent.demos import DemoError
     from webagent.demos import show as show_demos
 
-    for block in show_demos(directory):
-        console.print(block, highlight=False)
+    try:
+        blocks = show_demos(directory)
+    except DemoError as error:
+        raise _fail(error) from None
+    for block in blocks:
+        console.print(block, highlight=False, markup=False)
         console.print()
 
 
 @app.command()
 def validate(directory: Path = typer.Argument(..., help="A folder of demos.")) -> None:
     """Load every demo; list the bad files with their reasons (exit 1 if any)."""
-    from webagent.demos import validate_dir
+    from webagent.demos import DemoError, validate_dir
 
-    report = validate_dir(directory)
+    try:
+        report = validate_dir(directory)
+    except DemoError as error:
+        raise _fail(error) from None
     for line in report.lines():
-        console.print(line, highlight=False)
+        console.print(line, highlight=False, markup=False)
     if not report.ok:
         raise typer.Exit(1)
 
@@ -38,13 +53,24 @@ def import_miniwob(
     src: Path = typer.Argument(..., help="Raw MiniWoB++ recordings: <task>/<task>_<id>.json(.gz) below this folder."),
     dst: Path = typer.Argument(..., help="Where to write webagent demos (same layout, .json.gz)."),
 ) -> None:
-    """Turn raw MiniWoB++ recordings (mouse/keyboard events + DOM snapshots) into Click/Type demos."""
-    from webagent.demos import import_miniwob as run_import
+    """Turn raw MiniWoB++ recordings (mouse/keyboard events + DOM snapshots) into Click/Type demos.
 
-    report = run_import(src, dst)
-    console.print(f"imported {len(report.imported)} of {report.files} files into {dst}")
-    for error in report.errors:
-        console.print(f"  ERROR {error}", highlight=False)
+    Bad files are listed with their reasons and the others imported; exits 1 when nothing was imported.
+    Never overwrites a file, and refuses an output folder that is the input folder or inside it."""
+    from webagent.demos import DemoError
+    from webagent.demos import import_miniwob as run_import
+    from webagent.demos.errors import display_path
+    from webagent.demos.summary import import_lines
+
+    try:
+        report = run_import(src, dst)
+    except DemoError as error:
+        raise _fail(error) from None
+    for line in import_lines(report, dst):
+        console.print(line, highlight=False, markup=False)
+    if not report.imported:
+        found = f"all {report.files} files failed" if report.files else "no .json / .json.gz files found"
+        raise _fail(f"nothing imported from {display_path(src)}: {found}")
 
 
 @app.command()
@@ -56,11 +82,15 @@ def replay(
     """Re-execute a demo's actions on the same page state and report step by step where it diverges."""
     import asyncio
 
+    from webagent.demos import DemoError
     from webagent.demos.replay import replay_file
 
-    result = asyncio.run(replay_file(path, url=url, success=success))
+    try:
+        result = asyncio.run(replay_file(path, url=url, success=success))
+    except DemoError as error:
+        raise _fail(error) from None
     for line in result.lines():
-        console.print(line, highlight=False)
+        console.print(line, highlight=False, markup=False)
     if not result.reproduced:
         raise typer.Exit(1)
 

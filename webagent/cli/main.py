@@ -26,6 +26,10 @@ from webagent.cli import export_cmd as _export_cmd  # noqa: E402
 
 app.command("export")(_export_cmd.export)
 
+from webagent.cli import profile_cmd as _profile_cmd  # noqa: E402
+
+app.command("profile")(_profile_cmd.profile)
+
 from webagent.cli import train as _train  # noqa: E402
 
 app.command("train")(_train.train_command)

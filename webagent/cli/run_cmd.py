@@ -10,6 +10,8 @@ from pathlib import Path
 
 import typer
 
+from webagent.core.limits import MAX_SECONDS_LIMIT, MAX_STEPS_LIMIT
+
 REPO_ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_SITE = REPO_ROOT / "examples" / "webmail" / "task.json"
 DEFAULT_GOAL = "Forward Bob's message to Alice"
@@ -38,15 +40,27 @@ def run(
     trace: Path | None = typer.Option(None, help="Write a Playwright trace.zip here."),
     log: Path | None = typer.Option(None, help="Write a JSONL step log here."),
     screenshots: Path | None = typer.Option(None, help="Save a screenshot per step in this folder."),
-    max_steps: int | None = typer.Option(None, min=1, help="Step limit (default: the policy's)."),
+    max_steps: int | None = typer.Option(None, min=1, max=MAX_STEPS_LIMIT, help="Step limit (default: the policy's)."),
+    max_seconds: float | None = typer.Option(None, min=0.001, max=MAX_SECONDS_LIMIT,
+                                             help="Wall-clock limit of the run in seconds (default: the policy's)."),
     dry_run: bool = typer.Option(False, "--dry-run", help="Print the intended action without acting."),
     allow_origin: list[str] = typer.Option([], help="Also allow navigating to this origin (repeatable)."),
     success: str | None = typer.Option(None, help="JS expression that is true once the goal is reached (--url)."),
 ) -> None:
     """Run a trained policy on a page and print each action and the outcome."""
+    from webagent.browser import InvalidOriginError, parse_origin
     from webagent.core.errors import WebAgentError
     from webagent.runtime.cli import run_cli
+    from webagent.runtime.log import printable
 
+    if goal is not None and not goal.strip():
+        raise typer.BadParameter("the goal is empty: say what to do, or leave it out for the default "
+                                 f"{DEFAULT_GOAL!r}", param_hint="GOAL")
+    for origin in allow_origin:  # "localhost:8765" would allow nothing and say nothing: refuse it here
+        try:
+            parse_origin(origin)
+        except InvalidOriginError as error:
+            raise typer.BadParameter(str(error), param_hint="--allow-origin") from None
     if url is None and task is None:
         task = f"site:{DEFAULT_SITE}"
         goal = goal or DEFAULT_GOAL
@@ -55,10 +69,10 @@ def run(
         raise typer.BadParameter("a --url run needs --policy", param_hint="--policy")
     try:
         result = run_cli(goal, policy_path, url, task=task, headed=headed, trace=trace, log=log,
-                         screenshots=screenshots, max_steps=max_steps, dry_run=dry_run,
+                         screenshots=screenshots, max_steps=max_steps, max_seconds=max_seconds, dry_run=dry_run,
                          allowed_origins=tuple(allow_origin) or None, success=success, seed=seed)
     except WebAgentError as error:  # bad policy files, goals the policy cannot take...: a message, not a traceback
-        typer.echo(f"error: {error}", err=True)
+        typer.echo(f"error: {printable(error)}", err=True)  # it may quote the page or the goal: no escapes
         raise typer.Exit(2) from None
     if not result.success and not dry_run:
         raise typer.Exit(1)

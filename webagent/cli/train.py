@@ -12,13 +12,17 @@ import typer
 from rich.console import Console
 
 if TYPE_CHECKING:  # imported lazily below: --help stays instant and local runs never import Ray
+    from webagent.core.observation import Observation
     from webagent.policies.neural_policy import NeuralPolicy
     from webagent.training.evaluate import EvalResult
     from webagent.training.ray_backend import RayBackendConfig
+    from webagent.training.wge import TrainResult
 
 console = Console()
 
 MODES = ("wge", "bc_rl", "workflow_only")
+# What a finished run leaves in its folder, whatever becomes of its export.
+RUN_FILES = ("checkpoint.pt", "best.pt", "policy.pt", "metrics.jsonl", "curve.png", "summary.json")
 BACKENDS = ("local", "ray")
 
 # Shared by train and eval: where the episodes run.
@@ -63,7 +67,8 @@ def train_command(
     seed: int = typer.Option(0, "--seed"),
     mode: str = typer.Option("wge", "--mode", help="wge | bc_rl | workflow_only"),
     out: Optional[Path] = typer.Option(None, "--out", help="Run folder (default: runs/<task>-<mode>)."),
-    resume: bool = typer.Option(False, "--resume", help="Continue from the run folder's last checkpoint."),
+    resume: bool = typer.Option(False, "--resume", help="Continue from the run folder's last checkpoint (an "
+                                                        "error, changing nothing, when it has none)."),
     test_episodes: int = typer.Option(200, "--test-episodes", help="Final test episodes (test-mode seeds)."),
     name: Optional[str] = typer.Option(None, "--name", help="Exported policy name (default: the task's name)."),
     neural_goal: str = typer.Option("as_given", "--neural-goal",
@@ -86,6 +91,7 @@ def train_command(
     from webagent.core.errors import WebAgentError
     from webagent.policies.domnet import NETWORKS
     from webagent.policies.featurizer_config import UtteranceKeys
+    from webagent.training.checkpoint import require_checkpoint
     from webagent.training.demo_source import select_demos
     from webagent.training.wge import TrainConfig, train
 
@@ -117,6 +123,8 @@ def train_command(
                              neural_goal=neural_goal, network=NETWORKS[network],  # type: ignore[arg-type]
                              utterance_keys=utterance_keys)  # type: ignore[arg-type]
         run_dir = out or Path("runs") / f"{_slug(spec)}-{mode}"
+        if resume:
+            require_checkpoint(run_dir)  # before Ray or a browser starts, and before anything is touched
         rollouts = None
         if ray_config is not None:
             from webagent.training.ray_backend import RayBackend
@@ -125,8 +133,8 @@ def train_command(
             console.print(f"rollouts on {ray_config.workers} Ray workers x {ray_config.pages_per_worker} pages",
                           highlight=False)
         try:
-            result = train(config, selection.demos, run_dir, resume=resume, export_name=name or _slug(spec),
-                           provenance={"demos": selection.files}, backend=rollouts)
+            # exported below, once the run's results are safe and reported
+            result = train(config, selection.demos, run_dir, resume=resume, export_name=None, backend=rollouts)
         finally:
             if rollouts is not None:  # the loop closes it; this covers a run that failed before its loop started
                 asyncio.run(rollouts.close())
@@ -136,8 +144,36 @@ def train_command(
     console.print(f"run folder: {result.out_dir} (metrics.jsonl, curve.png, policy.pt)", highlight=False)
     if result.test is not None:
         console.print(str(result.test), highlight=False)
-    if result.exported is not None:
-        console.print(f"exported policy: {result.exported}", highlight=False)
+    demo_pages = [step.observation for demo in selection.demos for step in demo.steps]
+    exported = export_run(result, name or _slug(spec), {"demos": selection.files}, demo_pages)
+    if exported is not None:
+        console.print(f"exported policy: {exported}", highlight=False)
+
+
+def export_run(result: TrainResult, name: str, provenance: dict, demo_pages: list[Observation]) -> Path | None:
+    """Export a finished run's DOMnet into its folder (models/, policies/), checked against torch on the demos'
+    pages and the run's replayed ones. A failed export never costs the training: the run folder is left as it
+    is, and the message says what differed and how to export again; the exit status is 1 all the same, so a
+    script does not go on to use a policy that was not written."""
+    from webagent.export import ExportError
+    from webagent.training.checkpoint import checkpoint_observations
+    from webagent.training.wge import export_trained
+
+    if result.neural is None:  # workflow_only: no network to export
+        return None
+    try:
+        return export_trained(result, name, provenance,
+                              observations=[*demo_pages, *checkpoint_observations(result.out_dir)])
+    except ExportError as error:
+        again = f"webagent export {result.out_dir} --name {name} --models-dir {result.out_dir / 'models'} " \
+                f"--policies-dir {result.out_dir / 'policies'}"
+        kept = ", ".join(n for n in RUN_FILES if (result.out_dir / n).exists()) or "what it wrote"
+        console.print(f"[red]error:[/red] the trained policy was not exported: {error}\n"
+                      f"Training itself finished and nothing of it is lost: {result.out_dir} keeps {kept}. "
+                      f"Export again with\n  {again}\n"
+                      f"(the same check runs there); meanwhile `webagent eval {result.out_dir}` measures the "
+                      "trained network in torch.", highlight=False, soft_wrap=True)
+        raise typer.Exit(1) from None
 
 
 def eval_command(

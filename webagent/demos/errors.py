@@ -6,9 +6,29 @@ bad files reported one by one instead of failing as a whole.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from webagent.core.errors import WebAgentError
+
+
+def printable(text: str) -> str:
+    """``text`` with every character that cannot be written as UTF-8 shown as a backslash escape.
+
+    File names are bytes: one that is not UTF-8 comes back from the OS with lone surrogates
+    (``surrogateescape``), which a UTF-8 terminal, a JSON file or a manifest refuses. Such a name is
+    shown as ``bad\\xff.json``: still recognisable, and safe to print or store.
+    """
+    try:
+        data = text.encode("utf-8", "surrogateescape")
+    except UnicodeEncodeError:  # a surrogate that did not come from the OS (e.g. a JSON "\ud800" escape)
+        return text.encode("utf-8", "backslashreplace").decode("utf-8")
+    return data.decode("utf-8", "backslashreplace")
+
+
+def display_path(path: str | os.PathLike[str] | bytes) -> str:
+    """A path as text that can always be printed or written to JSON (see ``printable``)."""
+    return printable(os.fsdecode(path))
 
 
 class DemoError(WebAgentError):
@@ -20,8 +40,8 @@ class DemoLoadError(DemoError):
 
     def __init__(self, path: str | Path, reason: str) -> None:
         self.path = Path(path)
-        self.reason = reason
-        super().__init__(f"{self.path}: {reason}")
+        self.reason = printable(reason)
+        super().__init__(f"{display_path(self.path)}: {self.reason}")
 
 
 class DemoFileError(DemoLoadError):
@@ -38,6 +58,20 @@ class EmptyDemoError(DemoLoadError):
 
 class UnknownTaskError(DemoLoadError):
     """A raw recording whose task name is not a known MiniWoB++ task (no field extractor for it)."""
+
+
+class DemoExistsError(DemoLoadError):
+    """The file an import would write already exists; imports never overwrite a file."""
+
+
+class MalformedRecordingError(DemoError, ValueError):
+    """Part of a raw MiniWoB++ recording has the wrong shape (``states[3].action`` a string, a DOM node with no
+    tag...). Raised by the parsers, which do not know the file; the importer re-raises it as a DemoSchemaError
+    that names the file."""
+
+
+class ImportTargetError(DemoError, ValueError):
+    """An import whose output folder could overwrite its input (the same folder, or one inside it)."""
 
 
 class RecorderError(DemoError):

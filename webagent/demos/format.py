@@ -59,7 +59,9 @@ class Demo(BaseModel):
     goal: Goal
     steps: tuple[DemoStep, ...]
     final_observation: Observation | None = Field(default=None, description="the page after the last action")
-    reward: float | None = None
+    # A NaN passes every "reward <= 0" test (comparisons with it are false) and JSON saves it as null, an unknown
+    # outcome, which training takes for a success: so a reward is a finite number or absent.
+    reward: float | None = Field(default=None, allow_inf_nan=False)
     provenance: Provenance
 
     @property

@@ -9,14 +9,19 @@ children, which would otherwise make a plain button look unclickable).
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Iterator
 from typing import Any
 
 from webagent.core.dom import RGBA, DOMElement
+from webagent.demos.errors import MalformedRecordingError
 
 _COLOR = re.compile(r"rgba?\(\s*([\d.]+)\s*,\s*([\d.]+)\s*,\s*([\d.]+)\s*(?:,\s*([\d.]+)\s*)?\)")
 _DEFAULT = DOMElement(ref=0, tag="div")
+# Real pages nest a few dozen levels; the bound keeps the recursive walk below far from Python's recursion limit.
+MAX_DOM_DEPTH = 256
+_BOX = ("left", "top", "width", "height")
 
 
 def parse_color(css: str | None, default: RGBA) -> RGBA:
@@ -26,8 +31,11 @@ def parse_color(css: str | None, default: RGBA) -> RGBA:
     match = _COLOR.fullmatch(css.strip())
     if match is None:
         return default
-    r, g, b, a = match.groups()
-    return (float(r) / 255, float(g) / 255, float(b) / 255, float(a) if a is not None else 1.0)
+    try:
+        r, g, b, a = (float(x) if x is not None else None for x in match.groups())
+    except ValueError:  # "1.2.3" matches [\d.]+ but is no number
+        return default
+    return (r / 255, g / 255, b / 255, a if a is not None else 1.0)
 
 
 def parse_classes(raw: Any) -> tuple[str, ...]:
@@ -39,8 +47,54 @@ def _is_text_node(node: dict[str, Any]) -> bool:
     return node.get("tag") == "t"
 
 
+def _type_name(value: Any) -> str:
+    return "null" if value is None else type(value).__name__
+
+
+def _where(node: dict[str, Any]) -> str:
+    ref = node.get("ref")
+    return f"DOM node ref {ref}" if isinstance(ref, int) and not isinstance(ref, bool) else "DOM node"
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def check_node(node: Any, depth: int) -> dict[str, Any]:
+    """``node`` itself (not its children) when it has the shape getDOMInfo writes, else MalformedRecordingError."""
+    if not isinstance(node, dict):
+        raise MalformedRecordingError(f"DOM node should be an object, found {_type_name(node)}")
+    if depth > MAX_DOM_DEPTH:
+        raise MalformedRecordingError(f"DOM nested deeper than {MAX_DOM_DEPTH} levels")
+    if not isinstance(node.get("tag"), str):
+        raise MalformedRecordingError(f"{_where(node)}: 'tag' should be a string, found {_type_name(node.get('tag'))}")
+    ref = node.get("ref")
+    if not isinstance(ref, int) or isinstance(ref, bool):
+        raise MalformedRecordingError(f"{_where(node)} <{node['tag']}>: 'ref' should be an integer, found {_type_name(ref)}")
+    for key in _BOX:
+        value = node.get(key, 0.0)
+        if not _is_number(value) or not math.isfinite(value):
+            raise MalformedRecordingError(f"{_where(node)}: {key!r} should be a finite number, found {value!r:.40}")
+    for key in ("text", "id"):
+        if node.get(key) is not None and not isinstance(node[key], (str, int, float)):
+            raise MalformedRecordingError(f"{_where(node)}: {key!r} should be a string, found {_type_name(node[key])}")
+    if node.get("value") is not None and not isinstance(node["value"], (str, int, float)):  # bool is an int
+        raise MalformedRecordingError(f"{_where(node)}: 'value' should be a string or boolean, "
+                                      f"found {_type_name(node['value'])}")
+    for key in ("fgColor", "bgColor"):
+        if node.get(key) is not None and not isinstance(node[key], str):
+            raise MalformedRecordingError(f"{_where(node)}: {key!r} should be a string, found {_type_name(node[key])}")
+    children = node.get("children")
+    if children is not None and not isinstance(children, list):
+        raise MalformedRecordingError(f"{_where(node)}: 'children' should be a list, found {_type_name(children)}")
+    for child in children or ():
+        if not isinstance(child, dict):
+            raise MalformedRecordingError(f"{_where(node)}: a child should be an object, found {_type_name(child)}")
+    return node
+
+
 def _element(node: dict[str, Any], parent: int | None, depth: int, text: str | None, is_leaf: bool) -> DOMElement:
-    tag = str(node["tag"]).lower()
+    tag = node["tag"].lower()
     raw_value = node.get("value")
     checked: bool | None = None
     value: str | None = None
@@ -49,7 +103,7 @@ def _element(node: dict[str, Any], parent: int | None, depth: int, text: str | N
     elif raw_value is not None:
         value = str(raw_value)
     return DOMElement(
-        ref=int(node["ref"]),
+        ref=node["ref"],
         parent=parent,
         tag=tag,
         text=text or "",
@@ -72,6 +126,7 @@ def _element(node: dict[str, Any], parent: int | None, depth: int, text: str | N
 
 def _walk(node: dict[str, Any], parent: int | None, depth: int) -> Iterator[tuple[DOMElement, bool]]:
     """Yield (element, is_recording_target) in document order."""
+    check_node(node, depth)
     children = node.get("children") or []
     text = node.get("text")
     if children and all(_is_text_node(c) for c in children):
@@ -82,7 +137,7 @@ def _walk(node: dict[str, Any], parent: int | None, depth: int) -> Iterator[tupl
     is_leaf = not children and (text is not None or str(node.get("tag", "")).lower() == "select")
     yield _element(node, parent, depth, None if text is None else str(text), is_leaf), bool(node.get("recordingTarget"))
     for child in children:
-        yield from _walk(child, int(node["ref"]), depth + 1)
+        yield from _walk(child, node["ref"], depth + 1)
 
 
 # Refs given to elements whose recorded ref collides with an earlier element's (see convert_dom_tree).

@@ -19,6 +19,10 @@ already holds text starts from that text.
 
 One deliberate difference from the paper's code: Cmd (keyCode 91/93/224) counts as Ctrl, because many
 recordings were made on Macs and their Cmd+V pastes would otherwise be lost as unknown hotkeys.
+
+Recordings are untrusted input: ``check_states`` rejects a log of the wrong shape (a record that is not an
+object, an action given as a string, a key code that is not an integer) with MalformedRecordingError naming
+the record, before the state machine reads it.
 """
 
 from __future__ import annotations
@@ -28,6 +32,7 @@ from dataclasses import dataclass, replace
 from typing import Any, Literal
 
 from webagent.core.dom import DOMElement
+from webagent.demos.errors import MalformedRecordingError
 from webagent.demos.miniwob_dom import convert_dom_tree
 
 BEFORE, AFTER = 1, 3
@@ -39,6 +44,7 @@ KEY_NAMES: dict[int, str] = {
     46: "Delete",
 }
 BACKSPACE, TAB, ENTER, CAPSLOCK, KEY_C, KEY_V = 8, 9, 13, 20, 67, 86
+_CODES = ("keyCode", "charCode")
 
 
 @dataclass(frozen=True)
@@ -71,9 +77,58 @@ class Chunk:
         return self.snapshot.element(self.target)
 
 
-def _snapshot(raw_state: dict[str, Any]) -> Snapshot:
-    elements, target = convert_dom_tree(raw_state["dom"])
+def _type_name(value: Any) -> str:
+    return "null" if value is None else type(value).__name__
+
+
+def _is_code(value: Any) -> bool:
+    """A key or character code: an integer (JSON may write one as 65.0) that names a Unicode character."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    if isinstance(value, float) and not value.is_integer():
+        return False
+    return 0 <= value <= 0x10FFFF and not 0xD800 <= value <= 0xDFFF  # surrogates are not characters
+
+
+def check_states(raw_states: Any) -> list[dict[str, Any]]:
+    """``raw_states`` when every record has the recorder's shape, else MalformedRecordingError naming the first
+    bad one. DOM trees are checked when they are converted (most are never read)."""
+    if not isinstance(raw_states, list):
+        raise MalformedRecordingError(f"'states' should be a list, found {_type_name(raw_states)}")
+    for i, state in enumerate(raw_states):
+        if not isinstance(state, dict):
+            raise MalformedRecordingError(f"states[{i}] should be an object, found {_type_name(state)}")
+        if state.get("dom") is not None and not isinstance(state["dom"], dict):
+            raise MalformedRecordingError(f"states[{i}].dom should be an object, found {_type_name(state['dom'])}")
+        action = state.get("action")
+        if action is None:
+            continue
+        if not isinstance(action, dict):
+            raise MalformedRecordingError(f"states[{i}].action should be an object or null, found {_type_name(action)}")
+        if not isinstance(action.get("type"), str):
+            raise MalformedRecordingError(f"states[{i}].action.type should be a string, "
+                                          f"found {_type_name(action.get('type'))}")
+        timing = action.get("timing")
+        if timing is not None and (not isinstance(timing, int) or isinstance(timing, bool)):
+            raise MalformedRecordingError(f"states[{i}].action.timing should be an integer, found {_type_name(timing)}")
+        for key in _CODES:
+            if action.get(key) is not None and not _is_code(action[key]):
+                raise MalformedRecordingError(f"states[{i}].action.{key} should be a character code, "
+                                              f"found {action[key]!r:.40}")
+    return raw_states
+
+
+def _snapshot(raw_state: dict[str, Any], index: int) -> Snapshot:
+    """The snapshot of ``raw_state``, which is ``states[index]`` (named in errors)."""
+    try:
+        elements, target = convert_dom_tree(raw_state["dom"])
+    except MalformedRecordingError as e:
+        raise MalformedRecordingError(f"states[{index}].dom: {e}") from None
     return Snapshot(elements, target)
+
+
+def _code(action: dict[str, Any], key: str) -> int:
+    return int(action.get(key) or 0)  # check_states let only null or a character code through
 
 
 def pair_events(raw_states: Sequence[dict[str, Any]]) -> list[tuple[dict[str, Any], dict[str, Any]]]:
@@ -81,7 +136,7 @@ def pair_events(raw_states: Sequence[dict[str, Any]]) -> list[tuple[dict[str, An
     then the BEFORE stands for both. Scrolls are skipped, as is the initial record with no action."""
     pairs: list[tuple[dict[str, Any], dict[str, Any]]] = []
     pending: dict[str, Any] | None = None
-    for state in raw_states:
+    for state in check_states(raw_states):
         action = state.get("action")
         if not action or action.get("type") == "scroll" or state.get("dom") is None:
             continue
@@ -98,14 +153,20 @@ def pair_events(raw_states: Sequence[dict[str, Any]]) -> list[tuple[dict[str, An
 
 
 def _raw_value(node: dict[str, Any], ref: int | None) -> str | None:
-    """The value of element ``ref`` in a raw getDOMInfo tree, without converting the whole tree."""
+    """The value of element ``ref`` in a raw getDOMInfo tree, without converting the whole tree.
+
+    The tree is not checked (only converted trees are): a part of the wrong shape is passed over."""
     stack = [node]
     while stack:
         current = stack.pop()
+        if not isinstance(current, dict):
+            continue
         if current.get("ref") == ref:
             value = current.get("value")
             return value if isinstance(value, str) else None
-        stack.extend(current.get("children") or [])
+        children = current.get("children")
+        if isinstance(children, list):
+            stack.extend(children)
     return None
 
 
@@ -147,6 +208,11 @@ def chunk_events(raw_states: Sequence[dict[str, Any]]) -> list[Chunk]:
     modifiers: set[str] = set()
 
     pairs = pair_events(raw_states)
+    index_of = {id(state): i for i, state in enumerate(raw_states)}
+
+    def snapshot_of(state: dict[str, Any]) -> Snapshot:
+        return _snapshot(state, index_of[id(state)])
+
     for position, (before, after) in enumerate(pairs):
         action = before["action"]
         kind = action["type"]
@@ -154,7 +220,7 @@ def chunk_events(raw_states: Sequence[dict[str, Any]]) -> list[Chunk]:
         if kind == "mousedown":
             if mousedown is not None and mouseup_seen:
                 chunks.append(mousedown)  # the click event never came (e.g. a drag): count it as a click
-            snap = _snapshot(before)
+            snap = snapshot_of(before)
             mousedown, mouseup_seen = (position, Chunk("click", snap, snap.target)), False
         elif kind == "mouseup":
             mouseup_seen = mousedown is not None
@@ -164,15 +230,15 @@ def chunk_events(raw_states: Sequence[dict[str, Any]]) -> list[Chunk]:
                 mousedown, mouseup_seen = None, False
             # else: a synthetic click forwarded by a <label>; the real click was already counted
         elif kind == "keydown":
-            code = int(action.get("keyCode", 0))
+            code = _code(action, "keyCode")
             if code in MODIFIER_KEYS:
                 modifiers.add(MODIFIER_KEYS[code])
             elif code not in held:  # auto-repeat sends more keydowns for a held key
                 mods = tuple(m for m in (CTRL, ALT, SHIFT) if m in modifiers)
-                last_down = held[code] = _KeyDown(position, _snapshot(before), (*mods, _key_name(code)))
+                last_down = held[code] = _KeyDown(position, snapshot_of(before), (*mods, _key_name(code)))
         elif kind == "keypress":
-            char_code = int(action.get("charCode") or action.get("keyCode") or 0)
-            down = last_down or _KeyDown(position, _snapshot(before), ())
+            char_code = _code(action, "charCode") or _code(action, "keyCode")
+            down = last_down or _KeyDown(position, snapshot_of(before), ())
             down.typed = True
             target = down.snapshot.target
             if char_code >= 32:
@@ -182,7 +248,7 @@ def chunk_events(raw_states: Sequence[dict[str, Any]]) -> list[Chunk]:
             else:  # Enter and other control characters are keys, not text
                 chunks.append((down.position, Chunk("hotkey", down.snapshot, target, keys=(_key_name(char_code),))))
         elif kind == "keyup":
-            code = int(action.get("keyCode", 0))
+            code = _code(action, "keyCode")
             if code in MODIFIER_KEYS:
                 modifiers.discard(MODIFIER_KEYS[code])
                 continue
@@ -191,7 +257,7 @@ def chunk_events(raw_states: Sequence[dict[str, Any]]) -> list[Chunk]:
                 last_down = None
             if down is None or down.typed:
                 continue  # typed text is already a chunk; a keyup without keydown carries no action
-            chunk = _resolve_hotkey(Chunk("hotkey", down.snapshot, down.snapshot.target, keys=down.keys), _snapshot(after))
+            chunk = _resolve_hotkey(Chunk("hotkey", down.snapshot, down.snapshot.target, keys=down.keys), snapshot_of(after))
             if chunk is not None:
                 chunks.append((down.position, chunk))
         # dblclick: ignored, its two clicks are already in the log
@@ -258,7 +324,7 @@ def parse_events(raw_states: Sequence[dict[str, Any]]) -> list[Chunk]:
 
 def final_snapshot(raw_states: Sequence[dict[str, Any]]) -> Snapshot | None:
     """The last DOM recorded (after the last event), or None when nothing was recorded."""
-    for state in reversed(raw_states):
-        if state.get("dom") is not None:
-            return _snapshot(state)
+    for index in reversed(range(len(check_states(raw_states)))):
+        if raw_states[index].get("dom") is not None:
+            return _snapshot(raw_states[index], index)
     return None

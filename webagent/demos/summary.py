@@ -6,9 +6,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from webagent.core import Click, Type
-from webagent.demos.errors import DemoLoadError
+from webagent.demos.errors import DemoLoadError, display_path
 from webagent.demos.format import Demo, Unresolved
-from webagent.demos.io import load_demo_dir
+from webagent.demos.io import SkippedPath, load_demo_folder
 from webagent.demos.miniwob_import import ImportReport, import_miniwob_dir
 
 
@@ -39,11 +39,12 @@ def summarise(demo: Demo) -> str:
 
 @dataclass
 class ValidationReport:
-    """What a demo directory holds: good demos, bad files with reasons, and per-task counts."""
+    """What a demo directory holds: good demos, bad files with reasons, paths not read, and per-task counts."""
 
     directory: Path
     demos: list[Demo] = field(default_factory=list)
     errors: list[DemoLoadError] = field(default_factory=list)
+    skipped: list[SkippedPath] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
@@ -64,25 +65,37 @@ class ValidationReport:
         return dict(sorted(counts.items()))
 
     def lines(self) -> list[str]:
-        out = [f"{self.directory}: {len(self.demos)} demos ({self.successful} successful), "
-               f"{self.unresolved_steps} unresolved steps, {len(self.errors)} bad files"]
+        out = [f"{display_path(self.directory)}: {len(self.demos)} demos ({self.successful} successful), "
+               f"{self.unresolved_steps} unresolved steps, {len(self.errors)} bad files"
+               + (f", {len(self.skipped)} paths skipped" if self.skipped else "")]
         out += [f"  {task}: {n}" for task, n in self.by_task().items()]
         out += [f"  ERROR {e}" for e in self.errors]
+        out += [f"  WARNING skipped {s}" for s in self.skipped]
         return out
 
 
 def validate_dir(directory: str | Path) -> ValidationReport:
     """``webagent demos validate DIR``."""
-    demos, errors = load_demo_dir(directory)
-    return ValidationReport(Path(directory), demos, errors)
+    loaded = load_demo_folder(directory)
+    return ValidationReport(Path(directory), loaded.demos, loaded.errors, loaded.skipped)
 
 
 def show(directory: str | Path) -> list[str]:
-    """``webagent demos show DIR``: every demo summarised, then the bad files."""
-    demos, errors = load_demo_dir(directory)
-    return [summarise(d) for d in demos] + [f"ERROR {e}" for e in errors]
+    """``webagent demos show DIR``: every demo summarised, then the bad files, then the paths skipped."""
+    loaded = load_demo_folder(directory)
+    return ([summarise(d) for d in loaded.demos] + [f"ERROR {e}" for e in loaded.errors]
+            + [f"WARNING skipped {s}" for s in loaded.skipped])
 
 
 def import_miniwob(src: str | Path, dst: str | Path) -> ImportReport:
     """``webagent demos import-miniwob SRC DST``."""
     return import_miniwob_dir(src, dst)
+
+
+def import_lines(report: ImportReport, dst: str | Path) -> list[str]:
+    """The import's summary line, then one line per failed file and per path skipped."""
+    counts = f"{len(report.errors)} failed" + (f", {len(report.skipped)} paths skipped" if report.skipped else "")
+    out = [f"imported {len(report.imported)} of {report.files} files into {display_path(dst)} ({counts})"]
+    out += [f"  ERROR {e}" for e in report.errors]
+    out += [f"  WARNING skipped {s}" for s in report.skipped]
+    return out

@@ -4,14 +4,18 @@ from __future__ import annotations
 
 import os
 import re
+from collections.abc import Sequence
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
 from webagent.core.errors import WebAgentError
-from webagent.export.onnx_export import export_onnx
+from webagent.core.files import atomic_write_bytes
+from webagent.core.observation import Observation
+from webagent.export.onnx_export import check_parity, onnx_bytes
 from webagent.policies.domnet import ONNX_OPSET
 from webagent.policies.featurize import DECODE_OUTPUTS, INPUT_NAMES
+from webagent.policies.goal_profile import GoalProfile
 from webagent.policies.manifest import (
     ActionLimits,
     GoalKind,
@@ -49,15 +53,21 @@ def export_policy(
     metrics: dict[str, Any] | None = None,
     goal_kind: GoalKind | None = None,
     limits: ActionLimits | None = None,
+    goal_profile: GoalProfile | None = None,
+    observations: Sequence[Observation] = (),
 ) -> Path:
     """Write ``models_dir/NAME.onnx`` (checked against torch; only the outputs the runtime decodes for the goal
     kind) and ``policies_dir/NAME.json``; return the manifest path. The manifest names the model by a path
-    relative to itself, so the two folders can move together."""
+    relative to itself, so the two folders can move together. ``observations``: real pages of the task (a run's
+    demos and replayed episodes) that the ONNX-vs-torch check runs on besides its synthetic ones. A failed
+    check raises ExportError and writes neither file."""
     if not _NAME.match(name):
         raise PolicyNameError(f"policy name {name!r}: use letters, digits, '.', '_' or '-' (it becomes a file name)")
     goal_kind = goal_kind or infer_goal_kind(workflows)
     outputs = DECODE_OUTPUTS[goal_kind == "language"]  # what the runtime reads; the rest is not exported
-    model_path = export_onnx(policy.model, Path(models_dir) / f"{name}.onnx", outputs)
+    graph = onnx_bytes(policy.model, outputs)
+    parity = check_parity(policy.model, graph, observations)
+    model_path = atomic_write_bytes(Path(models_dir) / f"{name}.onnx", graph)
     manifest_path = Path(policies_dir) / f"{name}.json"
     manifest = PolicyManifest(
         name=name,
@@ -68,10 +78,11 @@ def export_policy(
         goal_kind=goal_kind,
         featurizer=policy.featurizer.config,
         limits=limits or ActionLimits(),
+        goal_profile=goal_profile,
         workflows=None if workflows is None else LearnedWorkflows(
             rendered=render_workflows(workflows), n_demos=len(workflows.lattices), scores=workflows.scores_json(),
         ),
-        provenance={**(provenance or {}), "network": policy.model.config.model_dump()},
+        provenance={**(provenance or {}), "network": policy.model.config.model_dump(), "parity": str(parity)},
         metrics=metrics or {},
         created=datetime.now(timezone.utc).isoformat(timespec="seconds"),
         webagent_version=_version(),

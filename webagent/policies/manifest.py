@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 from pathlib import Path
 from typing import Any, Literal
@@ -18,14 +19,24 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from webagent.core.errors import WebAgentError
+from webagent.core.limits import MAX_SECONDS_LIMIT, MAX_STEPS_LIMIT
 from webagent.core.files import atomic_write_text
 from webagent.policies.featurize import INPUT_NAMES
 from webagent.policies.featurizer_config import FeaturizerConfig
+from webagent.policies.goal_profile import GoalProfile
 
 MANIFEST_FORMAT = "webagent.policy"
 MANIFEST_VERSION = 2  # 2: DOMnet v2 takes tree_spans (document-ordered runs) instead of tree_groups
 
 GoalKind = Literal["structured", "language"]
+
+# A manifest is a file anyone can hand the runtime, so reading it is bounded too. It holds settings and pi_w's
+# scores: a few hundred KB for tens of demos. Far larger is not a manifest, and reading it whole would be the
+# first thing an oversized file costs.
+MAX_MANIFEST_BYTES = 16 << 20
+# Our manifests nest about 8 deep (workflow scores: demos > vertices > edges > edge). json.loads recurses per
+# level, so a deeply nested file would otherwise end in RecursionError instead of a ManifestError.
+MAX_MANIFEST_DEPTH = 64
 
 
 class ManifestError(WebAgentError):
@@ -51,7 +62,9 @@ class ActionLimits(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    max_steps: int = Field(default=10, ge=1, description="actions per run")
+    # strict: JSON's ``true`` is not a step count (lax validation would read it as 1)
+    max_steps: int = Field(default=10, ge=1, le=MAX_STEPS_LIMIT, strict=True, description="actions per run")
+    max_seconds: float = Field(default=120.0, gt=0, le=MAX_SECONDS_LIMIT, description="wall-clock limit of one run")
     allowed_origins: tuple[str, ...] = Field(
         default=(), description="origins besides the start page's that a run may visit; empty = same origin only"
     )
@@ -78,6 +91,8 @@ class PolicyManifest(BaseModel):
     featurizer: FeaturizerConfig
     limits: ActionLimits = ActionLimits()
     workflows: LearnedWorkflows | None = None
+    goal_profile: GoalProfile | None = Field(default=None, description="the training goals, to refuse goals that "
+                                             "do not fit them (none: only empty or control-character goals are)")
     provenance: dict[str, Any] = Field(default_factory=dict)
     metrics: dict[str, Any] = Field(default_factory=dict)
     created: str = Field(description="ISO 8601 time of export")
@@ -100,21 +115,42 @@ def sha256_of(path: str | os.PathLike[str]) -> str:
 
 
 def load_manifest(path: str | os.PathLike[str]) -> PolicyManifest:
-    """Read and validate a manifest; ManifestError names the file and what is wrong with it."""
+    """Read and validate a manifest; ManifestError names the file and what is wrong with it.
+
+    A manifest may come from anyone, so every way a file can be wrong ends in ManifestError: too large, not
+    UTF-8 JSON, nested deeper than any manifest, numbers JSON cannot hold (NaN, infinities, integers of thousands
+    of digits), or values of the wrong type (validated strictly: ``true`` is not a step count, ``"10"`` is not 10).
+    """
     path = Path(path)
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
+        with path.open("rb") as handle:
+            raw = handle.read(MAX_MANIFEST_BYTES + 1)
     except FileNotFoundError as error:
         raise ManifestError(path, "no such policy manifest") from error
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
-        raise ManifestError(path, f"not a readable JSON file ({error})") from error
-    if not isinstance(data, dict) or data.get("format") != MANIFEST_FORMAT:
-        raise ManifestError(path, f"not a {MANIFEST_FORMAT} manifest (format={data.get('format') if isinstance(data, dict) else None!r})")
-    if data.get("format_version") != MANIFEST_VERSION:
-        raise ManifestError(path, f"manifest format version {data.get('format_version')}, this webagent reads "
-                                  f"{MANIFEST_VERSION} (an older webagent's network takes other inputs: retrain it)")
+    except OSError as error:
+        raise ManifestError(path, f"not a readable file ({error})") from error
+    if len(raw) > MAX_MANIFEST_BYTES:
+        raise ManifestError(path, f"larger than {MAX_MANIFEST_BYTES >> 20} MiB, which no policy manifest is")
     try:
-        manifest = PolicyManifest.model_validate(data)
+        text = raw.decode("utf-8")
+        data = json.loads(text, parse_constant=_refuse_constant, parse_float=_finite_float)
+    except RecursionError as error:
+        raise ManifestError(path, f"not a policy manifest (JSON nested deeper than {MAX_MANIFEST_DEPTH} levels)") \
+            from error
+    except ValueError as error:  # JSONDecodeError, UnicodeDecodeError, non-finite or over-long numbers
+        raise ManifestError(path, f"not a readable JSON file ({str(error)[:200]})") from error
+    if _nesting(data) > MAX_MANIFEST_DEPTH:
+        raise ManifestError(path, f"not a policy manifest (JSON nested deeper than {MAX_MANIFEST_DEPTH} levels)")
+    if not isinstance(data, dict) or data.get("format") != MANIFEST_FORMAT:
+        found = _short(data.get("format") if isinstance(data, dict) else None)
+        raise ManifestError(path, f"not a {MANIFEST_FORMAT} manifest (format={found})")
+    if data.get("format_version") != MANIFEST_VERSION:
+        raise ManifestError(path, f"manifest format version {_short(data.get('format_version'))}, this webagent "
+                                  f"reads {MANIFEST_VERSION} (an older webagent's network takes other inputs: "
+                                  "retrain it)")
+    try:
+        # JSON mode, strict: JSON arrays still fill tuples, but no value is coerced into another type.
+        manifest = PolicyManifest.model_validate_json(text, strict=True)
     except ValidationError as error:
         problems = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in error.errors()[:5])
         raise ManifestError(path, f"invalid manifest ({problems})") from error
@@ -122,3 +158,32 @@ def load_manifest(path: str | os.PathLike[str]) -> PolicyManifest:
         raise ManifestError(path, f"model inputs {list(manifest.model.input_names)} are not this webagent's "
                                   f"featurizer outputs {list(INPUT_NAMES)}")
     return manifest
+
+
+def _refuse_constant(name: str) -> float:
+    raise ValueError(f"{name} is not a number a manifest may hold")
+
+
+def _finite_float(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value):
+        raise ValueError(f"{text[:40]} is too large for a float")
+    return value
+
+
+def _nesting(value: Any) -> int:
+    """How deeply ``value``'s lists and dicts nest (iteratively: the point is to refuse what recursion cannot)."""
+    deepest, stack = 0, [(value, 1)]
+    while stack:
+        item, depth = stack.pop()
+        if isinstance(item, (dict, list)):
+            deepest = max(deepest, depth)
+            if deepest > MAX_MANIFEST_DEPTH:
+                break
+            stack.extend((child, depth + 1) for child in (item.values() if isinstance(item, dict) else item))
+    return deepest
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."

@@ -119,7 +119,9 @@ class Agent:
             if trace_path is not None:
                 await driver.start_trace()
             try:
-                result = await drive_async(episode(self.policy, checked, run_options, browser_page.url), driver)
+                # The lock is anchored on the URL given, not on wherever the start page's scripts took the browser.
+                start_url = url if url is not None else browser_page.url
+                result = await drive_async(episode(self.policy, checked, run_options, start_url), driver)
             finally:
                 if trace_path is not None:
                     await driver.stop_trace(trace_path)
@@ -149,7 +151,8 @@ class Agent:
         if trace_path is not None:
             driver.start_trace()
         try:
-            result = drive_sync(episode(self.policy, checked, run_options, page.url), driver)
+            result = drive_sync(episode(self.policy, checked, run_options, url if url is not None else page.url),
+                                driver)
         finally:
             if trace_path is not None:
                 driver.stop_trace(trace_path)

@@ -14,6 +14,8 @@ from rich.console import Console
 from webagent.browser import Browser
 from webagent.core.goal import Goal
 from webagent.runtime.agent import Agent, RunSetupError
+from webagent.runtime.episode import as_goal, check_goal
+from webagent.runtime.log import markup_safe
 from webagent.runtime.result import RunResult
 from webagent.tasks.factory import make_task
 
@@ -21,7 +23,7 @@ from webagent.tasks.factory import make_task
 def run_cli(
     goal: str | None, policy: str | os.PathLike[str], url: str | None = None, *, task: str | None = None,
     headed: bool = False, trace: Path | None = None, log: Path | None = None, screenshots: Path | None = None,
-    max_steps: int | None = None, dry_run: bool = False, allowed_origins: tuple[str, ...] | None = None,
+    max_steps: int | None = None, max_seconds: float | None = None, dry_run: bool = False, allowed_origins: tuple[str, ...] | None = None,
     success: str | None = None, fields: str | None = None, seed: int | None = None,
     console: Console | None = None,
 ) -> RunResult:
@@ -29,8 +31,10 @@ def run_cli(
     from its check) or ``miniwob:NAME`` (the task draws the goal for ``seed``; ``goal`` must be None)."""
     console = console or Console()
     agent = Agent.load(policy)
-    console.print(f"policy [bold]{agent.name}[/bold] ({agent.manifest.goal_kind} goals)", highlight=False)
-    options = dict(max_steps=max_steps, dry_run=dry_run, allowed_origins=allowed_origins, success=success,
+    if goal is not None:  # an empty or malformed goal, or one the policy refuses: said before a browser starts
+        check_goal(as_goal(goal), agent.policy, can_parse=fields is not None or task is not None)
+    console.print(f"policy [bold]{markup_safe(agent.name)}[/bold] ({agent.manifest.goal_kind} goals)", highlight=False)
+    options = dict(max_steps=max_steps, max_seconds=max_seconds, dry_run=dry_run, allowed_origins=allowed_origins, success=success,
                    fields=fields, screenshots=screenshots)
     if task is None:
         if url is None or not goal:
@@ -49,7 +53,7 @@ async def _run_task(agent: Agent, goal: str | None, spec: str, seed: int | None,
             raise RunSetupError("a miniwob: task draws its own goal; leave the goal out and pick a --seed")
         the_task = make_task(spec, page, **kwargs)
         drawn = await the_task.reset(seed)  # opens the page; a site task turns the utterance into fields
-        console.print(f"goal: {drawn}", highlight=False)
+        console.print(f"goal: {markup_safe(drawn)}", highlight=False)  # the goal and page are not markup
         return await agent.arun(drawn, page, task=the_task, trace=trace, log=log, console=console, **options)
     finally:
         await browser.close()

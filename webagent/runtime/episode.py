@@ -4,9 +4,12 @@ The loop yields what it needs from the page (``Observe``, ``Act``, ``Evaluate``,
 and receives the answer; ``drivers.py`` answers them synchronously (a user's Playwright sync Page) or
 asynchronously (our BrowserPage, a Playwright async Page). So the safety rules below hold on every path:
 
-  observe -> stop if the task is over / the page left the allowed origins / the step limit is reached
+  check the goal's words against the policy's training goals (refuse before any page call)
+  observe -> stop if the task is over / the page left the allowed origins / the step or time limit is reached
+          -> on the first page: refuse a goal whose page slots are not on it
           -> featurize -> ONNX -> greedy action -> stop on Terminate, on a repeat (same page, same action), on
-             typed text that is not from the goal -> act (unless dry run) -> observe ...
+             an action that would finish a block of actions a second time, on typed text that is not from the
+             goal -> act (unless dry run) -> observe ...
 """
 
 from __future__ import annotations
@@ -19,18 +22,22 @@ from pathlib import Path
 from typing import Any
 from urllib.parse import urlsplit
 
-from webagent.browser import PageSnapshot
+from webagent.browser import InvalidOriginError, PageSnapshot, origin_of, parse_origin
 from webagent.core.actions import Action, Click, Terminate, Type
 from webagent.core.errors import WebAgentError
 from webagent.core.goal import Goal
 from webagent.core.observation import Observation
 from webagent.policies.featurizer_config import FeaturizationError
+from webagent.policies.goal_profile import GoalRefused, Grounding, check_page, check_text, check_words
 from webagent.policies.goal_units import goal_units
-from webagent.runtime.errors import GoalNotSupportedError, UnsafeActionError
+from webagent.runtime.errors import GoalNotSupportedError, GoalRefusedError, UnsafeActionError
 from webagent.runtime.inference import OnnxPolicy
+from webagent.core.limits import MAX_SECONDS_LIMIT, MAX_STEPS_LIMIT
 from webagent.runtime.result import RunResult, StepRecord, StepTimings, StopReason
 
 FieldParser = str | Callable[[str], dict[str, str]]
+
+
 
 
 @dataclass(frozen=True)
@@ -38,6 +45,7 @@ class RunOptions:
     """Everything a run can be told, in one place. ``None`` limits come from the policy manifest."""
 
     max_steps: int | None = None
+    max_seconds: float | None = None  # wall-clock limit of the whole run
     allowed_origins: tuple[str, ...] | None = None  # besides the start page's origin
     dry_run: bool = False  # choose the first action and report it, act on nothing
     success: str | None = None  # JS boolean expression; `goal` is bound to {utterance, fields}
@@ -45,6 +53,22 @@ class RunOptions:
     max_repeats: int = 2  # the same action chosen on the same page this many times = no progress
     screenshots: Path | None = None  # folder for one PNG per step, taken before the step's action
     on_step: Callable[[StepRecord], None] | None = None
+    check_goal: bool = True  # refuse goals unlike the policy's training goals (see policies/goal_profile.py)
+
+    def __post_init__(self) -> None:
+        if self.max_steps is not None and (isinstance(self.max_steps, bool) or not isinstance(self.max_steps, int)
+                                           or not 1 <= self.max_steps <= MAX_STEPS_LIMIT):
+            raise ValueError(f"max_steps must be an integer from 1 to {MAX_STEPS_LIMIT}, got {self.max_steps!r}")
+        if self.max_seconds is not None and (isinstance(self.max_seconds, bool)
+                                             or not isinstance(self.max_seconds, int | float)
+                                             or not 0 < self.max_seconds <= MAX_SECONDS_LIMIT):
+            raise ValueError(f"max_seconds must be a number in (0, {MAX_SECONDS_LIMIT:g}], got {self.max_seconds!r}")
+        if isinstance(self.max_repeats, bool) or not isinstance(self.max_repeats, int) or self.max_repeats < 1:
+            raise ValueError(f"max_repeats must be a positive integer, got {self.max_repeats!r}")
+        if self.allowed_origins is not None:  # InvalidOriginError unless each is scheme://host[:port]
+            if isinstance(self.allowed_origins, str | bytes):
+                raise InvalidOriginError(f"allowed_origins is a list of origins, not str {self.allowed_origins!r}")
+            object.__setattr__(self, "allowed_origins", tuple(parse_origin(o) for o in self.allowed_origins))
 
 
 # --- page requests ------------------------------------------------------------------------------------------
@@ -78,7 +102,15 @@ class TaskOutcome:
     snapshot: PageSnapshot
 
 
-Request = Observe | Act | Evaluate | Screenshot | TaskOutcome
+@dataclass(frozen=True)
+class LockOrigins:
+    """Ask the driver to keep the page on these origins for the rest of the run: navigations elsewhere are
+    blocked before they leave the browser and show in the snapshots' ``refused``."""
+
+    allowed: frozenset[str]
+
+
+Request = Observe | Act | Evaluate | Screenshot | TaskOutcome | LockOrigins
 
 
 @dataclass
@@ -92,16 +124,45 @@ class ActFailed:
 
 
 def as_goal(goal: str | dict[str, str] | Goal) -> Goal:
-    if isinstance(goal, Goal):
-        return goal
+    """A Goal from what a caller gave; GoalNotSupportedError for an empty goal or one with control characters."""
     try:
-        return Goal(fields=dict(goal)) if isinstance(goal, dict) else Goal(utterance=goal.strip())
+        if isinstance(goal, Goal):
+            utterance, fields = goal.utterance, goal.fields
+        elif isinstance(goal, dict):
+            utterance, fields = None, {str(k): str(v) for k, v in goal.items()}
+        elif isinstance(goal, str):
+            utterance, fields = goal, {}
+        else:
+            raise GoalNotSupportedError(f"a goal is a string, a dict of fields or a Goal, not {type(goal).__name__}")
+        if utterance is not None and (utterance.strip() or not fields):
+            utterance = check_text(utterance)
+        for key, value in fields.items():
+            check_text(key, "goal's field name")
+            check_text(value, f"goal's field {key!r}")
+        return goal if isinstance(goal, Goal) else Goal(utterance=utterance, fields=fields)
+    except GoalRefused as error:
+        raise GoalNotSupportedError(f"unusable goal {goal!r}: {error}; give an instruction or at least one field"
+                                    ) from error
     except ValueError as error:
         raise GoalNotSupportedError(f"empty goal {goal!r}: give an instruction or at least one field") from error
 
 
-def check_goal(goal: Goal, policy: OnnxPolicy, can_parse: bool) -> Goal:
-    """The goal in the form the policy takes; GoalNotSupportedError when it cannot take it (nothing acted yet)."""
+def ground_goal(goal: Goal, policy: OnnxPolicy) -> Grounding | None:
+    """How ``goal`` fits the policy's training goals (None when the manifest has no goal profile);
+    GoalRefusedError when it does not."""
+    profile = policy.manifest.goal_profile
+    if profile is None:
+        return None
+    view = Goal(utterance=goal.utterance) if policy.manifest.goal_kind == "language" and goal.utterance else goal
+    try:
+        return check_words(view, profile)
+    except GoalRefused as error:
+        raise GoalRefusedError(f"policy {policy.manifest.name!r} refuses the goal: {error}") from error
+
+
+def check_goal(goal: Goal, policy: OnnxPolicy, can_parse: bool, ground: bool = True) -> Goal:
+    """The goal in the form the policy takes; GoalNotSupportedError when it cannot take it, GoalRefusedError when
+    it is unlike the goals the policy was trained on (nothing acted yet)."""
     kind = policy.manifest.goal_kind
     if kind == "language" and goal.kind == "structured":
         if not goal.utterance:
@@ -116,6 +177,8 @@ def check_goal(goal: Goal, policy: OnnxPolicy, can_parse: bool) -> Goal:
         goal_units(goal, policy.featurizer.config)
     except FeaturizationError as error:
         raise GoalNotSupportedError(f"policy {policy.manifest.name!r}: {error}") from error
+    if ground and (kind == "language" or goal.kind == "structured"):  # a structured goal waits for its fields
+        ground_goal(goal, policy)
     return goal
 
 
@@ -129,15 +192,31 @@ def check_typed_text(action: Action, goal: Goal) -> None:
 # --- safety helpers -------------------------------------------------------------------------------------------
 
 
-def origin_of(url: str) -> str:
-    parts = urlsplit(url)
-    return f"{parts.scheme}://{parts.netloc}".lower()
-
-
 def fingerprint(snapshot: PageSnapshot) -> int:
     """What the policy can see of a page: the same fingerprint means the same observation (and action)."""
     return hash((origin_of(snapshot.url), urlsplit(snapshot.url).path, tuple(
         (e.ref, e.tag, e.text, e.value, e.checked, e.focused, e.tampered, e.left, e.top) for e in snapshot.elements)))
+
+
+def repeated_block(done: list[tuple[str, ...]], candidate: tuple[str, ...]) -> int:
+    """The length k >= 2 of a block of actions that ``candidate`` would finish doing a second time: the last k-1
+    actions and it equal k earlier consecutive actions (not all alike: one action again is ``max_repeats``'s
+    business). 0 when there is none. A forward that was sent is not sent again."""
+    sequence = [*done, candidate]
+    n = len(sequence)
+    for k in range(2, n // 2 + 1):
+        block = sequence[n - k:]
+        if len(set(block)) < 2:
+            continue
+        if any(sequence[i:i + k] == block for i in range(0, n - 2 * k + 1)):
+            return k
+    return 0
+
+
+def signature_of(action: Action, obs: Observation) -> tuple[str, ...]:
+    """An action as a person would describe it (refs change from page to page): kind, target and typed text."""
+    tag, text = target_of(action, obs)
+    return type(action).__name__, tag, text, action.text if isinstance(action, Type) else ""
 
 
 def target_of(action: Action, obs: Observation) -> tuple[str, str]:
@@ -155,12 +234,17 @@ def episode(
 ) -> Generator[Request, Any, RunResult]:
     started = time.perf_counter()
     limits = policy.manifest.limits
-    max_steps = options.max_steps if options.max_steps is not None else limits.max_steps
+    max_steps = min(options.max_steps if options.max_steps is not None else limits.max_steps, MAX_STEPS_LIMIT)
+    max_seconds = min(options.max_seconds if options.max_seconds is not None else limits.max_seconds,
+                      MAX_SECONDS_LIMIT)
     extra = options.allowed_origins if options.allowed_origins is not None else limits.allowed_origins
-    allowed = {origin_of(start_url), *(origin_of(o) if "://" in o else o.lower() for o in extra)}
+    allowed = {origin_of(start_url), *(parse_origin(o) for o in extra)}
+    yield LockOrigins(frozenset(allowed))
     if goal.kind == "language" and policy.manifest.goal_kind == "structured":
-        goal = yield from _parse_fields(goal, policy, options.fields)
+        goal = yield from _parse_fields(goal, policy, options.fields, options.check_goal)
+    grounding = ground_goal(goal, policy) if options.check_goal else None
     steps: list[StepRecord] = []
+    signatures: list[tuple[str, ...]] = []
     seen: Counter[tuple[int, str]] = Counter()
     url = start_url
 
@@ -173,16 +257,26 @@ def episode(
         t0 = time.perf_counter()
         snapshot: PageSnapshot = yield Observe()
         observe_s = time.perf_counter() - t0
-        url = snapshot.url
+        url = snapshot.url  # the browser's, whatever the page's scripts say
+        # Before anything trusts the page (its outcome included): is it still where the run may be?
+        if snapshot.refused:
+            return finish("left_origin", f"{snapshot.refused[0]}, outside {sorted(allowed)}", False)
+        if origin_of(url) not in allowed:
+            return finish("left_origin", f"the page went to {url}, outside {sorted(allowed)}", False)
         outcome = yield from _outcome(snapshot, goal, options.success)
         if outcome is not None:
             success, reason = outcome
             return finish("success" if success else "failure", reason, success)
-        if origin_of(url) not in allowed:
-            return finish("left_origin", f"the page went to {url}, outside {sorted(allowed)}", False)
         if len(steps) >= max_steps:
             return finish("step_limit", f"{max_steps} steps without success", None if options.success is None else False)
+        if time.perf_counter() - started >= max_seconds:
+            return finish("time_limit", f"{max_seconds:g} s without success", None if options.success is None else False)
         obs = Observation(goal=goal, elements=snapshot.elements, url=url, step=len(steps))
+        if grounding is not None and not steps:
+            try:
+                check_page(grounding, obs)
+            except GoalRefused as error:
+                raise GoalRefusedError(f"policy {policy.manifest.name!r} refuses the goal: {error}") from error
         decision = policy.decide(obs)
         action = decision.action
         if isinstance(action, Terminate):
@@ -192,6 +286,12 @@ def episode(
         seen[key] += 1
         if seen[key] >= options.max_repeats:
             return finish("no_progress", f"{action} chosen again on an unchanged page")
+        signature = signature_of(action, obs)
+        repeated = repeated_block(signatures, signature)
+        if repeated:
+            return finish("repeated_sequence", f"{action} would repeat the last {repeated} actions, which were "
+                                               "already done once")
+        signatures.append(signature)
         tag, text = target_of(action, obs)
         shot = None
         if options.screenshots is not None and not options.dry_run:
@@ -213,14 +313,16 @@ def episode(
             return finish("action_failed", str(failed.error), None if options.success is None else False)
 
 
-def _parse_fields(goal: Goal, policy: OnnxPolicy, parser: FieldParser | None) -> Generator[Request, Any, Goal]:
+def _parse_fields(goal: Goal, policy: OnnxPolicy, parser: FieldParser | None, ground: bool
+                  ) -> Generator[Request, Any, Goal]:
     assert goal.utterance is not None
     fields = (yield Evaluate(f"(utterance) => ({parser})", goal.utterance)) if isinstance(parser, str) else (
         parser(goal.utterance) if parser is not None else None)
     if not fields:
         raise GoalNotSupportedError(
             f"policy {policy.manifest.name!r} needs goal fields; the field parser found none in {goal.utterance!r}")
-    return check_goal(Goal(utterance=goal.utterance, fields={str(k): str(v) for k, v in fields.items()}), policy, True)
+    parsed = Goal(utterance=goal.utterance, fields={str(k): str(v) for k, v in fields.items()})
+    return check_goal(as_goal(parsed), policy, True, ground)
 
 
 def _outcome(snapshot: PageSnapshot, goal: Goal, success_js: str | None

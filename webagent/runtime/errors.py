@@ -33,11 +33,16 @@ class GoalNotSupportedError(WebAgentError, ValueError):
     """A goal this policy cannot pursue: empty, the wrong kind with no way to convert it, too many tokens."""
 
 
+class GoalRefusedError(GoalNotSupportedError):
+    """A goal unlike the goals the policy was trained on (its phrasing, its fields, or what it names is not on
+    the page): the agent refuses it before its first action."""
+
+
 class UnsafeActionError(WebAgentError):
     """The policy chose an action the runtime refuses (typing text that is not part of the goal)."""
 
 
 __all__ = [
-    "GoalNotSupportedError", "ManifestError", "ModelIntegrityError", "ModelLoadError", "ModelMissingError",
+    "GoalNotSupportedError", "GoalRefusedError", "ManifestError", "ModelIntegrityError", "ModelLoadError", "ModelMissingError",
     "PolicyFileError", "UnsafeActionError",
 ]

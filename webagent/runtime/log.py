@@ -4,12 +4,30 @@ optional JSON-lines file (one object per step, then one for the result)."""
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 from typing import IO
 
 from rich.console import Console
+from rich.markup import escape
 
 from webagent.runtime.result import RunResult, StepRecord
+
+
+# Characters a terminal acts on instead of showing (escape sequences, bells, backspaces...) and invisible ones that
+# make text read differently from what it is (zero-width, bidirectional overrides). Pages and goals control them.
+_UNPRINTABLE = re.compile("[\x00-\x1f\x7f-\x9f\u200b-\u200f\u202a-\u202e\u2060-\u2064\u2066-\u2069\ufeff]")
+
+
+def printable(text: object) -> str:
+    """``text`` with every control or invisible formatting character shown as its escape (``\\x1b``)."""
+    return _UNPRINTABLE.sub(lambda m: m.group().encode("unicode_escape").decode("ascii"), str(text))
+
+
+def markup_safe(text: object) -> str:
+    """``text`` (from a page, a goal, or an error about either) ready to go into rich markup: printed as it
+    reads, never as styling, links or terminal commands."""
+    return escape(printable(text))
 
 
 class StepLog:
@@ -26,7 +44,8 @@ class StepLog:
             t = record.timings
             verb = "would do" if not record.acted else "did"
             self.console.print(
-                f"[bold]{record.index:>3}[/bold] {verb} {record.describe()}  [dim]observe {t.observe_ms:.1f} "
+                f"[bold]{record.index:>3}[/bold] {verb} {markup_safe(record.describe())}  "
+                f"[dim]observe {t.observe_ms:.1f} "
                 f"featurize {t.featurize_ms:.1f} infer {t.infer_ms:.1f} act {t.act_ms:.1f} ms[/dim]",
                 markup=True, highlight=False, soft_wrap=True,
             )
@@ -38,7 +57,8 @@ class StepLog:
         if self.console is not None:
             mark = {True: "[green]success[/green]", False: "[red]failed[/red]", None: "[yellow]stopped[/yellow]"}
             why = "" if result.stop == "success" else f" ({result.stop})"  # "success ... (success)" says it twice
-            self.console.print(f"{mark[result.success]} after {len(result.steps)} steps{why}: {result.reason}",
+            self.console.print(f"{mark[result.success]} after {len(result.steps)} steps{why}: "
+                               f"{markup_safe(result.reason)}",
                                markup=True, highlight=False, soft_wrap=True)
         if self._file is not None:
             summary = result.model_dump(mode="json", exclude={"steps"})

@@ -15,7 +15,9 @@ StopReason = Literal[
     "policy_ended",  # the policy chose Terminate (no target on the page)
     "no_progress",  # the same action on the same page again: a greedy policy would loop forever
     "step_limit",
-    "left_origin",  # the page is on an origin the run may not visit
+    "time_limit",  # the run's wall-clock limit (max_seconds) passed
+    "repeated_sequence",  # the next action would finish a block of actions a second time (a sent form again)
+    "left_origin",  # the page is on an origin the run may not visit, or was stopped from going to one
     "action_failed",  # the page refused an action (stale ref, navigation under us...)
     "dry_run",
 ]

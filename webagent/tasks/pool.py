@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import logging
 from collections.abc import Callable
 
 import numpy as np
@@ -16,6 +17,10 @@ from webagent.tasks.env import RECOVERABLE_ERRORS, AsyncWebEnv, TaskFactory, rol
 # How often one episode is re-run after its page or browser crashed before the error propagates.
 MAX_EPISODE_RETRIES = 2
 
+# A crash is survivable but never silent: a training run that keeps restarting Chromium is slow or starved of
+# memory, and its user should see why. (Training's progress display shows these; elsewhere Python's logging.)
+log = logging.getLogger(__name__)
+
 
 class EnvPool:
     """``pool = await EnvPool.create("miniwob:click-button", n_pages=8)``; ``await pool.run(policy, seeds)``.
@@ -28,6 +33,7 @@ class EnvPool:
         self.envs = envs
         self.browser = browser
         self._owns_browser = owns_browser
+        self.reruns = 0  # episodes re-run after a page or browser crash
 
     @classmethod
     async def create(cls, spec: str | TaskFactory, n_pages: int, browser: Browser | None = None,
@@ -60,10 +66,16 @@ class EnvPool:
                         episode_generator = episode_rng(seed) if episode_rng is not None else rng
                         episode = await rollout(env, policy, seed=seed, split=split, rng=episode_generator)
                         break
-                    except RECOVERABLE_ERRORS:
+                    except RECOVERABLE_ERRORS as error:
                         if attempt == MAX_EPISODE_RETRIES:
                             raise
                         # env.reset() replaces the dead page/browser on the re-run
+                        self.reruns += 1
+                        reason = (str(error).splitlines() or [""])[0][:200]
+                        log.warning("%s: episode seed %d failed (%s: %s); re-running it on a new page%s "
+                                    "(retry %d of %d)", env.name, seed, type(error).__name__, reason,
+                                    "" if self.browser.is_connected() else " of a restarted browser", attempt + 1,
+                                    MAX_EPISODE_RETRIES)
                 results[index] = episode
                 if on_episode is not None:
                     on_episode(episode)

@@ -18,9 +18,12 @@ import torch
 
 from webagent.core.errors import WebAgentError
 from webagent.core.files import atomic_write_bytes
+from webagent.core.observation import Observation
+from webagent.workflows.buffer import ReplayBuffer
 
 CHECKPOINT_FORMAT = "webagent.training-checkpoint"
 CHECKPOINT_VERSION = 1
+CHECKPOINT_FILE = "checkpoint.pt"  # in a run folder: the last checkpoint, what resuming continues from
 
 
 class CheckpointError(WebAgentError):
@@ -43,6 +46,32 @@ def load_checkpoint(path: Path) -> dict[str, Any]:
     if state.get("version") != CHECKPOINT_VERSION:
         raise CheckpointError(f"{path}: version {state.get('version')}, this webagent reads {CHECKPOINT_VERSION}")
     return state
+
+
+def require_checkpoint(run_dir: Path) -> Path:
+    """The checkpoint resuming ``run_dir`` continues from. Without one there is nothing to resume: starting over
+    instead would replace the folder's record of the earlier run, so this refuses before anything is touched."""
+    path = Path(run_dir) / CHECKPOINT_FILE
+    if not path.is_file():
+        why = "no such folder" if not path.parent.is_dir() else "a run writes one every checkpoint_every steps"
+        raise CheckpointError(f"{path}: no checkpoint to resume from ({why}); nothing in {path.parent} was "
+                              "changed. To start over there, train without resuming (that replaces its "
+                              "metrics.jsonl), or give another run folder")
+    return path
+
+
+def checkpoint_observations(run_dir: Path) -> list[Observation]:
+    """The pages of the episodes in the replay buffer of ``run_dir``'s checkpoint: real observations of the task,
+    for checking an export against. Empty when the run has no readable checkpoint (the check then uses only its
+    synthetic pages)."""
+    path = Path(run_dir) / CHECKPOINT_FILE
+    if not path.is_file():
+        return []
+    try:
+        buffer = from_file_bytes(ReplayBuffer.load, load_checkpoint(path)["buffer"], ".json.gz")
+    except (WebAgentError, KeyError, TypeError):
+        return []
+    return [step.observation for episode in buffer.episodes() for step in episode.steps]
 
 
 def file_bytes(save: Callable[[Path], object], suffix: str) -> bytes:

@@ -2,6 +2,8 @@
 
 A file is raw when its JSON has ``states`` and no ``schema_name``. Only successful demos are used (reward > 0,
 or no reward recorded, as with demos a person just recorded); files are taken in sorted order up to ``limit``.
+A reward that is not a finite number is the file's error, never a success. File names are reported with
+``display_path``, so a name that is not UTF-8 can still be printed and stored in the run's manifest.
 """
 
 from __future__ import annotations
@@ -10,9 +12,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from webagent.core.errors import WebAgentError
-from webagent.demos.errors import DemoLoadError
+from webagent.demos.errors import DemoLoadError, display_path
 from webagent.demos.format import Demo
-from webagent.demos.io import demo_files, demo_from_json, read_json
+from webagent.demos.io import demo_from_json, read_json, scan_demo_files
 from webagent.demos.miniwob_import import convert_recording, task_name_for
 
 
@@ -23,8 +25,8 @@ class TrainingDemosError(WebAgentError, ValueError):
 @dataclass
 class DemoSelection:
     demos: list[Demo]
-    files: list[str]  # the files the demos came from, in order
-    skipped: list[str] = field(default_factory=list)  # "file: reason"
+    files: list[str]  # the files the demos came from, in order (as display_path writes them)
+    skipped: list[str] = field(default_factory=list)  # "file: reason", and paths under the folder not read
     left_out: int = 0  # demo files not read because ``limit`` was reached
 
     @property
@@ -51,7 +53,9 @@ def select_demos(directory: str | Path, limit: int | None = None, min_reward: fl
     """The first ``limit`` successful demos under ``directory`` (sorted by file name; reward > 0 and >= ``min_reward``,
     or no reward recorded); bad files are skipped with their reason. Raises TrainingDemosError when none is usable."""
     selection = DemoSelection([], [])
-    files = demo_files(directory)
+    scan = scan_demo_files(directory)
+    selection.skipped += [str(skipped) for skipped in scan.skipped]
+    files = scan.files
     for index, path in enumerate(files):
         if limit is not None and len(selection.demos) >= limit:
             selection.left_out = len(files) - index
@@ -59,14 +63,14 @@ def select_demos(directory: str | Path, limit: int | None = None, min_reward: fl
         try:
             demo = load_one(path)
         except DemoLoadError as error:
-            selection.skipped.append(f"{path.name}: {error.reason}")
+            selection.skipped.append(f"{display_path(path.name)}: {error.reason}")
             continue
         if demo.reward is not None and (demo.reward <= 0 or demo.reward < min_reward):
-            selection.skipped.append(f"{path.name}: unsuccessful demo (reward {demo.reward})")
+            selection.skipped.append(f"{display_path(path.name)}: unsuccessful demo (reward {demo.reward})")
             continue
         selection.demos.append(demo)
-        selection.files.append(str(path))
+        selection.files.append(display_path(path))
     if not selection.demos:
         detail = "; ".join(selection.skipped[:3]) or "no .json / .json.gz files"
-        raise TrainingDemosError(f"{directory}: no usable demos ({detail})")
+        raise TrainingDemosError(f"{display_path(directory)}: no usable demos ({detail})")
     return selection

@@ -2,14 +2,28 @@
 
 from __future__ import annotations
 
+import logging
 import time
 from typing import Any
 
 from rich.console import Console
 from rich.live import Live
+from rich.markup import escape
 from rich.table import Table
 
 PLAIN_EVERY_S = 10.0
+
+
+class _ToProgress(logging.Handler):
+    """webagent's warnings (a browser restarted under a training run...) as lines of the progress display, so
+    they show above the live panel instead of being torn by it."""
+
+    def __init__(self, progress: Progress) -> None:
+        super().__init__(logging.WARNING)
+        self.progress = progress
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.progress.log(f"[yellow]{escape(self.progress.title)}: {escape(record.getMessage())}[/yellow]")
 
 
 class Progress:
@@ -20,14 +34,21 @@ class Progress:
         self.fields: dict[str, Any] = {}
         self._live: Live | None = None
         self._last_line = 0.0
+        self._handler: logging.Handler | None = None
 
     def __enter__(self) -> Progress:
+        if self.enabled:
+            self._handler = _ToProgress(self)
+            logging.getLogger("webagent").addHandler(self._handler)
         if self.enabled and self.console.is_terminal:
             self._live = Live(self._table(), console=self.console, refresh_per_second=4, transient=False)
             self._live.__enter__()
         return self
 
     def __exit__(self, *exc: Any) -> None:
+        if self._handler is not None:
+            logging.getLogger("webagent").removeHandler(self._handler)
+            self._handler = None
         if self._live is not None:
             self._live.update(self._table())
             self._live.__exit__(*exc)

@@ -36,6 +36,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from webagent.core.episode import Episode
 from webagent.core.errors import WebAgentError
 from webagent.core.files import atomic_write_text
+from webagent.core.observation import Observation
 from webagent.core.policy import Policy
 from webagent.demos.format import Demo
 from webagent.policies.domnet import DOMnetConfig, action_log_probs
@@ -49,13 +50,14 @@ from webagent.policies.featurize import Features
 from webagent.policies.featurizer_config import FeaturizerConfig, UtteranceKeys
 from webagent.policies.neural_policy import NeuralPolicy, WordDropout
 from webagent.training.checkpoint import CheckpointError, file_bytes, from_file_bytes, load_checkpoint, \
-    restore_rng, rng_state, save_checkpoint
+    require_checkpoint, restore_rng, rng_state, save_checkpoint
 from webagent.training.evaluate import EvalResult, evaluate_on
 from webagent.training.metrics import MetricsLog, plot_curve
 from webagent.training.progress import Progress
 from webagent.core.policy import TracingPolicy
 from webagent.training.rollouts import EnvPoolBackend, RolloutBackend
 from webagent.training.step_limits import default_max_steps
+from webagent.policies.goal_profile import GOAL_PROFILE_FILE, GoalProfile, build_profile
 from webagent.workflows.buffer import ReplayBuffer
 from webagent.workflows.induction import induce_lattice
 from webagent.workflows.policy import WorkflowPolicy, WorkflowPolicyConfig, WorkflowTrace
@@ -157,6 +159,7 @@ class TrainResult:
     out_dir: Path
     exported: Path | None = None
     metrics: dict[str, Any] = field(default_factory=dict)
+    goal_profile: GoalProfile | None = None
 
     @property
     def policy(self) -> Policy:
@@ -251,6 +254,8 @@ async def train_async(
     ``checkpoint.pt`` (last), ``best.pt`` / ``best_workflow_scores.json``, ``metrics.jsonl``, ``curve.png``,
     ``policy.pt``, ``workflow_scores.json``, ``summary.json``. ``on_step(record)`` sees every metrics record."""
     out = Path(out_dir)
+    if resume:
+        require_checkpoint(out)  # before anything is created or deleted: starting over is not resuming
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(config.torch_threads)
     if config.mode in ("wge", "workflow_only", "bc_rl") and not demos:
@@ -461,14 +466,22 @@ async def train_async(
     summary = {"config": config.model_dump(), "counters": vars(counters), "demos": len(demos),
                "test": test.model_dump() if test is not None else None}
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=2))
-    result = TrainResult(config, neural, workflows, counters, test, out, metrics=summary)
+    # The goals the policy learned from, for the runtime to refuse goals unlike them: the demos' and those of the
+    # episodes that succeeded in training (the buffer), each with its first page.
+    profile = build_profile([(d.goal, d.steps[0].observation) for d in demos if d.steps] +
+                            [(e.goal, e.steps[0].observation) for e in buffer.episodes()])
+    atomic_write_text(out / GOAL_PROFILE_FILE, profile.model_dump_json(indent=1))
+    result = TrainResult(config, neural, workflows, counters, test, out, metrics=summary, goal_profile=profile)
     if neural is not None and export_name is not None:
-        result.exported = export_trained(result, export_name, provenance or {})
+        result.exported = export_trained(result, export_name, provenance or {}, observations=[
+            step.observation for episode in [*demos, *buffer.episodes()] for step in episode.steps])
     return result
 
 
-def export_trained(result: TrainResult, name: str, provenance: dict[str, Any]) -> Path | None:
-    """Hand the trained policy to ``webagent.export`` (ONNX + manifest) when that layer is installed."""
+def export_trained(result: TrainResult, name: str, provenance: dict[str, Any],
+                   observations: Sequence[Observation] = ()) -> Path | None:
+    """Hand the trained policy to ``webagent.export`` (ONNX + manifest) when that layer is installed; its
+    ONNX-vs-torch check also runs on ``observations`` (real pages of the task)."""
     try:
         from webagent.export import export_policy  # type: ignore[attr-defined]
     except ImportError:
@@ -484,6 +497,7 @@ def export_trained(result: TrainResult, name: str, provenance: dict[str, Any]) -
     return export_policy(result.neural, name, models_dir=result.out_dir / "models",
                          policies_dir=result.out_dir / "policies", workflows=result.workflows,
                          goal_kind="language" if result.config.neural_goal == "language" else None,
+                         goal_profile=result.goal_profile, observations=observations,
                          provenance={"config": result.config.model_dump(), **provenance}, metrics=metrics)
 
 

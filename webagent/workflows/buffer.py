@@ -50,6 +50,10 @@ class ReplayBuffer:
         group.append(episode)
         return True
 
+    def episodes(self) -> list[Episode]:
+        """Every stored episode, group by group."""
+        return [episode for group in self.groups.values() for episode in group]
+
     def sample(self, n: int, rng: np.random.Generator, min_group_size: int = 1) -> list[Episode]:
         """``n`` episodes: a uniformly chosen eligible group each time, then a uniform episode in it."""
         eligible = [g for g in self.groups.values() if len(g) >= min_group_size]

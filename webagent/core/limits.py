@@ -1,0 +1,6 @@
+"""The outer bounds of any run, whatever a manifest or a caller asks for: no task needs more, and a bigger number
+is a typo or a manifest written to keep an agent busy on someone's site. One definition for the manifest, the
+runtime and the CLI (which states them in ``--help`` without importing numpy or ONNX Runtime)."""
+
+MAX_STEPS_LIMIT = 1000
+MAX_SECONDS_LIMIT = 3600.0
