@@ -11,30 +11,20 @@ from __future__ import annotations
 
 import time
 from collections.abc import Iterator
-from pathlib import Path
 from urllib.parse import quote
 
 import pytest
 from playwright.sync_api import sync_playwright
 from typer.testing import CliRunner
 
+from tests.hostile.conftest import GOAL, POLICY
 from tests.hostile.servers import RecordingServer
 from webagent.browser import LAUNCH_ARGS, BrowserPage, InvalidOriginError, find_browser, origin_of, parse_origin
 from webagent.runtime import Agent, RunOptions, RunResult
 
 pytestmark = pytest.mark.browser
 
-REPO = Path(__file__).parents[2]
-POLICY = REPO / "policies" / "webmail.json"
-GOAL = "Forward Bob's message to Alice"
 RUN_BOUND_S = 10.0  # every run here ends well within this, whatever the page does
-
-
-@pytest.fixture(scope="module")
-def home() -> Iterator[RecordingServer]:
-    server = RecordingServer()
-    yield server
-    server.close()
 
 
 @pytest.fixture(scope="module")
@@ -42,11 +32,6 @@ def foreign() -> Iterator[RecordingServer]:
     server = RecordingServer()
     yield server
     server.close()
-
-
-@pytest.fixture(scope="module")
-def agent() -> Agent:
-    return Agent.load(POLICY)
 
 
 def _spoof(foreign: RecordingServer, home_url: str) -> str:

@@ -11,32 +11,17 @@ import json
 import time
 from collections.abc import Iterator
 from io import StringIO
-from pathlib import Path
 
 import pytest
 from rich.console import Console
 
-from tests.hostile.servers import RecordingServer
+from tests.hostile.conftest import GOAL
 from webagent.browser import Browser, BrowserPage, BrowserTimeoutError, ObservationError, origin_of
 from webagent.policies.featurizer_config import FeaturizationError
-from webagent.runtime import Agent, RunResult
+from webagent.runtime import RunResult
 
 pytestmark = pytest.mark.browser
 
-REPO = Path(__file__).parents[2]
-GOAL = "Forward Bob's message to Alice"
-
-
-@pytest.fixture(scope="module")
-def home() -> Iterator[RecordingServer]:
-    server = RecordingServer()
-    yield server
-    server.close()
-
-
-@pytest.fixture(scope="module")
-def agent() -> Agent:
-    return Agent.load(REPO / "policies" / "webmail.json")
 
 
 @pytest.fixture

@@ -16,7 +16,9 @@ from webagent.browser.errors import (
     StaleRefError,
 )
 from webagent.browser.install import LAUNCH_ARGS, BrowserInstall, find_browser
-from webagent.browser.page import BrowserPage, MiniWoBStatus, PageSnapshot, origin_of, parse_origin
+from webagent.browser.origins import origin_of, parse_origin
+from webagent.browser.page import BrowserPage
+from webagent.browser.snapshot import MiniWoBStatus, PageSnapshot
 
 __all__ = [
     "DEFAULT_VIEWPORT",

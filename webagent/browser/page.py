@@ -13,25 +13,18 @@ from __future__ import annotations
 
 import asyncio
 import json
-import math
-import re
 from collections.abc import Awaitable, Callable, Iterable
 from pathlib import Path
 from typing import Any, TypeVar
-from urllib.parse import urlsplit
 
 from playwright.async_api import BrowserContext, CDPSession, Frame, JSHandle, Page, Request, Route
 from playwright.async_api import Error as PlaywrightError
 from playwright.async_api import TimeoutError as PlaywrightTimeoutError
-from pydantic import BaseModel, ConfigDict, Field
 
 from webagent.browser.errors import (
     BrowserCrashedError,
     BrowserError,
     BrowserTimeoutError,
-    DetachedElementError,
-    ElementCoveredError,
-    InvalidOriginError,
     NavigationError,
     ObservationError,
     OriginLockedError,
@@ -39,6 +32,8 @@ from webagent.browser.errors import (
     StaleRefError,
 )
 from webagent.browser.keys import key_events
+from webagent.browser.origins import OriginLock, request_place
+from webagent.browser.snapshot import PageSnapshot, check_located, snapshot_from_data, snapshot_from_json
 from webagent.core import Click, DOMElement, InvalidActionError, Terminate, Type
 
 EXTRACT_JS_PATH = Path(__file__).with_name("extract_dom.js")
@@ -67,230 +62,6 @@ LOAD_TIMEOUTS = 3
 WINDOW_SETTLE_S = 2.0  # see BrowserPage._settle_windows
 
 T = TypeVar("T")
-
-
-class MiniWoBStatus(BaseModel):
-    """MiniWoB's episode globals, read in the same page call as the DOM (no extra round trip)."""
-
-    model_config = ConfigDict(frozen=True)
-    done: bool
-    raw_reward: float
-    reason: str
-    episode: int
-    ready: bool
-
-
-class PageSnapshot(BaseModel):
-    """Everything one observation call returns. ``url`` is the browser's; ``refused`` lists what a locked page
-    was stopped from doing so far (navigations and new windows to other origins)."""
-
-    model_config = ConfigDict(frozen=True)
-    elements: tuple[DOMElement, ...]
-    url: str
-    doc_id: str
-    miniwob: MiniWoBStatus | None = None
-    refused: tuple[str, ...] = ()
-    leaving: str | None = Field(default=None, description="the URL of a navigation the page says it had started "
-                                "and not finished when observed (its own word: only ever a reason to wait)")
-
-
-# --- origins -------------------------------------------------------------------------------------------------
-
-_DEFAULT_PORTS = {"http": 80, "https": 443, "ws": 80, "wss": 443}
-
-
-def origin_of(url: str) -> str:
-    """``scheme://host[:port]`` of ``url``, normalised as browsers compare origins: lower case, IDNA host, no
-    default port, no user info. Non-network URLs get their scheme alone (``about://``, ``data://``, ``file://``)."""
-    parts = urlsplit(url.strip())
-    scheme = parts.scheme.lower()
-    if scheme == "blob":  # blob:https://host/uuid belongs to the origin that created it
-        return origin_of(url.strip()[5:])
-    try:
-        host, port = parts.hostname or "", parts.port
-    except ValueError:  # a port that is not a number: no origin a page can be on
-        return f"{scheme}://"
-    if not host.isascii():
-        try:
-            host = host.encode("idna").decode("ascii")
-        except UnicodeError:
-            pass
-    if ":" in host:
-        host = f"[{host}]"  # IPv6
-    if port is not None and port != _DEFAULT_PORTS.get(scheme):
-        return f"{scheme}://{host}:{port}"
-    return f"{scheme}://{host}"
-
-
-def parse_origin(value: object) -> str:
-    """An origin a person allows (``--allow-origin``, ``allowed_origins``), normalised like ``origin_of``;
-    InvalidOriginError unless it is exactly ``scheme://host[:port]``."""
-    example = "give scheme://host[:port], e.g. http://localhost:8765"
-    if not isinstance(value, str):
-        raise InvalidOriginError(f"an origin is a string ({example}), not {type(value).__name__} {value!r}")
-    text = value.strip()
-    if "://" not in text:
-        hint = f" (did you mean http://{text}?)" if text and " " not in text else ""
-        raise InvalidOriginError(f"{value!r} is not an origin: {example}{hint}")
-    parts = urlsplit(text)
-    try:
-        parts.port  # noqa: B018 - urlsplit checks the port only when asked for it
-    except ValueError:
-        raise InvalidOriginError(f"{value!r} is not an origin: its port is not a number from 0 to 65535; {example}"
-                                 ) from None
-    if not parts.scheme.isascii() or not parts.scheme.isalpha() or not parts.hostname:
-        raise InvalidOriginError(f"{value!r} is not an origin: it needs a scheme and a host; {example}")
-    if parts.username is not None or parts.password is not None:
-        raise InvalidOriginError(f"{value!r} is not an origin: an origin has no user name or password; {example}")
-    if parts.path not in ("", "/") or parts.query or parts.fragment or text.endswith(("?", "#")):
-        raise InvalidOriginError(f"{value!r} is not an origin: an origin has no path, query or fragment "
-                                 f"(allow {origin_of(text)!r}); {example}")
-    return origin_of(text)
-
-
-ERROR_PAGE_PREFIX = "chrome-error://"  # the document Chromium commits for a navigation that failed or was blocked
-
-
-class OriginLock:
-    """The origins a page may be on, and what it was stopped from doing. The async BrowserPage and the runtime's
-    sync driver both put every navigation request of the page through ``allows_request`` and close the windows
-    ``on_window`` refuses, so the rules are the same on every page path."""
-
-    def __init__(self, allowed: Iterable[str]) -> None:
-        self.allowed = frozenset(allowed)
-        self.refused: list[str] = []
-        self.blocked_page_url: str | None = None  # the last navigation of the page itself that was blocked
-        # What Playwright's routing (off Chromium) needs to see: every URL that does not start with an allowed
-        # origin, matched in Playwright's own process, so requests to those never wait for Python.
-        self.elsewhere = re.compile("^(?!(?:" + "|".join(re.escape(o) for o in sorted(self.allowed))
-                                    + r")(?:[/?#]|$))")
-
-    def allows(self, url: str) -> bool:
-        return origin_of(url) in self.allowed
-
-    def allows_request(self, url: str, is_navigation: bool, where: str) -> bool:
-        """Whether a request of the page may go ahead. ``where``: "page" (its top frame: a refusal ends the run)
-        or "frame" (a frame inside it: blocked without a word, since pages embed other origins' frames, ads and
-        videos, and the agent acts in none of them)."""
-        if not is_navigation or self.allows(url):
-            return True
-        if where == "page":
-            self.blocked_page_url = url
-            self.refused.append(f"blocked a navigation to {url}")
-        return False
-
-    def on_window(self, url: str) -> bool:
-        """Whether a window the page opened, now at ``url``, must be closed (it left the allowed origins)."""
-        if url in ("", "about:blank"):
-            return False  # not anywhere yet: it is judged again where it goes
-        if url.startswith(ERROR_PAGE_PREFIX):
-            return True  # its page failed to load: nothing there to keep
-        if self.allows(url):
-            return False
-        self.refused.append(f"closed a new window at {url}")
-        return True
-
-    def page_url(self, url: str) -> str:
-        """The page's URL as reported: where the browser shows its error page for a navigation blocked here, the
-        URL it was stopped from loading (what Chromium calls the frame's unreachable URL)."""
-        if url.startswith(ERROR_PAGE_PREFIX) and self.blocked_page_url is not None:
-            return self.blocked_page_url
-        return url
-
-
-def request_place(request: Any) -> str:
-    """"page" or "frame" for ``OriginLock.allows_request``, for a routed Playwright Request of either API."""
-    try:
-        return "page" if request.frame.parent_frame is None else "frame"
-    except PlaywrightError:  # no frame to tell (a service worker's): the strict answer
-        return "page"
-
-
-# --- observations ----------------------------------------------------------------------------------------------
-
-_NUMBER = (int, float)
-
-
-def _is_number(value: Any) -> bool:
-    return isinstance(value, _NUMBER) and not isinstance(value, bool) and math.isfinite(value)
-
-
-def _is_color(value: Any) -> bool:
-    return isinstance(value, list) and len(value) == 4 and all(_is_number(c) for c in value)
-
-
-def row_to_element(row: Any) -> DOMElement:
-    # Skip pydantic validation (it would cost ~1 ms per observation on a few hundred elements), but check the
-    # types the featurizer relies on: the page's scripts can change what our helper returns.
-    if not isinstance(row, list) or len(row) != 18:
-        raise ObservationError(f"an element row is not a list of 18 values: {str(row)[:200]}")
-    (ref, parent, tag, text, value, checked, id_, classes, left, top, width, height, fg, bg, focused, tampered,
-     is_leaf, depth) = row
-    if not (isinstance(ref, int) and not isinstance(ref, bool) and (parent is None or type(parent) is int)
-            and isinstance(tag, str) and isinstance(text, str) and (value is None or isinstance(value, str))
-            and (checked is None or isinstance(checked, bool)) and isinstance(id_, str) and isinstance(classes, str)
-            and _is_number(left) and _is_number(top) and _is_number(width) and _is_number(height)
-            and _is_color(fg) and _is_color(bg) and isinstance(focused, bool) and isinstance(tampered, bool)
-            and isinstance(is_leaf, bool) and type(depth) is int):
-        raise ObservationError(f"an element row has values of the wrong types: {str(row)[:200]}")
-    return DOMElement.model_construct(
-        ref=ref, parent=parent, tag=tag, text=text, value=value, checked=checked, id=id_,
-        classes=tuple(classes.split()), left=left, top=top, width=width, height=height,
-        fg_color=tuple(fg), bg_color=tuple(bg), focused=focused, tampered=tampered, is_leaf=is_leaf, depth=depth,
-    )
-
-
-def snapshot_from_json(text: Any, url: str, refused: tuple[str, ...] = ()) -> PageSnapshot:
-    """The PageSnapshot of one ``observeJSON()`` result of extract_dom.js, at the browser's ``url``."""
-    if not isinstance(text, str):
-        raise ObservationError(f"observe {url}: the page answered {type(text).__name__}, not an observation")
-    try:
-        data = json.loads(text)
-    except ValueError as error:
-        raise ObservationError(f"observe {url}: the page's answer is not JSON ({error})") from None
-    return snapshot_from_data(data, url, refused)
-
-
-def snapshot_from_data(data: Any, url: str, refused: tuple[str, ...] = ()) -> PageSnapshot:
-    """The PageSnapshot of one ``observe()`` result of extract_dom.js (shared by every page driver). The URL is
-    the caller's, from the browser: the one in ``data`` is whatever the page's scripts made it."""
-    try:
-        status, rows, doc = data["miniwob"], data["rows"], data["doc"]
-        if not isinstance(rows, list) or not isinstance(doc, str):
-            raise TypeError("rows must be a list and doc a string")
-        miniwob = None if status is None else MiniWoBStatus.model_validate(status)
-        elements = tuple(row_to_element(r) for r in rows)
-        leaving = data.get("leaving")
-        if leaving is not None and not isinstance(leaving, str):
-            raise TypeError("leaving must be a URL or null")
-    except ObservationError as error:
-        raise ObservationError(f"observe {url}: {error}") from None
-    except (KeyError, TypeError, ValueError) as error:
-        raise ObservationError(f"observe {url}: the page's answer is not an observation ({error})") from None
-    return PageSnapshot(elements=elements, url=url, doc_id=doc, miniwob=miniwob, refused=refused, leaving=leaving)
-
-
-def check_located(what: str, ref: int, target: Any, url: str) -> dict[str, Any]:
-    """Raise the typed error for a failed ``locate()`` of extract_dom.js; return the target when it is ok."""
-    if not isinstance(target, dict) or not isinstance(target.get("status"), str):
-        raise ObservationError(f"{what}: the page answered {str(target)[:100]} where the element's place was due")
-    status = target["status"]
-    if status == "navigated":
-        raise NavigationError(f"{what}: the page navigated away (now {url}) since it was observed")
-    if status == "detached":
-        raise DetachedElementError(f"{what}: element ref {ref} was removed from the page")
-    if status == "stale":
-        raise StaleRefError(f"{what}: ref {ref} is stale ({target.get('why')})")
-    if status == "not_typeable":
-        raise InvalidActionError(f"{what}: <{target.get('tag')}> (ref {ref}) does not accept typed text")
-    if status == "covered" and target.get("by") is None:
-        raise ElementCoveredError(f"{what}: element ref {ref} has no point in view to click, even scrolled to")
-    if status == "covered":
-        raise ElementCoveredError(f"{what}: element ref {ref} is covered at every point of it that is in view "
-                                  f"(by {target.get('by')}); a click would land on that instead")
-    if status != "ok" or not (_is_number(target.get("x")) and _is_number(target.get("y"))):
-        raise ObservationError(f"{what}: the page answered {str(target)[:100]} where the element's place was due")
-    return target
 
 
 # --- the page --------------------------------------------------------------------------------------------------

@@ -8,7 +8,8 @@ from collections.abc import Coroutine
 from typing import Any, TypeVar
 
 from webagent.browser.browser import Browser
-from webagent.browser.page import BrowserPage, PageSnapshot
+from webagent.browser.page import BrowserPage
+from webagent.browser.snapshot import PageSnapshot
 from webagent.core import Click, DOMElement, Terminate, Type
 
 T = TypeVar("T")

@@ -14,7 +14,6 @@ import json
 import os
 import re
 import stat
-import tempfile
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,7 +22,7 @@ from typing import Any
 from pydantic import ValidationError
 from pydantic_core import PydanticSerializationError
 
-from webagent.core.files import atomic_write_text
+from webagent.core.files import atomic_write_text, write_new_bytes
 from webagent.demos.errors import (
     DemoFileError,
     DemoLoadError,
@@ -141,42 +140,12 @@ def save_demo(demo: Demo, path: str | Path) -> Path:
 
 
 def save_new_demo(demo: Demo, path: str | Path) -> Path:
-    """Like ``save_demo``, but FileExistsError when ``path`` exists: an existing file is never replaced, even one
-    created between a check and the write (the finished file is hard-linked into place, which fails on an
-    existing name where a rename would replace it)."""
+    """Like ``save_demo``, but FileExistsError when ``path`` exists (see ``write_new_bytes``)."""
     target = Path(path)
     data = _demo_json(demo, target).encode("utf-8")
     if target.name.endswith(".gz"):
         data = gzip.compress(data, compresslevel=9, mtime=0)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
-        try:
-            os.link(tmp, target)
-        except FileExistsError:
-            raise
-        except OSError as e:
-            if e.errno not in (errno.EPERM, errno.ENOTSUP, errno.EOPNOTSUPP, errno.EMLINK, errno.EXDEV):
-                raise
-            _write_exclusive(target, data)  # a filesystem without hard links: exclusive create is still safe
-    finally:
-        Path(tmp).unlink(missing_ok=True)
-    return target
-
-
-def _write_exclusive(target: Path, data: bytes) -> None:
-    with open(target, "xb") as handle:
-        try:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
-        except BaseException:
-            target.unlink(missing_ok=True)
-            raise
+    return write_new_bytes(target, data)
 
 
 @dataclass(frozen=True)

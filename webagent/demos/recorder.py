@@ -34,7 +34,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from webagent import __version__
 from webagent.browser import Browser, BrowserPage
-from webagent.browser.page import row_to_element
+from webagent.browser.snapshot import row_to_element
 from webagent.core import Click, DOMElement, Goal, Observation, Type
 from webagent.core.errors import WebAgentError
 from webagent.demos.errors import RecorderError

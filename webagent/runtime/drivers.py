@@ -15,24 +15,15 @@ from playwright.async_api import Page as AsyncPage
 from playwright.sync_api import Page as SyncPage
 
 from webagent.browser import BrowserError, BrowserPage, NavigationError, OriginLockedError, PageSnapshot, StaleRefError
-from webagent.browser.page import (
-    HELPER_JS,
-    LOAD_TIMEOUTS,
-    LOCATE_JS,
-    OBSERVE_JS,
-    WINDOW_SETTLE_S,
-    OriginLock,
-    check_located,
-    request_place,
-    snapshot_from_json,
-)
+from webagent.browser.origins import OriginLock, request_place
+from webagent.browser.page import DEFAULT_TIMEOUT_S, HELPER_JS, LOAD_TIMEOUTS, LOCATE_JS, OBSERVE_JS, WINDOW_SETTLE_S
+from webagent.browser.snapshot import check_located, snapshot_from_json
 from webagent.core.actions import Type
 from webagent.core.errors import InvalidActionError
 from webagent.runtime.episode import Act, ActFailed, Evaluate, LockOrigins, Observe, Request, Screenshot, TaskOutcome
 from webagent.tasks.base import SnapshotOutcome, Task
 
 T = TypeVar("T")
-DEFAULT_TIMEOUT_S = 10.0
 # A click may start a navigation: observing then hits the dying document. Wait for the new one to load and
 # observe again, this many times at most.
 OBSERVE_ATTEMPTS = 3
