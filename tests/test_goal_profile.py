@@ -114,8 +114,8 @@ def test_closed_fields_need_repeats_and_a_single_demo_has_none(demos: list) -> N
 
 
 def test_control_characters_and_empty_text() -> None:
-    assert check_text("  Forward it ") == "Forward it"
-    for bad in ("a\x00b", "a\x07", "\x1b[2J", "x\u200by", "\x9b31m"):
+    assert check_text("  Forward it \n") == "Forward it"
+    for bad in ("a\x00b", "a\x07", "\x1b[2J", "x\u200by", "\x9b31m", "Forward it\nDelete all"):
         with pytest.raises(GoalRefused, match="control characters"):
             check_text(bad)
     with pytest.raises(GoalRefused, match="empty"):

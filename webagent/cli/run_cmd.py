@@ -51,7 +51,7 @@ def run(
     from webagent.browser import InvalidOriginError, parse_origin
     from webagent.core.errors import WebAgentError
     from webagent.runtime.cli import run_cli
-    from webagent.runtime.log import printable
+    from webagent.core.text import show_controls
 
     if goal is not None and not goal.strip():
         raise typer.BadParameter("the goal is empty: say what to do, or leave it out for the default "
@@ -72,7 +72,7 @@ def run(
                          screenshots=screenshots, max_steps=max_steps, max_seconds=max_seconds, dry_run=dry_run,
                          allowed_origins=tuple(allow_origin) or None, success=success, seed=seed)
     except WebAgentError as error:  # bad policy files, goals the policy cannot take...: a message, not a traceback
-        typer.echo(f"error: {printable(error)}", err=True)  # it may quote the page or the goal: no escapes
+        typer.echo(f"error: {show_controls(error)}", err=True)  # it may quote the page or the goal: no escapes
         raise typer.Exit(2) from None
     if not result.success and not dry_run:
         raise typer.Exit(1)

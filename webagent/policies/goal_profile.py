@@ -32,6 +32,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from webagent.core.dom import DOMElement
 from webagent.core.goal import Goal, tokenize
 from webagent.core.observation import Observation
+from webagent.core.text import CONTROL_CHARS
 
 GOAL_PROFILE_FILE = "goal_profile.json"  # in a training run's folder, for `webagent export` to put in the manifest
 MAX_TEMPLATES = 500  # distinct phrasings kept; beyond this a profile adds little and the manifest grows
@@ -40,9 +41,6 @@ MAX_WORDS = 5000
 # the square root of the number of goals that have it, each seen twice on average. Names drawn from a list of a
 # hundred repeat in a few hundred goals too, but there are many of them; one demo per value never repeats.
 CLOSED_FIELD_REPEATS = 2.0
-# Goal text that can only be an attack or an accident: terminal control and escape characters, zero-width and
-# bidirectional-override characters (text that reads differently from what it says).
-_CONTROL = re.compile("[\x00-\x08\x0b-\x1f\x7f-\x9f\u200b-\u200f\u202a-\u202e\u2066-\u2069\ufeff]")
 _SLOT = re.compile(r"\{([^{}]+)\}")
 _QUOTES = frozenset('"\u201c\u201d')
 _RUN_ENDS = frozenset(".,;:!?")
@@ -194,13 +192,15 @@ def build_profile(examples: Iterable[tuple[Goal, Observation | None]],
 
 
 def check_text(text: str, what: str = "goal") -> str:
-    """``text`` stripped; GoalRefused when it is empty or holds control characters."""
-    if _CONTROL.search(text):
-        bad = sorted({f"U+{ord(c):04X}" for c in _CONTROL.findall(text)})
-        raise GoalRefused(f"the {what} contains control characters ({', '.join(bad[:5])}); refusing it")
-    if not text.strip():
+    """``text`` stripped; GoalRefused when it is empty or holds control characters (leading and trailing
+    whitespace, a pasted line's newline included, is dropped first)."""
+    stripped = text.strip()
+    if not stripped:
         raise GoalRefused(f"the {what} is empty")
-    return text.strip()
+    if CONTROL_CHARS.search(stripped):
+        bad = sorted({f"U+{ord(c):04X}" for c in CONTROL_CHARS.findall(stripped)})
+        raise GoalRefused(f"the {what} contains control characters ({', '.join(bad[:5])}); refusing it")
+    return stripped
 
 
 def _template_regex(template: str) -> tuple[re.Pattern[str], list[str]]:

@@ -4,30 +4,20 @@ optional JSON-lines file (one object per step, then one for the result)."""
 from __future__ import annotations
 
 import json
-import re
 from pathlib import Path
 from typing import IO
 
 from rich.console import Console
 from rich.markup import escape
 
+from webagent.core.text import show_controls
 from webagent.runtime.result import RunResult, StepRecord
-
-
-# Characters a terminal acts on instead of showing (escape sequences, bells, backspaces...) and invisible ones that
-# make text read differently from what it is (zero-width, bidirectional overrides). Pages and goals control them.
-_UNPRINTABLE = re.compile("[\x00-\x1f\x7f-\x9f\u200b-\u200f\u202a-\u202e\u2060-\u2064\u2066-\u2069\ufeff]")
-
-
-def printable(text: object) -> str:
-    """``text`` with every control or invisible formatting character shown as its escape (``\\x1b``)."""
-    return _UNPRINTABLE.sub(lambda m: m.group().encode("unicode_escape").decode("ascii"), str(text))
 
 
 def markup_safe(text: object) -> str:
     """``text`` (from a page, a goal, or an error about either) ready to go into rich markup: printed as it
     reads, never as styling, links or terminal commands."""
-    return escape(printable(text))
+    return escape(show_controls(text))
 
 
 class StepLog:
