@@ -11,6 +11,8 @@ from typing import TYPE_CHECKING, Optional, get_args
 import typer
 from rich.console import Console
 
+from webagent.core.text import markup_safe
+
 if TYPE_CHECKING:  # imported lazily below: --help stays instant and local runs never import Ray
     from webagent.core.observation import Observation
     from webagent.policies.neural_policy import NeuralPolicy
@@ -110,12 +112,12 @@ def train_command(
         if spec is None:
             raise typer.BadParameter("the demos do not name their task: pass --task")
         for line in selection.skipped:
-            console.print(f"  skipped {line}", highlight=False)
+            console.print(f"  skipped {markup_safe(line)}", highlight=False)
         if selection.left_out:
             console.print(f"  [yellow]{selection.left_out} more demo files left out by --demos-limit "
                           f"{demos_limit}[/yellow] (goals of kinds no demo shows will be explored blindly)",
                           highlight=False)
-        console.print(f"training {mode} on {spec} from {len(selection.demos)} demos", highlight=False)
+        console.print(f"training {mode} on {markup_safe(spec)} from {len(selection.demos)} demos", highlight=False)
         ray_config = _ray_config(backend, workers, pages_per_worker, cpus_per_worker, address)
         pages = ray_config.pages if ray_config is not None else workers  # one episode per page per step
         config = TrainConfig(task=spec, mode=mode, seed=seed, pages=pages, max_minutes=minutes,  # type: ignore[arg-type]
@@ -139,15 +141,15 @@ def train_command(
             if rollouts is not None:  # the loop closes it; this covers a run that failed before its loop started
                 asyncio.run(rollouts.close())
     except WebAgentError as error:
-        console.print(f"[red]error:[/red] {error}", highlight=False)
+        console.print(f"[red]error:[/red] {markup_safe(error)}", highlight=False)
         raise typer.Exit(1) from None
-    console.print(f"run folder: {result.out_dir} (metrics.jsonl, curve.png, policy.pt)", highlight=False)
+    console.print(f"run folder: {markup_safe(result.out_dir)} (metrics.jsonl, curve.png, policy.pt)", highlight=False)
     if result.test is not None:
         console.print(str(result.test), highlight=False)
     demo_pages = [step.observation for demo in selection.demos for step in demo.steps]
     exported = export_run(result, name or _slug(spec), {"demos": selection.files}, demo_pages)
     if exported is not None:
-        console.print(f"exported policy: {exported}", highlight=False)
+        console.print(f"exported policy: {markup_safe(exported)}", highlight=False)
 
 
 def export_run(result: TrainResult, name: str, provenance: dict, demo_pages: list[Observation]) -> Path | None:
@@ -168,10 +170,10 @@ def export_run(result: TrainResult, name: str, provenance: dict, demo_pages: lis
         again = f"webagent export {result.out_dir} --name {name} --models-dir {result.out_dir / 'models'} " \
                 f"--policies-dir {result.out_dir / 'policies'}"
         kept = ", ".join(n for n in RUN_FILES if (result.out_dir / n).exists()) or "what it wrote"
-        console.print(f"[red]error:[/red] the trained policy was not exported: {error}\n"
-                      f"Training itself finished and nothing of it is lost: {result.out_dir} keeps {kept}. "
-                      f"Export again with\n  {again}\n"
-                      f"(the same check runs there); meanwhile `webagent eval {result.out_dir}` measures the "
+        console.print(f"[red]error:[/red] the trained policy was not exported: {markup_safe(error)}\n"
+                      f"Training itself finished and nothing of it is lost: {markup_safe(result.out_dir)} keeps "
+                      f"{kept}. Export again with\n  {markup_safe(again)}\n(the same check runs there); meanwhile "
+                      f"`webagent eval {markup_safe(result.out_dir)}` measures the "
                       "trained network in torch.", highlight=False, soft_wrap=True)
         raise typer.Exit(1) from None
 
@@ -212,7 +214,7 @@ def eval_command(
         else:
             result = asyncio.run(_evaluate_on_ray(trained, task, episodes, seed0, ray_config))
     except WebAgentError as error:
-        console.print(f"[red]error:[/red] {error}", highlight=False)
+        console.print(f"[red]error:[/red] {markup_safe(error)}", highlight=False)
         raise typer.Exit(1) from None
     typer.echo(result.model_dump_json() if as_json else str(result))
 

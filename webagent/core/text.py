@@ -7,9 +7,17 @@ from __future__ import annotations
 
 import re
 
+from rich.markup import escape
+
 CONTROL_CHARS = re.compile("[\x00-\x1f\x7f-\x9f\u200b-\u200f\u202a-\u202e\u2060-\u2064\u2066-\u2069\ufeff]")
 
 
 def show_controls(text: object) -> str:
     """``text`` with each of CONTROL_CHARS shown as its escape (``\\x1b``), everything else as it is."""
     return CONTROL_CHARS.sub(lambda m: m.group().encode("unicode_escape").decode("ascii"), str(text))
+
+
+def markup_safe(text: object) -> str:
+    """``text`` (from a page, a goal, a file name, or an error about one) ready to go into rich markup: printed
+    as it reads, never as styling, links or terminal commands."""
+    return escape(show_controls(text))

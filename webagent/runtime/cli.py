@@ -15,7 +15,7 @@ from webagent.browser import Browser
 from webagent.core.goal import Goal
 from webagent.runtime.agent import Agent, RunSetupError
 from webagent.runtime.episode import as_goal, check_goal
-from webagent.runtime.log import markup_safe
+from webagent.core.text import markup_safe
 from webagent.runtime.result import RunResult
 from webagent.tasks.factory import make_task
 

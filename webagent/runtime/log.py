@@ -8,16 +8,9 @@ from pathlib import Path
 from typing import IO
 
 from rich.console import Console
-from rich.markup import escape
 
-from webagent.core.text import show_controls
+from webagent.core.text import markup_safe
 from webagent.runtime.result import RunResult, StepRecord
-
-
-def markup_safe(text: object) -> str:
-    """``text`` (from a page, a goal, or an error about either) ready to go into rich markup: printed as it
-    reads, never as styling, links or terminal commands."""
-    return escape(show_controls(text))
 
 
 class StepLog:
