@@ -122,6 +122,19 @@ def test_control_characters_and_empty_text() -> None:
         check_text(" \t ")
 
 
+def test_goals_for_an_untrained_action_name_no_trained_kind() -> None:
+    """The shipped webmail profile (300 training goals and the demos): words that every kind's phrasings use do
+    not ask for any kind, so a goal made only of them and a name asks for an action the policy never learned."""
+    profile = load_manifest(REPO / "policies" / "webmail.json").goal_profile
+    assert profile is not None
+    assert {"forward", "delete", "star", "reply"} <= set(profile.kind_words)
+    assert not {"email", "message", "from", "the"} & set(profile.kind_words)
+    for goal in ("Print the email from Bob", "Snooze Bob's email until tomorrow", "Unstar the email from Bob"):
+        with pytest.raises(GoalRefused, match="tell the kinds"):
+            check_words(Goal(utterance=goal), profile)
+    check_words(Goal(utterance="Please delete the email from Bob"), profile)
+
+
 @pytest.mark.parametrize("name", ["webmail", "miniwob-email-inbox-forward-nl"])
 def test_shipped_policies_carry_a_profile(name: str) -> None:
     manifest = load_manifest(REPO / "policies" / f"{name}.json")

@@ -9,7 +9,9 @@ was trained on (the demos' and, from training, the episodes'), and the runtime c
    some training goal. A language goal must follow a training phrasing: either one of the *templates* (a training
    utterance with its field values cut out: ``"Forward {by}'s message to {to}"``), which fills every slot, or,
    for a phrasing never seen, enough of the training phrasings' words (``min_known``) with the best-matching
-   template's words (``min_overlap``) and a run of other words for each of that template's slots.
+   template's words (``min_overlap``), a run of other words for each of that template's slots, and, where the
+   training goals are of several kinds, one of the words that tell the kinds apart ("Print the email from Pilar"
+   has only words that every kind's phrasings use: it asks for none of them).
 2. ``check_page`` (on the first observation, before the first action): the slots that every training goal
    found on its first page (the sender of the email to forward; not the recipient, who is typed) must be on this
    page too.
@@ -71,6 +73,8 @@ class GoalProfile(BaseModel):
         "(tag and classes) that showed it")
     templates: tuple[str, ...] = Field(default=(), description="training utterances with slots cut out")
     words: tuple[str, ...] = Field(default=(), description="the templates' words")
+    kind_words: tuple[str, ...] = Field(default=(), description="words only some goal kinds' phrasings use "
+                                        "(an unseen phrasing must have one, or it names no kind it was trained for)")
     thresholds: GroundingThresholds = GroundingThresholds()
 
 
@@ -140,6 +144,15 @@ def template_of(goal: Goal, closed: dict[str, tuple[str, ...]]) -> str | None:
     return text
 
 
+def _kind_words(kinds_of_word: dict[str, set[tuple[str, ...]]]) -> tuple[str, ...]:
+    """The words that tell goal kinds apart: used by the phrasings of some kinds but not of all. None when the
+    training goals are of one kind (or have no closed field to tell kinds by)."""
+    every = set().union(*kinds_of_word.values()) if kinds_of_word else set()
+    if len(every) < 2:
+        return ()
+    return tuple(sorted(w for w, kinds in kinds_of_word.items() if len(kinds) < len(every)))[:MAX_WORDS]
+
+
 def build_profile(examples: Iterable[tuple[Goal, Observation | None]],
                   thresholds: GroundingThresholds | None = None) -> GoalProfile:
     """A profile from training goals, each with its episode's first observation (None when unknown)."""
@@ -155,6 +168,7 @@ def build_profile(examples: Iterable[tuple[Goal, Observation | None]],
     seen_counts: Counter[str] = Counter()
     kinds: dict[str, dict[str, None]] = {}
     templates: dict[str, None] = {}
+    kinds_of_word: dict[str, set[tuple[str, ...]]] = {}  # which goal kinds' phrasings use each word
     for goal, obs in pairs:
         if obs is not None:
             texts = _texts(obs)
@@ -169,6 +183,9 @@ def build_profile(examples: Iterable[tuple[Goal, Observation | None]],
         template = template_of(goal, closed)
         if template is not None and len(templates) < MAX_TEMPLATES:
             templates.setdefault(template, None)
+            kind = tuple(goal.fields.get(key, "").strip().lower() for key in sorted(closed))
+            for word in words_of(_SLOT.sub(" ", template)):
+                kinds_of_word.setdefault(word, set()).add(kind)
     words: dict[str, None] = {}
     for template in templates:
         for word in words_of(_SLOT.sub(" ", template)):
@@ -184,6 +201,7 @@ def build_profile(examples: Iterable[tuple[Goal, Observation | None]],
         page_fields={k: tuple(kinds[k]) for k, n in sorted(seen_counts.items()) if n and page_counts[k] == n},
         templates=tuple(templates),
         words=tuple(list(words)[:MAX_WORDS]),
+        kind_words=_kind_words(kinds_of_word),
         thresholds=thresholds or GroundingThresholds(),
     )
 
@@ -271,6 +289,9 @@ def _check_utterance(utterance: str, profile: GoalProfile) -> Grounding:
     if share < limits.min_known or overlap < limits.min_overlap:
         raise GoalRefused(f"the goal {text!r} is unlike the goals this policy was trained on ({share:.0%} of its "
                           f"words are theirs, {overlap:.0%} overlap with the closest phrasing {closest!r})")
+    if profile.kind_words and not set(known) & set(profile.kind_words):
+        raise GoalRefused(f"the goal {text!r} has none of the words that tell the kinds of goal this policy was "
+                          f"trained on apart ({', '.join(_kinds_named(profile))})")
     slots = _slots(best)
     if len(runs) < len(slots):
         raise GoalRefused(f"the goal {text!r} leaves {len(slots) - len(runs)} of the {len(slots)} slots of its "
@@ -281,6 +302,10 @@ def _check_utterance(utterance: str, profile: GoalProfile) -> Grounding:
 
 def _kinds(profile: GoalProfile, keys: Iterable[str]) -> tuple[str, ...]:
     return tuple(sorted({kind for key in keys for kind in profile.page_fields.get(key, ())}))
+
+
+def _kinds_named(profile: GoalProfile) -> list[str]:
+    return [v for values in profile.closed_fields.values() for v in values] or ["its training goals"]
 
 
 def _jaccard(a: set[str], b: set[str]) -> float:
