@@ -260,9 +260,10 @@ def episode(
         url = snapshot.url  # the browser's, whatever the page's scripts say
         # Before anything trusts the page (its outcome included): is it still where the run may be?
         if snapshot.refused:
-            return finish("left_origin", f"{snapshot.refused[0]}, outside {sorted(allowed)}", False)
+            return finish("left_origin", f"{snapshot.refused[0]}, outside {sorted(allowed)}{_allow_hint(url)}", False)
         if origin_of(url) not in allowed:
-            return finish("left_origin", f"the page went to {url}, outside {sorted(allowed)}", False)
+            return finish("left_origin", f"the page went to {url}, outside {sorted(allowed)}{_allow_hint(url)}",
+                          False)
         outcome = yield from _outcome(snapshot, goal, options.success)
         if outcome is not None:
             success, reason = outcome
@@ -311,6 +312,12 @@ def episode(
             return finish("dry_run", "dry run: the action above was chosen, nothing was done")
         if isinstance(failed, ActFailed):
             return finish("action_failed", str(failed.error), None if options.success is None else False)
+
+
+def _allow_hint(url: str) -> str:
+    """How to let a run go where its page went (a start page that moves to https or www lands here too)."""
+    origin = origin_of(url)
+    return f" (to allow it: --allow-origin {origin}, or allowed_origins)" if "://" in url and origin != "about://" else ""
 
 
 def _parse_fields(goal: Goal, policy: OnnxPolicy, parser: FieldParser | None, ground: bool
