@@ -83,6 +83,19 @@ def test_refused_goals_act_on_nothing(run, page: BrowserPage, webmail: Agent, we
     assert run(page.evaluate(MAIL_STATE_JS)) == {"sent": 0, "deleted": 0, "starred": 0}
 
 
+@pytest.mark.browser
+def test_the_goal_check_can_be_turned_off(run, page: BrowserPage, webmail: Agent, webmail_url: str) -> None:
+    """check_goal=False runs a goal the profile refuses (for measuring what the check costs); empty goals and
+    control characters are refused all the same."""
+    run(page.goto(webmail_url))
+    result = run(webmail.arun("Kindly see to it that Bob's note reaches Alice", page, check_goal=False, max_steps=2))
+    assert len(result.steps) == 2
+    with pytest.raises(GoalRefusedError):
+        run(webmail.arun("Kindly see to it that Bob's note reaches Alice", page, max_steps=2))
+    with pytest.raises(GoalNotSupportedError):
+        run(webmail.arun("Forward\x1b[2J Bob's message", page, check_goal=False))
+
+
 def test_empty_goals_are_errors_in_python(webmail: Agent, webmail_url: str) -> None:
     for goal in ("", "   ", {}, {"to": " "}, "\x1b[2J"):
         with pytest.raises(GoalNotSupportedError):

@@ -77,7 +77,8 @@ class Agent:
     def _prepare(self, goal: GoalLike, options: dict[str, Any], log: Path | None, console: Console | None
                  ) -> tuple[Goal, RunOptions, StepLog]:
         run_options = RunOptions(**options)
-        checked = check_goal(as_goal(goal), self.policy, can_parse=run_options.fields is not None)
+        checked = check_goal(as_goal(goal), self.policy, can_parse=run_options.fields is not None,
+                             ground=run_options.check_goal)
         step_log = StepLog(console, log)
         user_hook = run_options.on_step
 
