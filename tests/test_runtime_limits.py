@@ -115,3 +115,5 @@ def test_cli_refuses_empty_and_unfit_goals() -> None:
         assert done.returncode == 2 and "goal is empty" in done.stderr
     done = _cli("run", "Book a flight to Paris")
     assert done.returncode == 2 and "refuses the goal" in done.stderr and "did " not in done.stdout
+    done = _cli("run", "Kindly see to it that Bob's note reaches Alice", "--no-goal-check", "--max-steps", "2")
+    assert "refuses" not in done.stderr and " did " in done.stdout

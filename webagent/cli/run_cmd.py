@@ -46,6 +46,9 @@ def run(
     dry_run: bool = typer.Option(False, "--dry-run", help="Print the intended action without acting."),
     allow_origin: list[str] = typer.Option([], help="Also allow navigating to this origin (repeatable)."),
     success: str | None = typer.Option(None, help="JS expression that is true once the goal is reached (--url)."),
+    goal_check: bool = typer.Option(True, "--goal-check/--no-goal-check",
+                                    help="Refuse goals unlike the policy's training goals (empty goals and control "
+                                         "characters are refused either way)."),
 ) -> None:
     """Run a trained policy on a page and print each action and the outcome."""
     from webagent.browser import InvalidOriginError, parse_origin
@@ -70,7 +73,8 @@ def run(
     try:
         result = run_cli(goal, policy_path, url, task=task, headed=headed, trace=trace, log=log,
                          screenshots=screenshots, max_steps=max_steps, max_seconds=max_seconds, dry_run=dry_run,
-                         allowed_origins=tuple(allow_origin) or None, success=success, seed=seed)
+                         allowed_origins=tuple(allow_origin) or None, success=success, seed=seed,
+                         check_goal=goal_check)
     except WebAgentError as error:  # bad policy files, goals the policy cannot take...: a message, not a traceback
         typer.echo(f"error: {show_controls(error)}", err=True)  # it may quote the page or the goal: no escapes
         raise typer.Exit(2) from None

@@ -14,7 +14,8 @@ from rich.console import Console
 from webagent.browser import Browser
 from webagent.core.goal import Goal
 from webagent.runtime.agent import Agent, RunSetupError
-from webagent.runtime.episode import as_goal, check_goal
+from webagent.runtime.episode import as_goal
+from webagent.runtime.episode import check_goal as check_goal_fits
 from webagent.core.text import markup_safe
 from webagent.runtime.result import RunResult
 from webagent.tasks.factory import make_task
@@ -24,7 +25,7 @@ def run_cli(
     goal: str | None, policy: str | os.PathLike[str], url: str | None = None, *, task: str | None = None,
     headed: bool = False, trace: Path | None = None, log: Path | None = None, screenshots: Path | None = None,
     max_steps: int | None = None, max_seconds: float | None = None, dry_run: bool = False, allowed_origins: tuple[str, ...] | None = None,
-    success: str | None = None, fields: str | None = None, seed: int | None = None,
+    success: str | None = None, fields: str | None = None, seed: int | None = None, check_goal: bool = True,
     console: Console | None = None,
 ) -> RunResult:
     """``task``: ``site:examples/webmail/task.json`` (the goal's fields come from the site's parse_goal, success
@@ -32,10 +33,11 @@ def run_cli(
     console = console or Console()
     agent = Agent.load(policy)
     if goal is not None:  # an empty or malformed goal, or one the policy refuses: said before a browser starts
-        check_goal(as_goal(goal), agent.policy, can_parse=fields is not None or task is not None)
+        check_goal_fits(as_goal(goal), agent.policy, can_parse=fields is not None or task is not None,
+                        ground=check_goal)
     console.print(f"policy [bold]{markup_safe(agent.name)}[/bold] ({agent.manifest.goal_kind} goals)", highlight=False)
-    options = dict(max_steps=max_steps, max_seconds=max_seconds, dry_run=dry_run, allowed_origins=allowed_origins, success=success,
-                   fields=fields, screenshots=screenshots)
+    options = dict(max_steps=max_steps, max_seconds=max_seconds, dry_run=dry_run, allowed_origins=allowed_origins,
+                   success=success, fields=fields, screenshots=screenshots, check_goal=check_goal)
     if task is None:
         if url is None or not goal:
             raise RunSetupError("give a goal and a url (or a task)")
