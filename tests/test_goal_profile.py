@@ -140,3 +140,27 @@ def test_shipped_policies_carry_a_profile(name: str) -> None:
     manifest = load_manifest(REPO / "policies" / f"{name}.json")
     assert manifest.goal_profile is not None and manifest.goal_profile.n_goals >= 100
     assert "by" in manifest.goal_profile.page_fields
+
+
+def test_the_profile_command_writes_a_new_manifest_and_overwrites_nothing(tmp_path: Path) -> None:
+    from typer.testing import CliRunner
+
+    from webagent.cli.main import app
+
+    original = load_manifest(REPO / "policies" / "webmail.json")
+    bare = tmp_path / "webmail.json"
+    bare.write_text(original.model_copy(update={"goal_profile": None, "model": original.model.model_copy(
+        update={"path": str(original.model_path(REPO / "policies" / "webmail.json"))})}).model_dump_json())
+    runner = CliRunner()
+    done = runner.invoke(app, ["profile", str(bare), "--demos", str(REPO / "examples" / "webmail" / "demos")])
+    assert done.exit_code == 0, done.output
+    rebuilt = load_manifest(bare).goal_profile
+    assert rebuilt is not None and rebuilt.n_goals == 17 and "by" in rebuilt.page_fields
+    assert load_manifest(tmp_path / "webmail.json.bak").goal_profile is None  # the old manifest is kept
+    again = runner.invoke(app, ["profile", str(bare), "--demos", str(REPO / "examples" / "webmail" / "demos")])
+    assert again.exit_code == 2 and "pass --out" in again.output  # it would replace the kept one: refused
+    taken = tmp_path / "taken.json"
+    taken.write_text("keep me")
+    refused = runner.invoke(app, ["profile", str(bare), "--demos", str(REPO / "examples" / "webmail" / "demos"),
+                                  "--out", str(taken)])
+    assert refused.exit_code == 2 and taken.read_text() == "keep me"

@@ -66,10 +66,14 @@ def profile(
         raise typer.Exit(2)
     built = build_profile(examples)
     target = out or policy
-    if out is None:
-        shutil.copy2(policy, policy.with_name(policy.name + ".bak"))
-    elif out.exists():
+    backup = policy.with_name(policy.name + ".bak")
+    if out is None and backup.exists():
+        raise typer.BadParameter(f"{backup} exists (from an earlier run); move it away or pass --out",
+                                 param_hint="--out")
+    if out is not None and out.exists():
         raise typer.BadParameter(f"{out} exists; refusing to overwrite it", param_hint="--out")
+    if out is None:
+        shutil.copy2(policy, backup)
     manifest.model_copy(update={"goal_profile": built}).save(target)
     typer.echo(f"wrote {target}: {built.n_goals} goals, {len(built.templates)} phrasings, "
                f"{len(built.key_sets)} field sets, page fields {list(built.page_fields)}")
