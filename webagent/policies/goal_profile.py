@@ -25,6 +25,7 @@ Everything here is learned from the training goals; nothing names a task. Pure P
 from __future__ import annotations
 
 import re
+from functools import lru_cache
 from collections import Counter
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
@@ -184,11 +185,11 @@ def build_profile(examples: Iterable[tuple[Goal, Observation | None]],
         if template is not None and len(templates) < MAX_TEMPLATES:
             templates.setdefault(template, None)
             kind = tuple(goal.fields.get(key, "").strip().lower() for key in sorted(closed))
-            for word in words_of(_SLOT.sub(" ", template)):
+            for word in template_words(template):
                 kinds_of_word.setdefault(word, set()).add(kind)
     words: dict[str, None] = {}
     for template in templates:
-        for word in words_of(_SLOT.sub(" ", template)):
+        for word in template_words(template):
             words.setdefault(word, None)
     for options in closed.values():
         for value in options:
@@ -221,7 +222,8 @@ def check_text(text: str, what: str = "goal") -> str:
     return stripped
 
 
-def _template_regex(template: str) -> tuple[re.Pattern[str], list[str]]:
+@lru_cache(maxsize=4 * MAX_TEMPLATES)  # every goal is matched against every template of its policy
+def _template_regex(template: str) -> tuple[re.Pattern[str], tuple[str, ...]]:
     keys: list[str] = []
     parts: list[str] = []
     last = 0
@@ -231,7 +233,13 @@ def _template_regex(template: str) -> tuple[re.Pattern[str], list[str]]:
         keys.append(match.group(1))
         last = match.end()
     parts.append(re.escape(template[last:].rstrip(".!?")))
-    return re.compile("^" + "".join(parts) + r"\s*[.!?]?$", re.IGNORECASE | re.DOTALL), keys
+    return re.compile("^" + "".join(parts) + r"\s*[.!?]?$", re.IGNORECASE | re.DOTALL), tuple(keys)
+
+
+@lru_cache(maxsize=4 * MAX_TEMPLATES)
+def template_words(template: str) -> tuple[str, ...]:
+    """A template's words, its slots left out."""
+    return tuple(words_of(_SLOT.sub(" ", template)))
 
 
 def _slots(template: str) -> list[str]:
@@ -282,7 +290,7 @@ def _check_utterance(utterance: str, profile: GoalProfile) -> Grounding:
         raise GoalRefused(f"the goal {text!r} has no words")
     # Each run of other words may fill one slot, so it counts once: a long reply message is one filler.
     share = len(known) / (len(known) + len(runs))
-    best, overlap = max(((t, _jaccard(set(known), set(words_of(_SLOT.sub(" ", t))))) for t in profile.templates),
+    best, overlap = max(((t, _jaccard(set(known), set(template_words(t)))) for t in profile.templates),
                         key=lambda pair: pair[1])
     limits = profile.thresholds
     closest = best.replace("{", "<").replace("}", ">")

@@ -157,7 +157,11 @@ def ground_goal(goal: Goal, policy: OnnxPolicy) -> Grounding | None:
     try:
         return check_words(view, profile)
     except GoalRefused as error:
-        raise GoalRefusedError(f"policy {policy.manifest.name!r} refuses the goal: {error}") from error
+        raise refused_by(policy, error) from error
+
+
+def refused_by(policy: OnnxPolicy, error: GoalRefused) -> GoalRefusedError:
+    return GoalRefusedError(f"policy {policy.manifest.name!r} refuses the goal: {error}")
 
 
 def check_goal(goal: Goal, policy: OnnxPolicy, can_parse: bool, ground: bool = True) -> Goal:
@@ -201,22 +205,20 @@ def fingerprint(snapshot: PageSnapshot) -> int:
 def repeated_block(done: list[tuple[str, ...]], candidate: tuple[str, ...]) -> int:
     """The length k >= 2 of a block of actions that ``candidate`` would finish doing a second time: the last k-1
     actions and it equal k earlier consecutive actions (not all alike: one action again is ``max_repeats``'s
-    business). 0 when there is none. A forward that was sent is not sent again."""
+    business). 0 when there is none. A forward that was sent is not sent again.
+
+    Only the shortest such k needs looking for: a longer repeated block ends in a repeated shorter one. That is
+    one more than the run of ``candidate`` at the end (so the block is not all alike), and at least 2."""
     sequence = [*done, candidate]
     n = len(sequence)
-    for k in range(2, n // 2 + 1):
-        block = sequence[n - k:]
-        if len(set(block)) < 2:
-            continue
-        if any(sequence[i:i + k] == block for i in range(0, n - 2 * k + 1)):
-            return k
-    return 0
-
-
-def signature_of(action: Action, obs: Observation) -> tuple[str, ...]:
-    """An action as a person would describe it (refs change from page to page): kind, target and typed text."""
-    tag, text = target_of(action, obs)
-    return type(action).__name__, tag, text, action.text if isinstance(action, Type) else ""
+    run = 1
+    while run < n and sequence[n - 1 - run] == candidate:
+        run += 1
+    k = max(2, run + 1)
+    block = sequence[n - k:]
+    # an earlier block ends at `end` and must not overlap this one: end <= n - 1 - k
+    return k if any(sequence[end - k + 1:end + 1] == block for end in range(k - 1, n - k)
+                    if sequence[end] == candidate) else 0
 
 
 def target_of(action: Action, obs: Observation) -> tuple[str, str]:
@@ -234,9 +236,8 @@ def episode(
 ) -> Generator[Request, Any, RunResult]:
     started = time.perf_counter()
     limits = policy.manifest.limits
-    max_steps = min(options.max_steps if options.max_steps is not None else limits.max_steps, MAX_STEPS_LIMIT)
-    max_seconds = min(options.max_seconds if options.max_seconds is not None else limits.max_seconds,
-                      MAX_SECONDS_LIMIT)
+    max_steps = options.max_steps if options.max_steps is not None else limits.max_steps
+    max_seconds = options.max_seconds if options.max_seconds is not None else limits.max_seconds
     extra = options.allowed_origins if options.allowed_origins is not None else limits.allowed_origins
     allowed = {origin_of(start_url), *(parse_origin(o) for o in extra)}
     yield LockOrigins(frozenset(allowed))
@@ -277,7 +278,7 @@ def episode(
             try:
                 check_page(grounding, obs)
             except GoalRefused as error:
-                raise GoalRefusedError(f"policy {policy.manifest.name!r} refuses the goal: {error}") from error
+                raise refused_by(policy, error) from error
         decision = policy.decide(obs)
         action = decision.action
         if isinstance(action, Terminate):
@@ -287,13 +288,14 @@ def episode(
         seen[key] += 1
         if seen[key] >= options.max_repeats:
             return finish("no_progress", f"{action} chosen again on an unchanged page")
-        signature = signature_of(action, obs)
+        tag, text = target_of(action, obs)
+        # the action as a person would describe it (refs change from page to page): kind, target, typed text
+        signature = (type(action).__name__, tag, text, action.text if isinstance(action, Type) else "")
         repeated = repeated_block(signatures, signature)
         if repeated:
             return finish("repeated_sequence", f"{action} would repeat the last {repeated} actions, which were "
                                                "already done once")
         signatures.append(signature)
-        tag, text = target_of(action, obs)
         shot = None
         if options.screenshots is not None and not options.dry_run:
             shot = options.screenshots / f"step-{len(steps):03d}.png"
