@@ -6,11 +6,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from webagent.core import Click, DOMElement, Goal, Observation, Type
+from webagent.core import PRESS_KEYS, Click, DOMElement, DoubleClick, Goal, Hover, Observation, Press, Type
 from webagent.workflows.constraints import (
-    After, And, AnyField, ClickStep, Field, InGroup, Like, Lit, Near, SameCol, SameRow, Tag, Text, TypeStep,
+    After, And, AnyField, ClickStep, DoubleClickStep, Field, HoverStep, InGroup, Like, Lit, Near, PressStep, SameCol,
+    SameRow, Tag, Text, TypeStep,
 )
 from webagent.workflows.parse import ConstraintSyntaxError, parse_step
+from webagent.workflows.scene import scene_of
 
 GOAL = Goal(utterance="Forward Bob's email to Alice Smith", fields={"by": "Bob", "to": "Alice"})
 
@@ -44,13 +46,25 @@ def _extend(inner: st.SearchStrategy) -> st.SearchStrategy:
 
 _sets = st.recursive(_bases, _extend, max_leaves=4)
 _steps = st.one_of(st.builds(ClickStep, _sets),
-                   st.builds(TypeStep, _sets, st.one_of(_strings, st.just(AnyField()))))
+                   st.builds(TypeStep, _sets, st.one_of(_strings, st.just(AnyField()))),
+                   st.builds(DoubleClickStep, _sets), st.builds(HoverStep, _sets),
+                   st.builds(PressStep, _sets, st.sampled_from(PRESS_KEYS)))
 
 
 @settings(max_examples=300, deadline=None)
 @given(_steps)
 def test_print_parse_round_trip(step: ClickStep | TypeStep) -> None:
     assert parse_step(str(step)) == step
+
+
+@pytest.mark.parametrize("step", [
+    DoubleClickStep(Like(Lit("Buy milk"))), HoverStep(InGroup(Text(Field("by")))),
+    *(PressStep(Tag("input_text"), key) for key in PRESS_KEYS),
+])
+def test_each_new_step_kind_round_trips(step) -> None:
+    text = str(step)
+    assert text.startswith(("DoubleClick(", "Hover(", "Press(")) and parse_step(text) == step
+    assert type(parse_step(text)) is type(step) and parse_step(text) != ClickStep(step.elements)
 
 
 @pytest.mark.parametrize(
@@ -67,6 +81,9 @@ def test_print_parse_round_trip(step: ClickStep | TypeStep) -> None:
         ('Click(Text(Field("target")))', 'Click(Text(Field("target")))'),
         ('Click(Near(Like("Return")),Class(["calbg","text-input"]))',
          'Click(And(Near(Like("Return")),Class(["calbg","text-input"])))'),
+        ('Press(Near("Username"), "Enter")', 'Press(Near(Like("Username")),"Enter")'),
+        ('DoubleClick(Tag("label"), Class("title"))', 'DoubleClick(And(Tag("label"),Class("title")))'),
+        ('Hover( InGroup(Text(Field("title"))) )', 'Hover(InGroup(Text(Field("title"))))'),
     ],
 )
 def test_paper_notation_parses(paper: str, canonical: str) -> None:
@@ -74,7 +91,8 @@ def test_paper_notation_parses(paper: str, canonical: str) -> None:
 
 
 @pytest.mark.parametrize("bad", ['Click(Tag("a")', 'Drag(Tag("a"))', 'Click(Foo("a"))', 'Type(Tag("a"))',
-                                 'Click(Tag("a")) x', 'Click(And(Tag("a"),Class([])))'])
+                                 'Click(Tag("a")) x', 'Click(And(Tag("a"),Class([])))', 'Press(Tag("a"))',
+                                 'Press(Tag("a"),"Space")', 'Press(Tag("a"),Field("key"))', 'Hover(Tag("a"),"Enter")'])
 def test_bad_syntax_is_a_typed_error(bad: str) -> None:
     with pytest.raises(ConstraintSyntaxError):
         parse_step(bad)
@@ -161,6 +179,26 @@ def test_click_targets_only_leaf_non_text() -> None:
     obs = page(el(1, "t", 0, 0, text="Bob"), el(2, "button", 0, 0, text="Bob"),
                DOMElement(ref=3, parent=0, tag="div", text="Bob", is_leaf=False, width=10, height=10, depth=2))
     assert ClickStep(Like(Lit("bob"))).actions(obs) == [Click(ref=2)]
+
+
+def test_new_steps_act_on_their_kind_of_target() -> None:
+    """DoubleClick on leaves like Click; Hover and Press on any non-text element, containers included; a Press
+    contains only presses of its own key."""
+    row = DOMElement(ref=3, parent=0, tag="li", is_leaf=False, width=100, height=20, depth=2)
+    obs = page(el(1, "t", 0, 0, text="Bob"), el(2, "label", 0, 0, text="Bob"), row,
+               el(4, "input_text", 0, 40), DOMElement(ref=5, parent=3, tag="button", width=9, height=9, depth=3))
+    scene = scene_of(obs)
+    assert DoubleClickStep(Like(Lit("bob"))).actions(obs) == [DoubleClick(ref=2)]
+    assert HoverStep(Tag("li")).actions(obs) == [Hover(ref=3)] and ClickStep(Tag("li")).actions(obs) == []
+    assert PressStep(Tag("body"), "Escape").actions(obs) == [Press(ref=0, key="Escape")]
+    enter = PressStep(Tag("input_text"), "Enter")
+    assert enter.actions(obs) == [Press(ref=4, key="Enter")] and enter.size(scene) == 1
+    assert enter.contains(scene, Press(ref=4, key="Enter")) and not enter.contains(scene, Press(ref=4, key="Tab"))
+    assert not enter.contains(scene, Click(ref=4))
+    assert not ClickStep(Tag("input_text")).contains(scene, Press(ref=4, key="Enter"))
+    assert not DoubleClickStep(Tag("label")).contains(scene, Click(ref=2))
+    with pytest.raises(ValueError, match="Space"):
+        PressStep(Tag("input_text"), "Space")
 
 
 def test_type_resolves_fields_and_utterance_spans() -> None:

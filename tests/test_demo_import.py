@@ -14,7 +14,7 @@ from typer.testing import CliRunner
 
 from tests.demo_raw_builder import Recording
 from webagent.cli.main import app
-from webagent.core import Click, Type
+from webagent.core import Click, DoubleClick, Press, Type
 from webagent.demos.errors import DemoSchemaError, EmptyDemoError, ImportTargetError, UnknownTaskError
 from webagent.demos.format import Unresolved
 from webagent.demos.io import load_demo
@@ -51,10 +51,57 @@ def test_ctrl_v_and_cmd_v_type_the_value_after_the_paste() -> None:
     assert actions(Recording().type(6, "p").paste(6, "w", modifier=91)) == [Type(ref=6, text="pw")]
 
 
-def test_tab_ctrl_c_capslock_and_dblclick_are_dropped() -> None:
-    rec = Recording().type(4, "ann").key(4, 9).key(4, 67, modifier=17).key(4, 20)
-    rec.click(7).event("dblclick", 7, x=1, y=1)
-    assert actions(rec) == [Type(ref=4, text="ann"), Click(ref=7)]
+def test_ctrl_c_capslock_shift_tab_and_a_tab_before_typing_are_dropped() -> None:
+    rec = Recording().type(4, "ann").key(4, 9).key(4, 67, modifier=17).key(4, 20).type(6, "pw")
+    rec.key(6, 9, modifier=16).click(7)
+    assert actions(rec) == [Type(ref=4, text="ann"), Type(ref=6, text="pw"), Click(ref=7)]
+
+
+def test_enter_escape_tab_and_arrows_are_presses_on_their_target() -> None:
+    rec = Recording().click(4).type(4, "ann").key(4, 13).key(4, 40).key(4, 38).key(4, 27).key(4, 9).click(7)
+    assert actions(rec) == [Type(ref=4, text="ann"), Press(ref=4, key="Enter"), Press(ref=4, key="ArrowDown"),
+                            Press(ref=4, key="ArrowUp"), Press(ref=4, key="Escape"), Press(ref=4, key="Tab"),
+                            Click(ref=7)]
+    # with a modifier a key is not a Press (a Press sends the key alone)
+    assert actions(Recording().type(4, "ann").key(4, 13, modifier=17)) == [
+        Type(ref=4, text="ann"), Unresolved(reason="hotkey Ctrl+Enter", ref=4)]
+
+
+def test_enter_typed_with_a_keypress_is_a_press_and_typing_after_it_is_a_new_type() -> None:
+    rec = Recording().type(4, "an")
+    rec.event("keydown", 4, keyCode=13, charCode=0).event("keypress", 4, keyCode=13, charCode=13)
+    rec.event("keyup", 4, keyCode=13, charCode=0)
+    rec.type(4, "n")
+    assert actions(rec) == [Type(ref=4, text="an"), Press(ref=4, key="Enter"), Type(ref=4, text="ann")]
+
+
+def test_a_double_click_is_one_double_click_and_its_clicks_go() -> None:
+    rec = Recording().click(7).click(2).click(7).click(7).event("dblclick", 7, x=10, y=10)
+    assert actions(rec)[-2:] == [Unresolved(reason="click on non-leaf <div>", ref=2), DoubleClick(ref=7)]
+    assert [type(a) for a in actions(rec)] == [Click, Unresolved, DoubleClick]
+    # double-clicking a field to select its text, then typing: the Type alone, as with a focusing click
+    rec = Recording().click(4).click(4).event("dblclick", 4, x=10, y=10).type(4, "ann")
+    assert actions(rec) == [Type(ref=4, text="ann")]
+    rec = Recording().click(2).click(2).event("dblclick", 2, x=10, y=10)
+    assert actions(rec) == [Unresolved(reason="double-click on non-leaf <div>", ref=2)]
+
+
+class TimeRecording(Recording):
+    """The login page with its username field (ref 4) made an <input type=time>."""
+
+    def _dom(self, target: int | None) -> dict:
+        dom = super()._dom(target)
+        dom["children"][0]["children"][1]["tag"] = "INPUT_time"
+        return dom
+
+
+def test_segment_keys_on_a_time_input_are_typing_that_takes_the_value_the_field_took() -> None:
+    rec = TimeRecording().click(4)
+    rec.key(4, 38, effect=lambda: rec._set(4, "01:00"))  # ArrowUp steps the hours
+    rec.key(4, 9).key(4, 39)  # Tab, ArrowRight: to the minutes
+    rec.key(4, 40, effect=lambda: rec._set(4, "01:59"))  # ArrowDown steps them
+    rec.key(4, 13).click(7)  # Enter is a key of its own there too
+    assert actions(rec) == [Type(ref=4, text="01:59"), Press(ref=4, key="Enter"), Click(ref=7)]
 
 
 def test_clicks_with_no_target_are_dropped_and_other_hotkeys_stay_unresolved() -> None:

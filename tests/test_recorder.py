@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 
 from webagent.browser import BrowserPage
-from webagent.core import Click, Goal, Type
-from webagent.demos import Demo, RecorderError, Unresolved, load_demo, save_demo
+from webagent.core import Click, Goal, Press, Type
+from webagent.demos import Demo, RecorderError, load_demo, save_demo
 from webagent.demos.recorder import RECORDER_NAME, NothingRecordedError, Recorder, RecorderConfig, record
 
 pytestmark = pytest.mark.browser
@@ -81,10 +81,10 @@ async def choose_list(user: User, goal: Goal) -> None:
 
 async def fill_form(user: User) -> None:
     await user.type_into("#name", "Ada")
-    await user.page.raw.keyboard.press("Tab")  # focus moves on: not an action
+    await user.page.raw.keyboard.press("Tab")  # moves the focus to the field typed into next: the Type stands for it
     await user._look()
     await user.page.raw.keyboard.type("ada@example.org")  # typing with no click first
-    await user.press("Enter")  # a hotkey: kept visible as Unresolved
+    await user.press("Enter")  # a key of its own after typing: a Press
     await user.click("#news-label", look=True)  # a label's text: a non-leaf target with no leaf under the pointer
     await user.click("#tile-text")  # the span ignores the pointer: the target is the tile, the leaf is the span
     await user.click("#create")
@@ -179,7 +179,7 @@ def test_form_page(run, browser, local_url, tmp_path):
     actions = [s.action for s in demo.steps]
     assert actions[:2] == [Type(ref=target(demo, 0).ref, text="Ada"), Type(ref=target(demo, 1).ref, text="ada@example.org")]
     assert (target(demo, 0).id, target(demo, 1).id) == ("name", "email")
-    assert actions[2] == Unresolved(reason="hotkey Enter", ref=target(demo, 1).ref)
+    assert actions[2] == Press(ref=target(demo, 1).ref, key="Enter")
     assert isinstance(actions[3], Click) and target(demo, 3).id == "news-label" and not target(demo, 3).is_leaf
     assert isinstance(actions[4], Click) and target(demo, 4).id == "tile-text"  # the leaf under the pointer
     assert isinstance(actions[5], Click) and target(demo, 5).text == "Create account"

@@ -10,6 +10,13 @@
 // elements with visibility hidden/collapse are skipped (with their subtree), boxes are page coordinates
 // (viewport + scroll), text refs restart at -1 on every observation (so one page state has one numbering),
 // and the result is a flat list of arrays (cheap to serialise) instead of a nested tree.
+//
+// Beyond getDOMInfo, the traversal follows what the browser renders: into open shadow roots (a host's children
+// are its shadow tree's, a <slot> stands for the nodes assigned to it) and into same-origin <iframe> documents
+// (their boxes offset by where the frame shows them). Cross-origin frames and closed shadow roots cannot be read
+// from here and are left out. Element types are checked by node type, tag name and namespace, not instanceof:
+// an element of a frame is no instance of this window's classes, and a page's scripts may replace them (the
+// shadow DOM polyfill of old Polymer apps, such as TodoMVC's, does).
 (() => {
   if (window.__webagent) return window.__webagent;
 
@@ -37,11 +44,57 @@
     });
   }
 
-  // Our own tampered tracking (clicked this episode), independent of MiniWoB's core.js.
-  document.addEventListener('click', (event) => {
-    const target = event.target;
-    if (target instanceof Element) target.setAttribute('data-webagent_tampered', epochKey());
-  }, true);
+  // Our own tampered tracking (clicked this episode), independent of MiniWoB's core.js, in this document and in
+  // every frame document an observation enters. The first node of the composed path is the element clicked,
+  // inside an open shadow root too (event.target is then its host).
+  const watched = new WeakSet();
+  function watchClicks(doc) {
+    if (watched.has(doc)) return;
+    watched.add(doc);
+    doc.addEventListener('click', (event) => {
+      const target = event.composedPath()[0];
+      if (target && target.nodeType === 1) target.setAttribute('data-webagent_tampered', epochKey());
+    }, true);
+  }
+  watchClicks(document);
+
+  // The parent an element is rendered in: its slot when it is assigned to one, across a shadow root to its host.
+  const flatParent = (n) => {
+    if (n.assignedSlot) return n.assignedSlot;
+    if (n.parentElement !== null) return n.parentElement;
+    const p = n.parentNode;
+    return p !== null && p.nodeType === 11 && p.host ? p.host : null;
+  };
+  // Whether `node` is `ancestor` or inside it, across shadow boundaries (contains() stops at them).
+  const holds = (ancestor, node) => {
+    for (let n = node; n; n = n.parentNode && n.parentNode.nodeType === 11 ? n.parentNode.host : n.parentNode) {
+      if (n === ancestor) return true;
+    }
+    return false;
+  };
+
+  // The document of a same-origin <iframe>; null for a cross-origin one (its contentDocument is null) or one
+  // without a body yet.
+  const frameDocument = (el) => {
+    const doc = el.contentDocument;
+    return doc && doc.body && doc.defaultView ? doc : null;
+  };
+
+  // The element with the keyboard focus: document.activeElement stops at a shadow host or an <iframe>.
+  function deepActive() {
+    let active = document.activeElement;
+    for (;;) {
+      if (active === null) return null;
+      let inner = null;
+      if (active.shadowRoot) inner = active.shadowRoot.activeElement;
+      else if (active.localName === 'iframe') inner = (frameDocument(active) || {}).activeElement || null;
+      if (!inner || inner === active) return active;
+      active = inner;
+    }
+  }
+
+  const XHTML = 'http://www.w3.org/1999/xhtml';
+  const isHTML = (el, name) => el.localName === name && el.namespaceURI === XHTML;
 
   const parseColor = (css) => {
     const nums = css && css.startsWith('rgb') ? css.match(/[\d.]+/g) : null;
@@ -67,8 +120,8 @@
   }
 
   // Split a text node into one pseudo-element per line box (the same binary search as getDOMInfo).
-  function textLines(node, parentRef, depth, out, counter) {
-    const range = document.createRange();
+  function textLines(node, parentRef, depth, ctx) {
+    const range = ctx.doc.createRange();
     range.selectNodeContents(node);
     const last = range.endOffset;
     let start = range.startOffset, guard = 0;
@@ -92,14 +145,51 @@
       if (rects.length !== 1) return;
       const r = rects[0], text = node.data.substring(start, end).trim();
       if (r.width > 0 && r.height > 0 && text) {
-        out.push([counter.text--, parentRef, 't', text, null, null, '', '',
-                  r.left + window.scrollX, r.top + window.scrollY, r.width, r.height,
-                  [0, 0, 0, 1], [1, 1, 1, 0], false, false, true, depth]);
+        ctx.out.push([ctx.counter.text--, parentRef, 't', text, null, null, '', '',
+                      r.left + ctx.ox, r.top + ctx.oy, r.width, r.height,
+                      [0, 0, 0, 1], [1, 1, 1, 0], false, false, true, depth]);
       }
       start = end;
       range.setEnd(node, last);
       range.setStart(node, start);
       if (guard++ > 1000) return;
+    }
+  }
+
+  // The nodes `nodes` render as children, pushed onto `kids`: text with more than white space, and elements,
+  // where a <slot> stands for the nodes assigned to it (or its fallback content when none are). Whether any
+  // of them is an element.
+  function gather(nodes, kids) {
+    let elements = false;
+    for (const child of nodes) {
+      const type = child.nodeType;
+      if (type === 3 || type === 4) {
+        if (!/^\s*$/.test(child.data)) kids.push(child);
+      } else if (type !== 1) {
+        // comments, processing instructions
+      } else if (child.localName === 'slot' && typeof child.assignedNodes === 'function') {
+        const assigned = child.assignedNodes();
+        if (gather(assigned.length ? assigned : child.childNodes, kids)) elements = true;
+      } else {
+        kids.push(child);
+        elements = true;
+      }
+    }
+    return elements;
+  }
+
+  // A same-origin frame's body, visited as the frame element's child in the frame's own window and offsets.
+  function visitFrame(frame, doc, rect, style, ref, depth, ctx) {
+    const saved = [ctx.doc, ctx.win, ctx.ox, ctx.oy];
+    ctx.doc = doc;
+    ctx.win = doc.defaultView;
+    ctx.ox += rect.left + frame.clientLeft + parseFloat(style.paddingLeft);
+    ctx.oy += rect.top + frame.clientTop + parseFloat(style.paddingTop);
+    watchClicks(doc);
+    try {
+      return visit(doc.body, ref, depth + 1, ctx);
+    } finally {
+      [ctx.doc, ctx.win, ctx.ox, ctx.oy] = saved;
     }
   }
 
@@ -109,47 +199,44 @@
     if (ctx.wob && SKIP_IDS_MINIWOB.has(el.id)) return false;
     const rect = el.getBoundingClientRect();
     if (rect.width === 0 || rect.height === 0) return false;
-    const style = window.getComputedStyle(el);
+    const win = ctx.win;
+    const style = win.getComputedStyle(el);
     if (style.visibility !== 'visible') return false;
     const ref = assignRef(el, ctx.wob, ctx.eps, ctx.seen);
     ctx.seen.add(ref);
     state.byRef.set(ref, el);
 
     let tag = el.tagName.toLowerCase(), value = null, checked = null;
-    if (el instanceof HTMLInputElement) {
+    if (isHTML(el, 'input')) {
       tag += '_' + el.type;
       if (el.type === 'checkbox' || el.type === 'radio') checked = el.checked; else value = el.value;
-    } else if (el instanceof HTMLTextAreaElement || el instanceof HTMLSelectElement) {
+    } else if (isHTML(el, 'textarea') || isHTML(el, 'select')) {
       value = el.value;
     }
     const tampered = el.getAttribute('data-webagent_tampered') === ctx.eps ||
                      (ctx.wob && el.dataset.tampered === ctx.eps);
     const row = [ref, parentRef, tag, '', value, checked, el.id || '',
                  typeof el.className === 'string' ? el.className : (el.getAttribute('class') || ''),
-                 rect.left + window.scrollX, rect.top + window.scrollY, rect.width, rect.height,
+                 rect.left + ctx.ox, rect.top + ctx.oy, rect.width, rect.height,
                  parseColor(style.color), parseColor(style.backgroundColor),
-                 document.activeElement === el, tampered, true, depth];
+                 el === ctx.active, tampered, true, depth];
     ctx.out.push(row);
 
-    const kids = [];
-    let textOnly = true;
-    for (const child of el.childNodes) {
-      if (child instanceof Text) {
-        if (!/^\s*$/.test(child.data)) kids.push(child);
-      } else if (child instanceof Element) {
-        kids.push(child);
-        textOnly = false;
-      }
+    const doc = tag === 'iframe' ? frameDocument(el) : null;
+    if (doc !== null) {
+      row[16] = !visitFrame(el, doc, rect, style, ref, depth, ctx);
+      return true;
     }
-    if (textOnly) {
+    const kids = [];
+    if (!gather(el.shadowRoot ? el.shadowRoot.childNodes : el.childNodes, kids)) {
       row[3] = kids.map((t) => t.data.trim()).join(' ');
       return true;
     }
     let hasChildren = false;
     for (const child of kids) {
-      if (child instanceof Text) {
+      if (child.nodeType !== 1) {
         const before = ctx.out.length;
-        textLines(child, ref, depth + 1, ctx.out, ctx.counter);
+        textLines(child, ref, depth + 1, ctx);
         hasChildren = hasChildren || ctx.out.length > before;
       } else if (visit(child, ref, depth + 1, ctx)) {
         hasChildren = true;
@@ -168,7 +255,10 @@
 
   function observe() {
     const wob = isMiniWoB();
-    const ctx = { wob, eps: epochKey(), seen: new Set(), out: [], counter: { text: -1 } };
+    // doc, win: the document being visited and its window; ox, oy: where that document's viewport origin is on
+    // the page (the top document's: its scroll offset)
+    const ctx = { wob, eps: epochKey(), seen: new Set(), out: [], counter: { text: -1 }, active: deepActive(),
+                  doc: document, win: window, ox: window.scrollX, oy: window.scrollY };
     state.byRef = new Map();
     state.epoch = ctx.eps;
     if (document.body) visit(document.body, null, 1, ctx);
@@ -179,27 +269,93 @@
   // and in Python, value by value) costs ~3 ms per observation of a few hundred rows; a string crosses for free.
   const observeJSON = () => JSON.stringify(observe());
 
-  // What a real click at (x, y) (viewport coordinates) reaches, by the element the browser hit-tests there:
-  // 2 when `el` or inside it (a point in a shadow tree hit-tests to its host, which `el` then holds), or inside a
-  // <label> of `el` (clicking it activates `el`); 1 when an ancestor of `el`, which happens where `el` itself
-  // takes no click (pointer-events none, an SVG shape's empty corner) and is still no other element's cover;
-  // 0 when something else, or nothing, is there.
+  // Where the document `el` is in shows on the page: its window, and for an element of a same-origin frame, the
+  // frames it is shown through (innermost first), each with the offset of its content from its own window's
+  // viewport; `ox`, `oy`: the offset of the element's viewport from this window's. Null when a frame on the way
+  // is gone.
+  function viewOf(el) {
+    const win = el.ownerDocument.defaultView;
+    if (win === null) return null;
+    const frames = [];
+    let ox = 0, oy = 0;
+    for (let w = win; w !== window; w = w.parent) {
+      const frame = w.frameElement, outer = w.parent;
+      if (frame === null || outer === w || !frame.isConnected) return null;
+      const r = frame.getBoundingClientRect(), style = outer.getComputedStyle(frame);
+      const dx = r.left + frame.clientLeft + parseFloat(style.paddingLeft);
+      const dy = r.top + frame.clientTop + parseFloat(style.paddingTop);
+      frames.push({ frame, win: outer, dx, dy });
+      ox += dx;
+      oy += dy;
+    }
+    return { win, body: el.ownerDocument.body, frames, ox, oy };
+  }
+
+  // The element at (x, y) (viewport coordinates of `el`'s window) in `el`'s tree: its shadow root's, else its
+  // document's. By the browser's own functions, taken before the page's scripts run: a polyfill may replace
+  // them with ones that answer its own wrapper objects, not the nodes observed (old Polymer's shadow DOM
+  // polyfill does). They apply to a frame's documents too.
+  const DOC_HIT = Document.prototype.elementFromPoint;
+  const SHADOW_HIT = typeof ShadowRoot === 'function' ? ShadowRoot.prototype.elementFromPoint : null;
+  function hitAt(el, x, y) {
+    const root = el.getRootNode();
+    if (root.nodeType === 11 && SHADOW_HIT !== null) return SHADOW_HIT.call(root, x, y);
+    return DOC_HIT.call(root.nodeType === 9 ? root : el.ownerDocument, x, y);
+  }
+
+  // What a real click at (x, y) (viewport coordinates of `el`'s window) reaches, by the element the browser
+  // hit-tests there (hitAt): 2 when `el` or inside it (a point in a shadow tree hit-tests to its host, which
+  // `el` then holds), or inside a <label> of `el` (clicking it activates `el`); 1 when an ancestor of `el`,
+  // which happens where `el` itself takes no click (pointer-events none, an SVG shape's empty corner) and is
+  // still no other element's cover; 0 when something else, or nothing, is there.
   function reach(el, x, y) {
-    const hit = document.elementFromPoint(x, y);
+    const hit = hitAt(el, x, y);
     if (hit === null) return 0;
     if (hit === el || el.contains(hit)) return 2;
     const label = hit.closest('label');
     if (label !== null && label.control === el) return 2;
-    return hit.contains(el) ? 1 : 0;
+    return holds(hit, el) ? 1 : 0;
   }
 
-  // The part of `el`'s box (viewport coordinates) inside the window and inside every ancestor that clips it.
-  function visibleBox(el, r) {
+  // reach(), where the point must also reach each frame `el` is shown through (something on the page above it
+  // may cover the frame).
+  function reachShown(el, x, y, view) {
+    const reached = reach(el, x, y);
+    if (reached === 0) return 0;
+    for (const { frame, dx, dy } of view.frames) {
+      x += dx;
+      y += dy;
+      if (reach(frame, x, y) !== 2) return 0;
+    }
+    return reached;
+  }
+
+  // Whether (x, y) (viewport coordinates of `el`'s window) is inside that window and each one above it.
+  function inWindows(x, y, view) {
+    if (x < 0 || y < 0 || x >= view.win.innerWidth || y >= view.win.innerHeight) return false;
+    for (const { win, dx, dy } of view.frames) {
+      x += dx;
+      y += dy;
+      if (x < 0 || y < 0 || x >= win.innerWidth || y >= win.innerHeight) return false;
+    }
+    return true;
+  }
+
+  // The ancestors of `el` that clip it (overflow other than visible), up to its document's body.
+  function clippers(el, view) {
+    const out = [];
+    for (let a = flatParent(el); a !== null && a !== view.body; a = flatParent(a)) {
+      const style = view.win.getComputedStyle(a);
+      if (style.overflowX !== 'visible' || style.overflowY !== 'visible') out.push(a);
+    }
+    return out;
+  }
+
+  // The part of `el`'s box (viewport coordinates) inside its window and inside every ancestor that clips it.
+  function visibleBox(el, r, view) {
     let left = Math.max(r.left, 0), top = Math.max(r.top, 0);
-    let right = Math.min(r.right, window.innerWidth), bottom = Math.min(r.bottom, window.innerHeight);
-    for (let a = el.parentElement; a !== null && a !== document.body; a = a.parentElement) {
-      const style = getComputedStyle(a);
-      if (style.overflowX === 'visible' && style.overflowY === 'visible') continue;
+    let right = Math.min(r.right, view.win.innerWidth), bottom = Math.min(r.bottom, view.win.innerHeight);
+    for (const a of clippers(el, view)) {
       const c = a.getBoundingClientRect();
       left = Math.max(left, c.left); top = Math.max(top, c.top);
       right = Math.min(right, c.right); bottom = Math.min(bottom, c.bottom);
@@ -218,18 +374,18 @@
     if (hi - lo > 2) out.push(lo + 1, hi - 1);  // a sliver along an edge is still a place to click
     return out;
   }
-  function clickPoint(el, r) {
+  function clickPoint(el, r, view) {
     const cx = r.left + r.width / 2, cy = r.top + r.height / 2;
-    const centre = reach(el, cx, cy);
-    if (centre === 2 || (centre === 1 && getComputedStyle(el).pointerEvents === 'none')) return [cx, cy];
-    const box = visibleBox(el, r);
+    const centre = reachShown(el, cx, cy, view);
+    if (centre === 2 || (centre === 1 && view.win.getComputedStyle(el).pointerEvents === 'none')) return [cx, cy];
+    const box = visibleBox(el, r, view);
     if (box === null) return null;
     const points = [];
     for (const x of axis(box.left, box.right)) for (const y of axis(box.top, box.bottom)) points.push([x, y]);
     points.sort((a, b) => Math.hypot(a[0] - cx, a[1] - cy) - Math.hypot(b[0] - cx, b[1] - cy));
     let through = centre === 1 ? [cx, cy] : null;  // failing a point on `el` itself, the nearest through it
     for (const [x, y] of points) {
-      const reached = reach(el, x, y);
+      const reached = reachShown(el, x, y, view);
       if (reached === 2) return [x, y];
       if (reached === 1 && through === null) through = [x, y];
     }
@@ -243,66 +399,90 @@
       classes.map((c) => '.' + c).join('');
   };
 
-  // Find the element behind `ref` from the last observation, scroll it into view, and return where a real mouse
-  // click on it must land (viewport coordinates): a point that hit-tests to it, or status 'covered'.
-  function locate(ref, doc, forTyping) {
+  // Focus `el` with the focus() a script would call, no click: then keys go where they would after a click
+  // on it. That is `el` (or an element it hands the focus to, as a host with delegatesFocus does), else the
+  // nearest ancestor that takes the focus, else the body (whatever had the focus loses it).
+  function focusFor(el) {
+    const before = deepActive();
+    if (before !== null && before !== el && typeof before.blur === 'function') before.blur();
+    for (let a = el; a !== null; a = flatParent(a)) {
+      if (typeof a.focus === 'function') a.focus();
+      const active = deepActive();
+      if (active !== null && holds(a, active)) return;
+    }
+  }
+
+  // Focus `el` and select its content, so typed keys replace it. A <select> only takes the focus: the keys
+  // that follow pick an option by its label (the browser's type-ahead).
+  function focusToType(el, win) {
+    el.focus();
+    if (isHTML(el, 'select')) return;
+    if (typeof el.select === 'function') {
+      el.select();
+      return;
+    }
+    const range = el.ownerDocument.createRange();
+    range.selectNodeContents(el);
+    const sel = win.getSelection();
+    sel.removeAllRanges();
+    sel.addRange(range);
+  }
+
+  // Find the element behind `ref` from the last observation, scroll it into view, and get it ready for the
+  // input `mode` names:
+  // - 'click' (a click, a double click or a hover): a point a real mouse event must land on (viewport
+  //   coordinates of this window) that hit-tests to it, or status 'covered';
+  // - 'type': focus it and select its content (typed keys then replace it), in this same call, which saves two
+  //   round trips (a mouse click and a Ctrl+A) per Type;
+  // - 'focus': focus it without a click (focusFor), for a key press.
+  // Typing and pressing count as touching the element, as a click does.
+  function locate(ref, doc, mode) {
     if (doc !== DOC_ID) return { status: 'navigated' };
     if (state.epoch !== epochKey()) return { status: 'stale', why: 'a new episode started since it was observed' };
     const el = state.byRef.get(ref);
     if (el === undefined) return { status: 'stale', why: 'not in the last observation' };
-    if (!el.isConnected) return { status: 'detached' };
+    let view = el.isConnected ? viewOf(el) : null;
+    if (view === null) return { status: 'detached' };
     let r = el.getBoundingClientRect();
     if (r.width === 0 || r.height === 0) return { status: 'stale', why: 'no longer visible (zero size)' };
     // Scroll when the centre is outside the window, or hidden there by a scrolled container (MiniWoB's task
     // area scrolls: a tweet below its fold is inside the window but clipped, and a click there hits the page).
-    const hidden = (box) => {
-      const x = box.left + box.width / 2, y = box.top + box.height / 2;
-      if (x < 0 || y < 0 || x >= window.innerWidth || y >= window.innerHeight) return true;
-      for (let a = el.parentElement; a !== null && a !== document.body; a = a.parentElement) {
-        const style = getComputedStyle(a);
-        if (style.overflowX === 'visible' && style.overflowY === 'visible') continue;
+    const hidden = () => {
+      const x = r.left + r.width / 2, y = r.top + r.height / 2;
+      if (!inWindows(x, y, view)) return true;
+      for (const a of clippers(el, view)) {
         const c = a.getBoundingClientRect();  // a clipping ancestor: the centre must lie inside it
         if (x < c.left || x >= c.right || y < c.top || y >= c.bottom) return true;
       }
       return false;
     };
-    const scroll = () => {
+    const scroll = () => {  // (scrolls the frames above it too, which moves where its window shows)
       el.scrollIntoView({ block: 'center', inline: 'center', behavior: 'instant' });
       r = el.getBoundingClientRect();
+      view = viewOf(el) || view;
     };
-    let scrolled = hidden(r);
+    let scrolled = hidden();
     if (scrolled) scroll();
-    const typeable = el instanceof HTMLInputElement || el instanceof HTMLTextAreaElement ||
-                     el instanceof HTMLSelectElement || el.isContentEditable;
-    if (forTyping && !typeable) return { status: 'not_typeable', tag: el.tagName.toLowerCase() };
-    if (forTyping) {
-      // Focus and select-all here, in the same call, so typing replaces the content: this saves two round
-      // trips (a mouse click and a Ctrl+A) per Type. The element counts as touched, like a click. A <select>
-      // only takes the focus: the keys that follow pick an option by its label (the browser's type-ahead).
-      el.focus();
-      if (el instanceof HTMLSelectElement) {
-        // no text to select
-      } else if (typeof el.select === 'function') {
-        el.select();
-      } else {
-        const range = document.createRange(); range.selectNodeContents(el);
-        const sel = window.getSelection(); sel.removeAllRanges(); sel.addRange(range);
-      }
+    if (mode === 'type' || mode === 'focus') {
+      const win = view.win;
+      const typeable = isHTML(el, 'input') || isHTML(el, 'textarea') || isHTML(el, 'select') || el.isContentEditable;
+      if (mode === 'type' && !typeable) return { status: 'not_typeable', tag: el.tagName.toLowerCase() };
+      if (mode === 'type') focusToType(el, win); else focusFor(el);
       el.setAttribute('data-webagent_tampered', epochKey());
-      return { status: 'ok', x: r.left + r.width / 2, y: r.top + r.height / 2 };
+      return { status: 'ok', x: r.left + r.width / 2 + view.ox, y: r.top + r.height / 2 + view.oy };
     }
-    let point = clickPoint(el, r);
+    let point = clickPoint(el, r, view);
     if (point === null && !scrolled) {  // centred in the window, what covers it now (a sticky header) may not
       scrolled = true;
       scroll();
-      point = clickPoint(el, r);
+      point = clickPoint(el, r, view);
     }
     if (point === null) {  // say what is on top where it shows, or that none of it is in view
-      const box = visibleBox(el, r);
-      const on = box && document.elementFromPoint((box.left + box.right) / 2, (box.top + box.bottom) / 2);
+      const box = visibleBox(el, r, view);
+      const on = box && hitAt(el, (box.left + box.right) / 2, (box.top + box.bottom) / 2);
       return { status: 'covered', by: on ? describe(on) : null };
     }
-    return { status: 'ok', x: point[0], y: point[1] };
+    return { status: 'ok', x: point[0] + view.ox, y: point[1] + view.oy };
   }
 
   // Frozen: a page's scripts cannot swap the functions observing and acting go through.

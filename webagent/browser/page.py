@@ -34,7 +34,17 @@ from webagent.browser.errors import (
 from webagent.browser.keys import key_events
 from webagent.browser.origins import OriginLock, request_place
 from webagent.browser.snapshot import PageSnapshot, check_located, snapshot_from_data, snapshot_from_json
-from webagent.core import Click, DOMElement, InvalidActionError, Terminate, Type
+from webagent.core import (
+    Click,
+    DOMElement,
+    DoubleClick,
+    ElementAction,
+    Hover,
+    InvalidActionError,
+    Press,
+    Terminate,
+    Type,
+)
 
 EXTRACT_JS_PATH = Path(__file__).with_name("extract_dom.js")
 EXTRACT_JS = EXTRACT_JS_PATH.read_text(encoding="utf-8")
@@ -45,7 +55,7 @@ EXTRACT_JS = EXTRACT_JS_PATH.read_text(encoding="utf-8")
 # extract_dom.js): Playwright's value-by-value conversion of the same object costs several ms.
 HELPER_JS = f"() => ({EXTRACT_JS}\n)"
 OBSERVE_JS = "(api) => api.observeJSON()"
-LOCATE_JS = "(api, [ref, doc, typing]) => api.locate(ref, doc, typing)"
+LOCATE_JS = "(api, [ref, doc, mode]) => api.locate(ref, doc, mode)"
 # Run a caller's (synchronous) function and observe right after it, in the same page call: one round trip
 # instead of two. Not while an image is still loading (its box changes when it arrives, which a separate,
 # later observation would usually see): then no observation, and the caller observes in a call of its own.
@@ -62,6 +72,32 @@ LOAD_TIMEOUTS = 3
 WINDOW_SETTLE_S = 2.0  # see BrowserPage._settle_windows
 
 T = TypeVar("T")
+
+
+def locate_mode(action: ElementAction) -> str:
+    """How ``locate()`` of extract_dom.js readies the element for ``action``: 'click' (a hit-tested point for the
+    mouse), 'type' (focused, content selected) or 'focus' (focused without a click, for a key press)."""
+    if isinstance(action, Type):
+        return "type"
+    return "focus" if isinstance(action, Press) else "click"
+
+
+def send_input(raw: Any, action: ElementAction, target: dict[str, Any]) -> Any:
+    """Send the real input of ``action`` to the Playwright Page ``raw`` once ``locate()`` readied the element as
+    ``target``. Async and sync Pages have the same methods: this returns an async Page's awaitable, and a sync
+    Page's call has happened when it returns."""
+    x, y = target["x"], target["y"]
+    if isinstance(action, Click):
+        return raw.mouse.click(x, y)
+    if isinstance(action, DoubleClick):  # two clicks, then dblclick
+        return raw.mouse.dblclick(x, y)
+    if isinstance(action, Hover):  # and the mouse stays there: :hover rules and mouseenter listeners apply
+        return raw.mouse.move(x, y)
+    if isinstance(action, Press):  # keydown (with its keyCode), keypress where the key types a character, keyup
+        return raw.keyboard.press(action.key)
+    if isinstance(action, Type):
+        return raw.keyboard.type(action.text)
+    raise TypeError(f"not an element action: {action!r}")
 
 
 # --- the page --------------------------------------------------------------------------------------------------
@@ -223,14 +259,18 @@ class BrowserPage:
             raise OriginLockedError(f"{what}: the page is on {self.url}, outside {sorted(self.lock.allowed)}; "
                                     "refusing to act on it")
 
-    async def act(self, action: Click | Type | Terminate, timeout_s: float | None = None) -> None:
+    async def act(self, action: ElementAction | Terminate, timeout_s: float | None = None) -> None:
         """Perform ``action`` with real input events on the element observed under its ref, in the document that
-        observation came from (NavigationError once that document is gone).
+        observation came from (NavigationError once that document is gone). The element may be inside an open
+        shadow root or a same-origin frame.
 
-        Click: scroll the element into view if needed, then a mouse click at its centre, or, where something else
-        covers the centre, at the point nearest it that hit-tests to the element (ElementCoveredError when none
-        does). Type: scroll into view, focus and select-all in the page, then key-by-key typing (some widgets
-        only react to real key events), all keys sent at once on Chromium (``keys.py``).
+        Click, DoubleClick and Hover: scroll the element into view if needed, then a mouse click, double click or
+        move at its centre, or, where something else covers the centre, at the point nearest it that hit-tests to
+        the element (ElementCoveredError when none does); after a Hover the mouse stays there. Type: scroll into
+        view, focus and select-all in the page, then key-by-key typing (some widgets only react to real key
+        events), all keys sent at once on Chromium (``keys.py``). Press: scroll into view, focus in the page
+        without a click (where the element takes no focus, its nearest ancestor that does, else the body), then
+        that one key, pressed and released.
         """
         if isinstance(action, Terminate):
             return
@@ -241,22 +281,21 @@ class BrowserPage:
             raise StaleRefError(f"{action}: observe the page before acting on it")
         what = f"{action} on {self.url}"
         self._check_origin(what)
-        typing = isinstance(action, Type)
         try:
-            target = await self._guard(what, helper.evaluate(LOCATE_JS, [action.ref, self._doc_id, typing]),
-                                       timeout_s)
+            target = await self._guard(
+                what, helper.evaluate(LOCATE_JS, [action.ref, self._doc_id, locate_mode(action)]), timeout_s)
         except NavigationError as error:
             raise NavigationError(f"{what}: the page navigated away (now {self.url}) since it was observed"
                                   ) from error
         check_located(what, action.ref, target, self.url)
         self._check_origin(what)  # the helper's document is still the page's: no navigation committed meanwhile
         opened = self._windows_opened
-        if not typing:
-            await self._guard(what, self.raw.mouse.click(target["x"], target["y"]), timeout_s)
-        else:  # locate() already focused the element and selected its content
+        if isinstance(action, Type):  # locate() already focused the element and selected its content
             # Typing time grows with the text; allow for it on top of the per-call timeout.
             limit = (self.timeout_s if timeout_s is None else timeout_s) + 0.05 * len(action.text)
             await self._guard(what, self._type(action.text), limit)
+        else:
+            await self._guard(what, send_input(self.raw, action, target), timeout_s)
         if self._windows_opened != opened:
             await self._settle_windows(opened)
 

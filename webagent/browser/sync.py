@@ -10,7 +10,7 @@ from typing import Any, TypeVar
 from webagent.browser.browser import Browser
 from webagent.browser.page import BrowserPage
 from webagent.browser.snapshot import PageSnapshot
-from webagent.core import Click, DOMElement, Terminate, Type
+from webagent.core import DOMElement, ElementAction, Terminate
 
 T = TypeVar("T")
 
@@ -62,7 +62,7 @@ class SyncBrowserPage:
     def snapshot(self) -> PageSnapshot:
         return self._run(self.page.snapshot())
 
-    def act(self, action: Click | Type | Terminate) -> None:
+    def act(self, action: ElementAction | Terminate) -> None:
         self._run(self.page.act(action))
 
     def evaluate(self, js: str, arg: Any = None) -> Any:

@@ -1,7 +1,9 @@
 """The demonstration format: a goal, the ordered (observation, action) steps, the outcome, and provenance.
 
 A demo is saved as JSON (or JSON.gz) with a schema version; a directory of such files is what
-``webagent train --demos DIR`` takes.
+``webagent train --demos DIR`` takes. A step's action is any element action (Click, Type, DoubleClick, Hover,
+Press) or an Unresolved placeholder; schema version 1 covers them all, since a file without the newer kinds reads
+exactly as before.
 """
 
 from __future__ import annotations
@@ -10,14 +12,14 @@ from typing import Annotated, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from webagent.core import Click, Goal, Observation, Type
+from webagent.core import Click, DoubleClick, Goal, Hover, Observation, Press, Type
 
 SCHEMA_VERSION = 1
 SCHEMA_NAME = "webagent.demo"
 
 
 class Unresolved(BaseModel):
-    """A recorded step we could not turn into Click/Type (a hotkey, a click on a non-leaf with many leaves...).
+    """A recorded step we could not turn into an action (a hotkey, a click on a non-leaf with many leaves...).
 
     Kept visible rather than dropped or guessed, so workflow induction can skip it with a shortcut edge.
     """
@@ -31,7 +33,7 @@ class Unresolved(BaseModel):
         return f"Unresolved({self.reason})"
 
 
-DemoAction = Annotated[Union[Click, Type, Unresolved], Field(discriminator="kind")]
+DemoAction = Annotated[Union[Click, Type, DoubleClick, Hover, Press, Unresolved], Field(discriminator="kind")]
 
 
 class DemoStep(BaseModel):

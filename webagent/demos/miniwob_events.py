@@ -1,21 +1,26 @@
-"""Turn a raw MiniWoB++ event log into Click / Type / Unresolved chunks, the way the paper's parser did.
+"""Turn a raw MiniWoB++ event log into click / double-click / type / key chunks, the way the paper's parser did.
 
 Each DOM event is logged twice, before (timing 1) and after (timing 3) its handlers ran, each with a DOM
 snapshot whose event target is flagged ``recordingTarget``. We pair those records, then read the events
 in order as a small state machine:
 
 * mousedown (+ mouseup) + click -> one click on the mousedown's target, in the mousedown's snapshot.
-  A click with no mouseup (forwarded by a <label>) and dblclick are ignored; drags count as clicks, and
-  so does a final mousedown that ended the episode before its mouseup.
+  A click with no mouseup (forwarded by a <label>) is ignored; drags count as clicks, and so does a final
+  mousedown that ended the episode before its mouseup.
+* dblclick -> the two clicks it follows become one double click, in the first one's snapshot.
 * keypress -> one typed character on the preceding keydown's target.
 * a non-modifier key released without a keypress is a hotkey: Ctrl/Cmd+V types the target's value as
-  seen after the paste; Tab, Ctrl/Cmd+C, CapsLock are dropped; Backspace deletes the last typed character;
-  any other hotkey (arrows, Enter, Ctrl+A...) stays an unresolved step.
+  seen after the paste; Shift+Tab, Ctrl/Cmd+C, CapsLock are dropped; Backspace deletes the last typed character;
+  any other key (Enter, Escape, Tab, arrows, Ctrl+A...) stays a hotkey chunk, which the importer makes a Press
+  when it is one of ``PRESS_KEYS`` without modifiers.
 
-Then runs are collapsed: consecutive typing on one target merges into one Type, and a click immediately
-before typing into the same target is dropped (typing focuses the element anyway). Our Type sets the
-field's content (the browser layer selects all, then types), so a run that continues a field which
-already holds text starts from that text.
+Then runs are collapsed: consecutive typing on one target merges into one Type, and a click or double click
+immediately before typing into the same target is dropped (typing focuses the element anyway), as is a Tab
+right before typing (it only moved the focus to the field typed into). Our Type sets the field's content (the
+browser layer selects all, then types), so a run that continues a field which already holds text starts from
+that text. On an input whose value the browser formats (date, time...), the keys that move between and step its
+segments (Tab, arrows, Backspace...) are part of typing, as are ArrowUp/ArrowDown on a number input: such a run's
+Type takes the value the field then held.
 
 One deliberate difference from the paper's code: Cmd (keyCode 91/93/224) counts as Ctrl, because many
 recordings were made on Macs and their Cmd+V pastes would otherwise be lost as unknown hotkeys.
@@ -46,6 +51,15 @@ KEY_NAMES: dict[int, str] = {
 BACKSPACE, TAB, ENTER, CAPSLOCK, KEY_C, KEY_V = 8, 9, 13, 20, 67, 86
 _CODES = ("keyCode", "charCode")
 
+# Inputs whose value the browser formats: keystrokes ("1038pm") do not spell the value ("22:38"), so a Type into one
+# holds the value the field took, which is also what the browser layer can set again.
+FORMATTED_INPUTS = frozenset({"input_date", "input_time", "input_datetime-local", "input_month", "input_week"})
+# Keys that move between and step the segments of a formatted input, and those that step a number: there they
+# edit the value.
+SEGMENT_KEYS = frozenset({"Tab", "ArrowUp", "ArrowDown", "ArrowLeft", "ArrowRight", "Backspace", "Delete", "PageUp",
+                          "PageDown", "Home", "End"})
+STEP_KEYS = frozenset({"ArrowUp", "ArrowDown"})
+
 
 @dataclass(frozen=True)
 class Snapshot:
@@ -62,7 +76,7 @@ class Snapshot:
 class Chunk:
     """One user action read from the events. ``snapshot`` is the page just before it."""
 
-    kind: Literal["click", "type", "hotkey"]
+    kind: Literal["click", "dblclick", "type", "hotkey"]
     snapshot: Snapshot
     target: int | None
     text: str = ""
@@ -71,6 +85,8 @@ class Chunk:
     pasted: bool = False
     # for a typed character: the target's value once the browser applied it (read from the next record)
     value_after: str | None = None
+    # typing that includes segment keys on a formatted input: its text is the value the field ends up with
+    stepped: bool = False
 
     @property
     def target_element(self) -> DOMElement | None:
@@ -193,7 +209,7 @@ class _KeyDown:
 
 
 def chunk_events(raw_states: Sequence[dict[str, Any]]) -> list[Chunk]:
-    """Read the event log into click / type / hotkey chunks (before collapsing), in the order they began.
+    """Read the event log into click / dblclick / type / hotkey chunks (before collapsing), in the order they began.
 
     Keys are tracked per key code, not by counting: fast typists roll over (press the next key before
     releasing the last) and CapsLock/arrow keys interleave with typing, so a keyup is matched with its own
@@ -260,7 +276,8 @@ def chunk_events(raw_states: Sequence[dict[str, Any]]) -> list[Chunk]:
             chunk = _resolve_hotkey(Chunk("hotkey", down.snapshot, down.snapshot.target, keys=down.keys), snapshot_of(after))
             if chunk is not None:
                 chunks.append((down.position, chunk))
-        # dblclick: ignored, its two clicks are already in the log
+        elif kind == "dblclick":
+            _merge_double_click(chunks)
     if mousedown is not None:
         # the log ends on a press: the task finished on mousedown (e.g. focus-text), so it was the action
         chunks.append(mousedown)
@@ -268,39 +285,72 @@ def chunk_events(raw_states: Sequence[dict[str, Any]]) -> list[Chunk]:
     return [chunk for _, chunk in chunks]
 
 
+def _merge_double_click(chunks: list[tuple[int, Chunk]]) -> None:
+    """A dblclick is logged after the two clicks it is made of: they become one double click at the first's place
+    (one click when the log holds only one before it)."""
+    if not chunks or chunks[-1][1].kind != "click":
+        return
+    position, first = chunks.pop()
+    if chunks and chunks[-1][1].kind == "click" and chunks[-1][1].target == first.target:
+        position, first = chunks.pop()
+    chunks.append((position, replace(first, kind="dblclick")))
+
+
 def _resolve_hotkey(chunk: Chunk, after: Snapshot) -> Chunk | None:
-    """Ctrl+V -> type the pasted value; Tab, Ctrl+C, CapsLock -> nothing; others stay hotkeys."""
+    """Ctrl+V -> type the pasted value; Shift+Tab, Ctrl+C, CapsLock -> nothing; others stay hotkeys."""
     if chunk.keys == (CTRL, "V"):
         pasted = after.element(chunk.target)
         if pasted is not None and pasted.value is not None:
             return replace(chunk, kind="type", text=pasted.value, keys=(), pasted=True)
         return chunk
-    if chunk.keys in {("Tab",), (CTRL, "C"), ("CapsLock",), (SHIFT, "Tab")}:
+    if chunk.keys in {(CTRL, "C"), ("CapsLock",), (SHIFT, "Tab")}:
         return None
     return chunk
 
 
+def _edits_value(chunk: Chunk) -> bool:
+    """A key that edits its field's value: a segment key on a formatted input, ArrowUp/ArrowDown on a number."""
+    element = chunk.target_element
+    if chunk.kind != "hotkey" or len(chunk.keys) != 1 or element is None:
+        return False
+    key = chunk.keys[0]
+    if element.tag in FORMATTED_INPUTS:
+        return key in SEGMENT_KEYS
+    return element.tag == "input_number" and key in STEP_KEYS
+
+
+def _segment_edit(chunk: Chunk) -> Chunk:
+    """A key that edits its field's value as the typing it is; any other chunk as it is."""
+    return replace(chunk, kind="type", text="", keys=(), stepped=True) if _edits_value(chunk) else chunk
+
+
+def _is_focus_move(chunk: Chunk) -> bool:
+    return chunk.kind == "hotkey" and chunk.keys == ("Tab",)
+
+
 def collapse_chunks(chunks: Sequence[Chunk]) -> list[Chunk]:
-    """Merge consecutive typing on one target (applying Backspace); drop a click right before typing into
-    the same target; drop typing that nets to nothing."""
+    """Merge consecutive typing on one target (applying Backspace); drop a click or double click right before
+    typing into the same target and a Tab right before typing; drop typing that nets to nothing."""
+    chunks = [_segment_edit(c) for c in chunks]
     out: list[Chunk] = []
     typing: Chunk | None = None
 
     def flush() -> None:
         nonlocal typing
-        if typing is not None and typing.text:
+        if typing is not None and (typing.text or typing.stepped):
             out.append(typing)
         typing = None
 
     for i, chunk in enumerate(chunks):
         following = chunks[i + 1] if i + 1 < len(chunks) else None
-        if chunk.kind == "click" and following is not None and following.kind == "type" and following.target == chunk.target:
+        if chunk.kind in ("click", "dblclick") and following is not None and following.kind == "type" \
+                and following.target == chunk.target:
             continue
         if chunk.kind == "type":
             if typing is not None and typing.target == chunk.target:
                 # a paste reports the field's whole value, which already contains what was typed before
                 text = chunk.text if chunk.pasted else typing.text + chunk.text
-                typing = replace(typing, text=text)
+                typing = replace(typing, text=text, stepped=typing.stepped or chunk.stepped)
             else:
                 flush()
                 # Our Type replaces the field's content, so typing into a field that already holds text
@@ -315,7 +365,8 @@ def collapse_chunks(chunks: Sequence[Chunk]) -> list[Chunk]:
             flush()
             out.append(chunk)
     flush()
-    return out
+    # A Tab right before typing only moved the focus to the field: the Type focuses it itself.
+    return [c for i, c in enumerate(out) if not (_is_focus_move(c) and i + 1 < len(out) and out[i + 1].kind == "type")]
 
 
 def parse_events(raw_states: Sequence[dict[str, Any]]) -> list[Chunk]:

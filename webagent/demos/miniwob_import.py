@@ -22,7 +22,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from webagent import __version__
-from webagent.core import Click, Goal, Observation, Type
+from webagent.core import PRESS_KEYS, Click, DoubleClick, Goal, Observation, Press, Type
 from webagent.demos.errors import (
     DemoExistsError,
     DemoFileError,
@@ -37,7 +37,15 @@ from webagent.demos.errors import (
 from webagent.demos.format import Demo, DemoAction, DemoStep, Provenance, Unresolved
 from webagent.demos.io import MINIWOB_PREFIX as TASK_PREFIX
 from webagent.demos.io import SkippedPath, read_json, save_new_demo, scan_demo_files, summarise_validation_error
-from webagent.demos.miniwob_events import Chunk, Snapshot, check_states, final_snapshot, key_label, parse_events
+from webagent.demos.miniwob_events import (
+    FORMATTED_INPUTS,
+    Chunk,
+    Snapshot,
+    check_states,
+    final_snapshot,
+    key_label,
+    parse_events,
+)
 from webagent.tasks.fields import field_extractor
 
 RECORDER = f"miniwob-plusplus-recorder (imported by webagent {__version__})"
@@ -101,34 +109,41 @@ def reward_of(raw: dict[str, Any], path: Path) -> float | None:
     return None
 
 
+_KIND_NAMES = {"click": "click", "dblclick": "double-click", "type": "type"}
+
+
 def chunk_to_action(chunk: Chunk) -> DemoAction:
-    """A chunk becomes Click/Type when its target is a leaf that accepts it; otherwise an Unresolved step
-    that says why (workflow induction can skip or resolve it with the lattice's shortcut rules)."""
+    """A chunk becomes Click/DoubleClick/Type when its target is a leaf that accepts it, and a key of ``PRESS_KEYS``
+    pressed without modifiers a Press on its target; otherwise an Unresolved step that says why (workflow induction
+    can skip or resolve it with the lattice's shortcut rules)."""
     element = chunk.target_element
     if chunk.kind == "hotkey":
+        if len(chunk.keys) == 1 and chunk.keys[0] in PRESS_KEYS and element is not None and not element.is_text:
+            return Press(ref=element.ref, key=chunk.keys[0])
         return Unresolved(reason=f"hotkey {key_label(chunk.keys)}", ref=chunk.target)
+    kind = _KIND_NAMES[chunk.kind]
     if element is None:
-        return Unresolved(reason=f"{chunk.kind} target ref {chunk.target} not in the snapshot", ref=chunk.target)
+        return Unresolved(reason=f"{kind} target ref {chunk.target} not in the snapshot", ref=chunk.target)
     if not element.is_leaf:
-        return Unresolved(reason=f"{chunk.kind} on non-leaf <{element.tag}>", ref=element.ref)
+        return Unresolved(reason=f"{kind} on non-leaf <{element.tag}>", ref=element.ref)
     if chunk.kind == "click":
         return Click(ref=element.ref)
+    if chunk.kind == "dblclick":
+        return DoubleClick(ref=element.ref)
     if not element.is_typeable:
         return Unresolved(reason=f"typing {chunk.text!r} into <{element.tag}>", ref=element.ref)
     return Type(ref=element.ref, text=chunk.text)
 
 
-# Inputs whose value the browser formats: keystrokes ("1038pm") do not spell the value ("22:38"), so the
-# Type's text is the value the field took, which is also what the browser layer can set again.
-FORMATTED_INPUTS = frozenset({"input_date", "input_time", "input_datetime-local", "input_month", "input_week"})
-
-
-def _resolve_formatted_types(actions: list[DemoAction], states: list[Snapshot]) -> list[DemoAction]:
-    """``states[i + 1]`` is the page after action i. Types on formatted inputs take the value shown there."""
+def _resolve_formatted_types(actions: list[DemoAction], states: list[Snapshot],
+                             stepped: list[bool]) -> list[DemoAction]:
+    """``states[i + 1]`` is the page after action i. Types on formatted inputs, and those whose keys stepped the
+    value (``stepped[i]``), take the value shown there."""
     out: list[DemoAction] = []
     for i, action in enumerate(actions):
         element = states[i].element(action.ref) if isinstance(action, Type) else None
-        if isinstance(action, Type) and element is not None and element.tag in FORMATTED_INPUTS and i + 1 < len(states):
+        from_page = element is not None and (element.tag in FORMATTED_INPUTS or stepped[i])
+        if isinstance(action, Type) and from_page and i + 1 < len(states):
             after = states[i + 1].element(action.ref)
             if after is not None and after.value:
                 action = Type(ref=action.ref, text=after.value)
@@ -172,7 +187,7 @@ def _convert(raw: dict[str, Any], task: str, path: Path) -> Demo:
         raise EmptyDemoError(path, "no actions recorded (only scrolls, stray keys or clicks outside the task)")
     last = final_snapshot(raw["states"])
     snapshots = [c.snapshot for c in chunks] + ([last] if last is not None else [])
-    actions = _resolve_formatted_types([chunk_to_action(c) for c in chunks], snapshots)
+    actions = _resolve_formatted_types([chunk_to_action(c) for c in chunks], snapshots, [c.stepped for c in chunks])
     steps = tuple(
         DemoStep(observation=_observation(goal, chunk.snapshot, i), action=action)
         for i, (chunk, action) in enumerate(zip(chunks, actions))

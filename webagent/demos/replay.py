@@ -17,10 +17,13 @@ import time
 from enum import Enum
 from pathlib import Path
 
+from typing import Annotated, Union
+
 from pydantic import BaseModel, ConfigDict, Field
 
 from webagent.browser import Browser, BrowserError, BrowserPage
-from webagent.core import Click, DOMElement, Goal, InvalidActionError, Observation, Type
+from webagent.core import Click, DOMElement, DoubleClick, Goal, Hover, InvalidActionError, Observation, Press, Type
+from webagent.core.actions import ElementAction
 from webagent.core.errors import WebAgentError
 from webagent.demos.errors import ReplayError
 from webagent.demos.format import Demo, DemoAction, Unresolved
@@ -31,6 +34,7 @@ from webagent.tasks.page_task import SuccessCheck
 from webagent.tasks.site import SITE_PREFIX, SiteTask
 
 URL_SCHEMES = ("http://", "https://", "file://")
+ExecutedAction = Annotated[Union[Click, Type, DoubleClick, Hover, Press], Field(discriminator="kind")]
 
 
 class ReplayConfig(BaseModel):
@@ -53,7 +57,7 @@ class ReplayStep(BaseModel):
     model_config = ConfigDict(frozen=True)
     index: int
     recorded: DemoAction
-    executed: Click | Type | None = None
+    executed: ExecutedAction | None = None
     status: StepStatus
     reason: str = ""
 
@@ -112,7 +116,7 @@ def resolve_target(recorded: DOMElement, fresh: Observation) -> tuple[DOMElement
     return nearest, StepStatus.RE_RESOLVED, f"{was}; {_describe(recorded)} found as ref {nearest.ref}{among}"
 
 
-def _retarget(action: Click | Type, ref: int) -> Click | Type:
+def _retarget(action: ElementAction, ref: int) -> ElementAction:
     return action.model_copy(update={"ref": ref})
 
 

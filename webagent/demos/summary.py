@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from webagent.core import Click, Type
+from webagent.core import Click, DoubleClick, Hover, Press, Type
 from webagent.demos.errors import DemoLoadError, display_path
 from webagent.demos.format import Demo, Unresolved
 from webagent.demos.io import SkippedPath, load_demo_folder
@@ -19,8 +19,10 @@ def describe_action(demo: Demo, index: int) -> str:
     element = step.observation.element(action.ref) if action.ref is not None else None
     where = f"<{element.tag}> {element.text[:30]!r}" if element is not None and element.text else (
         f"<{element.tag}>" if element is not None else f"ref {action.ref}")
-    if isinstance(action, Click):
-        return f"Click {where} (ref {action.ref})"
+    if isinstance(action, (Click, DoubleClick, Hover)):
+        return f"{type(action).__name__} {where} (ref {action.ref})"
+    if isinstance(action, Press):
+        return f"Press {action.key} on {where} (ref {action.ref})"
     if isinstance(action, Type):
         return f"Type {action.text!r} into {where} (ref {action.ref})"
     return f"Unresolved: {action.reason}" + (f" on {where}" if action.ref is not None else "")

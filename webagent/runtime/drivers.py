@@ -16,9 +16,17 @@ from playwright.sync_api import Page as SyncPage
 
 from webagent.browser import BrowserError, BrowserPage, NavigationError, OriginLockedError, PageSnapshot, StaleRefError
 from webagent.browser.origins import OriginLock, request_place
-from webagent.browser.page import DEFAULT_TIMEOUT_S, HELPER_JS, LOAD_TIMEOUTS, LOCATE_JS, OBSERVE_JS, WINDOW_SETTLE_S
+from webagent.browser.page import (
+    DEFAULT_TIMEOUT_S,
+    HELPER_JS,
+    LOAD_TIMEOUTS,
+    LOCATE_JS,
+    OBSERVE_JS,
+    WINDOW_SETTLE_S,
+    locate_mode,
+    send_input,
+)
 from webagent.browser.snapshot import check_located, snapshot_from_json
-from webagent.core.actions import Type
 from webagent.core.errors import InvalidActionError
 from webagent.runtime.episode import Act, ActFailed, Evaluate, LockOrigins, Observe, Request, Screenshot, TaskOutcome
 from webagent.tasks.base import SnapshotOutcome, Task
@@ -254,9 +262,8 @@ class SyncPlaywrightDriver:
         if self._observed is None or self._doc is None:
             raise StaleRefError(f"{what}: observe the page before acting on it")
         self._check_origin(what)
-        typing = isinstance(action, Type)
         try:
-            target = self._observed.evaluate(LOCATE_JS, [action.ref, self._doc, typing])
+            target = self._observed.evaluate(LOCATE_JS, [action.ref, self._doc, locate_mode(action)])
         except PlaywrightError as error:
             if _navigated(error):
                 raise NavigationError(f"{what}: the page navigated away (now {self.url}) since it was observed"
@@ -265,10 +272,7 @@ class SyncPlaywrightDriver:
         target = check_located(what, action.ref, target, self.url)
         self._check_origin(what)
         opened = self._windows_opened
-        if isinstance(action, Type):  # locate() focused the element and selected its content
-            self._call(what, self.page.keyboard.type, action.text)
-        else:
-            self._call(what, self.page.mouse.click, target["x"], target["y"])
+        self._call(what, send_input, self.page, action, target)  # as BrowserPage.act (Type: key by key)
         # as BrowserPage._settle_windows: the windows it opened show up (and a refused one is closed) first
         deadline = time.monotonic() + min(WINDOW_SETTLE_S, self.timeout_ms / 1000)
         while (self.lock is not None and self._windows_judged - opened < self._windows_opened - opened

@@ -1,6 +1,8 @@
 """The constraint language of workflow steps (paper, appendix A), as typed frozen objects.
 
     step       ::= Click(elementSet) | Type(elementSet, string) | Type(elementSet, Field(*))
+                 | DoubleClick(elementSet) | Hover(elementSet) | Press(elementSet, key)
+    key        ::= "Enter" | "Escape" | "Tab" | "ArrowDown" | "ArrowUp"
     elementSet ::= Tag(tag) | Text(string) | Like(string) | Near(elementSet) | SameRow(elementSet)
                  | SameCol(elementSet) | InGroup(elementSet) | And(elementSet, Class(classes))
                  | And(elementSet, Class(Field(name)))
@@ -15,6 +17,12 @@ punctuation ("a.b@c.com") are kept.
 ``InGroup(es)`` is our tree relation (the paper has only spatial ones): the elements in the same group as an
 element of ``es``, a group being the subtree two levels above it (``scene.GROUP_LEVELS``). It says "the Retweet
 button of @emile's tweet" where no 30 px rule, row or column does.
+
+``DoubleClick``, ``Hover`` and ``Press`` are ours, for the input real apps need beside the paper's clicks and
+typing (a double click opens an editor, hovering a row shows its delete button, Enter submits what was typed).
+Click and DoubleClick act on leaf, non-text elements, as the paper's Click does; Hover and Press on any non-text
+element, since what they reach is often a container (the hovered row, the page a key goes to). A Press's key is a
+literal: the key a demonstration pressed, never read from the goal.
 
 ``str(x)`` prints the paper's notation; ``webagent.workflows.parse.parse_step`` reads it back.
 Semantics follow the authors' code (see the notes): Like/Text compare punctuation- and space-free lower-cased
@@ -33,11 +41,11 @@ import json
 import re
 from dataclasses import dataclass
 from functools import cached_property
-from typing import ClassVar, Union
+from typing import Any, ClassVar, Union
 
 import numpy as np
 
-from webagent.core.actions import Click, Type
+from webagent.core.actions import PRESS_KEYS, Click, DoubleClick, ElementAction, Hover, Press, Type
 from webagent.core.dom import DOMElement
 from webagent.core.goal import Goal
 from webagent.core.observation import Observation
@@ -268,27 +276,82 @@ SpatialSet = (Near, SameRow, SameCol, InGroup)  # relations to other elements (t
 
 
 @dataclass(frozen=True)
-class ClickStep:
-    """``Click(elementSet)``: a click on any leaf, non-text element of the set."""
+class OneElementStep:
+    """A step whose actions are one action per target element of its set (all but Type)."""
 
     elements: ElementSet
+    targets: ClassVar[str]  # the Scene mask of elements the action can apply to
+    action: ClassVar[type]
 
     def target_mask(self, scene: Scene) -> np.ndarray:
-        return self.elements.mask(scene) & scene.clickable
+        return self.elements.mask(scene) & getattr(scene, self.targets)
 
-    def actions(self, obs: Observation) -> list[Click]:
+    def _make(self, ref: int) -> ElementAction:
+        return self.action(ref=ref)
+
+    def actions(self, obs: Observation) -> list[ElementAction]:
         scene = scene_of(obs)
-        return [Click(ref=e.ref) for e in scene.pick(self.target_mask(scene))]
+        return [self._make(e.ref) for e in scene.pick(self.target_mask(scene))]
 
     def size(self, scene: Scene) -> int:
         return int(self.target_mask(scene).sum())
 
-    def contains(self, scene: Scene, action: Click | Type) -> bool:
-        k = scene.index_of.get(action.ref)
-        return isinstance(action, Click) and k is not None and bool(self.target_mask(scene)[k])
+    def contains(self, scene: Scene, action: Any) -> bool:
+        k = scene.index_of.get(action.ref) if isinstance(action, self.action) and self._matches(action) else None
+        return k is not None and bool(self.target_mask(scene)[k])
+
+    def _matches(self, action: Any) -> bool:
+        """Whatever besides the target the action must agree with (a Press's key)."""
+        return True
 
     def __str__(self) -> str:
-        return f"Click({self.elements})"
+        return f"{self.action.__name__}({self.elements})"
+
+
+@dataclass(frozen=True)
+class ClickStep(OneElementStep):
+    """``Click(elementSet)``: a click on any leaf, non-text element of the set."""
+
+    targets: ClassVar[str] = "clickable"
+    action: ClassVar[type] = Click
+
+
+@dataclass(frozen=True)
+class DoubleClickStep(OneElementStep):
+    """``DoubleClick(elementSet)``: a double click on any leaf, non-text element of the set."""
+
+    targets: ClassVar[str] = "clickable"
+    action: ClassVar[type] = DoubleClick
+
+
+@dataclass(frozen=True)
+class HoverStep(OneElementStep):
+    """``Hover(elementSet)``: the mouse moved onto any non-text element of the set (a row, to show its controls)."""
+
+    targets: ClassVar[str] = "targetable"
+    action: ClassVar[type] = Hover
+
+
+@dataclass(frozen=True)
+class PressStep(OneElementStep):
+    """``Press(elementSet, "Enter")``: the key pressed on any non-text element of the set."""
+
+    key: str
+    targets: ClassVar[str] = "targetable"
+    action: ClassVar[type] = Press
+
+    def __post_init__(self) -> None:
+        if self.key not in PRESS_KEYS:
+            raise ValueError(f"Press key {self.key!r} is not one of {', '.join(PRESS_KEYS)}")
+
+    def _make(self, ref: int) -> ElementAction:
+        return Press(ref=ref, key=self.key)
+
+    def _matches(self, action: Any) -> bool:
+        return action.key == self.key
+
+    def __str__(self) -> str:
+        return f"Press({self.elements},{_quote(self.key)})"
 
 
 @dataclass(frozen=True)
@@ -315,7 +378,7 @@ class TypeStep:
     def size(self, scene: Scene) -> int:
         return int(self.target_mask(scene).sum()) * len(self.texts(scene.goal))
 
-    def contains(self, scene: Scene, action: Click | Type) -> bool:
+    def contains(self, scene: Scene, action: Any) -> bool:
         if not isinstance(action, Type):
             return False
         k = scene.index_of.get(action.ref)
@@ -325,7 +388,7 @@ class TypeStep:
         return f"Type({self.elements},{self.string})"
 
 
-WorkflowStep = Union[ClickStep, TypeStep]
+WorkflowStep = Union[ClickStep, TypeStep, DoubleClickStep, HoverStep, PressStep]
 
 
 def goal_reads(node: object) -> int:

@@ -4,6 +4,9 @@ Read top to bottom: ``string_pool`` and ``base_sets`` list the literals and elem
 demonstration state; ``candidate_steps`` keeps those whose action set contains the demonstrated action (one
 level of Near/SameRow/SameCol, as in the authors' code, and our InGroup, with an optional Class filter) and prunes to the
 ``max_candidates`` smallest action sets; ``induce_lattice`` adds the shortcut edges.
+
+A demonstrated DoubleClick, Hover or Press gives steps of its own kind over the same element sets a Click (or, for
+a Press on a field, a Type) on that element would get; a Press keeps its key.
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from webagent.core.actions import Click, Type
+from webagent.core.actions import Click, DoubleClick, ElementAction, Hover, Press, Type
 from webagent.core.goal import Goal
 from webagent.core.observation import Observation
 from webagent.demos.format import Demo, Unresolved
@@ -24,12 +27,16 @@ from webagent.workflows.constraints import (
     And,
     AnyField,
     ClickStep,
+    DoubleClickStep,
     ElementSet,
     Field,
+    HoverStep,
     InGroup,
     Like,
     Lit,
     Near,
+    OneElementStep,
+    PressStep,
     SameCol,
     SameRow,
     StringExpr,
@@ -70,7 +77,9 @@ class InductionConfig:
     group_relation: bool = True
 
 
-DemoAction = Click | Type
+# The step kind each one-element action induces.
+_STEP_OF: dict[type, type[OneElementStep]] = {Click: ClickStep, DoubleClick: DoubleClickStep, Hover: HoverStep,
+                                              Press: PressStep}
 
 
 # ---------------------------------------------------------------- strings and element sets of one state
@@ -228,24 +237,34 @@ def _rank(step: WorkflowStep, size: int) -> tuple[int, int, int, int]:
     return (size, -goal_reads(step), step.elements.depth, len(str(step)))
 
 
-def candidate_steps(obs: Observation, actions: Sequence[DemoAction], config: InductionConfig) -> list[tuple[WorkflowStep, int]]:
+def _one_element_candidates(scene: Scene, actions: Sequence[ElementAction],
+                            config: InductionConfig) -> dict[WorkflowStep, int]:
+    """Steps of each action's kind (a Press with its key) whose set holds one of that kind's target elements."""
+    groups: dict[tuple[type[OneElementStep], tuple[str, ...]], list[int]] = {}
+    for a in actions:
+        if type(a) in _STEP_OF:
+            extra = (a.key,) if isinstance(a, Press) else ()
+            groups.setdefault((_STEP_OF[type(a)], extra), []).append(a.ref)
+    found: dict[WorkflowStep, int] = {}
+    for (make, extra), refs in groups.items():
+        target = scene.empty_mask()
+        target[[scene.index_of[ref] for ref in refs if ref in scene.index_of]] = True
+        target &= getattr(scene, make.targets)
+        if not target.any():
+            continue
+        for elements in _consistent_sets(scene, target, config):
+            step = make(elements, *extra)
+            found[step] = step.size(scene)
+    return found
+
+
+def candidate_steps(obs: Observation, actions: Sequence[ElementAction],
+                    config: InductionConfig) -> list[tuple[WorkflowStep, int]]:
     """(step, |step(obs)|) for every workflow step whose action set on ``obs`` contains one of ``actions``."""
     scene = scene_of(obs)
-    clicks = [a for a in actions if isinstance(a, Click)]
-    types = [a for a in actions if isinstance(a, Type)]
-    found: dict[WorkflowStep, int] = {}
-    if clicks:
-        target = scene.empty_mask()
-        for a in clicks:
-            if a.ref in scene.index_of:
-                target[scene.index_of[a.ref]] = True
-        target &= scene.clickable
-        if target.any():
-            for elements in _consistent_sets(scene, target, config):
-                step = ClickStep(elements)
-                found[step] = step.size(scene)
-    for a in types:
-        k = scene.index_of.get(a.ref)
+    found = _one_element_candidates(scene, actions, config)
+    for a in actions:
+        k = scene.index_of.get(a.ref) if isinstance(a, Type) else None
         if k is None or not scene.typeable[k]:
             continue
         meant = goal_value_for_typed(scene.goal, a.text, scene.elements[k].tag)
@@ -265,8 +284,11 @@ def candidate_steps(obs: Observation, actions: Sequence[DemoAction], config: Ind
 # ---------------------------------------------------------------- the lattice
 
 
-def equivalent_actions(obs: Observation, action: Click | Type | Unresolved, config: InductionConfig) -> list[DemoAction]:
-    """The demonstrated action as actions the agent can take; a click on a non-leaf = a click on any leaf under it."""
+def equivalent_actions(obs: Observation, action: ElementAction | Unresolved,
+                       config: InductionConfig) -> list[ElementAction]:
+    """The demonstrated action as actions the agent can take; a click (or double click) on a non-leaf = the same on
+    any leaf under it. A Hover or Press stays on its element, a container included (the row hovered, the page a key
+    went to)."""
     if action.ref is None or obs.element(action.ref) is None:
         return []
     element = obs.element(action.ref)
@@ -274,21 +296,33 @@ def equivalent_actions(obs: Observation, action: Click | Type | Unresolved, conf
         # A recording holds the click that opened a <select>'s native option list, never the choice made in it
         # (the list is not part of the page). The choice was one of the goal's values: type it into the select.
         return [Type(ref=action.ref, text=v) for v in dict.fromkeys(obs.goal.fields.values())]
+    if element.is_text:
+        return []
+    if isinstance(action, (Hover, Press)):
+        return [action]
     if isinstance(action, Unresolved):
         # The importer leaves clicks on non-leaf targets (a <label> around a checkbox) unresolved, ref kept.
-        if element.is_leaf or "click" not in action.reason:
-            return []
-    elif element.is_leaf and not element.is_text:
+        make = None if element.is_leaf else unresolved_click(action)
+    elif element.is_leaf:
         return [action]
-    elif isinstance(action, Type):
+    else:  # typing into a non-leaf means nothing
+        make = type(action) if isinstance(action, (Click, DoubleClick)) else None
+    if make is None:
         return []
     leaves = [e for e in _descendants(obs, action.ref) if e.is_leaf and not e.is_text]
     if not 1 <= len(leaves) <= config.max_leaf_expansion:
         return []
-    return [Click(ref=e.ref) for e in leaves]
+    return [make(ref=e.ref) for e in leaves]
 
 
-def opens_select(obs: Observation, action: DemoAction) -> bool:
+def unresolved_click(action: Unresolved) -> type[Click] | type[DoubleClick] | None:
+    """The kind of click an Unresolved step recorded, read from its reason ("double-click on non-leaf <span>")."""
+    if action.reason.startswith("double-click"):
+        return DoubleClick
+    return Click if "click" in action.reason else None
+
+
+def opens_select(obs: Observation, action: ElementAction | Unresolved) -> bool:
     """A demonstrated click (resolved or not: the importer calls a <select> with <option>s a non-leaf) on a select."""
     clicked = isinstance(action, Click) or (isinstance(action, Unresolved) and "click" in action.reason)
     element = obs.element(action.ref) if clicked and action.ref is not None else None
@@ -303,7 +337,7 @@ def _descendants(obs: Observation, ref: int) -> Iterable:
         frontier = [e.ref for e in children]
 
 
-def _action_from_diff(before: Observation, after: Observation, ref: int) -> DemoAction | None:
+def _action_from_diff(before: Observation, after: Observation, ref: int) -> ElementAction | None:
     """The single action that turns ``before`` into ``after`` when only element ``ref`` changed."""
     old, new = before.element(ref), after.element(ref)
     if old is None or new is None or not old.is_leaf:
@@ -315,7 +349,8 @@ def _action_from_diff(before: Observation, after: Observation, ref: int) -> Demo
     return None
 
 
-def _edges(obs: Observation, actions: Sequence[DemoAction], target: int, kind: EdgeKind, config: InductionConfig) -> list[Edge]:
+def _edges(obs: Observation, actions: Sequence[ElementAction], target: int, kind: EdgeKind,
+           config: InductionConfig) -> list[Edge]:
     ranked = candidate_steps(obs, actions, config)
     if not ranked:
         return []
@@ -353,6 +388,10 @@ def induce_lattice(demo: Demo, config: InductionConfig = InductionConfig()) -> W
             if j >= len(states):
                 break
             span = [s.action for s in demo.steps[i:j]]
+            if any(isinstance(a, Press) for a in span):
+                # A key's effect (a form submitted, an edit committed) need not show in the DOM: no diff says it can
+                # go, so typing then Enter stays a Type and a Press, and no longer span jumps over the Press either.
+                break
             if all(isinstance(a, Type) and a.ref == span[0].ref for a in span):  # split typing -> one Type
                 out += _edges(obs, [Type(ref=span[0].ref, text="".join(a.text for a in span))], j, "shortcut", config)
                 continue

@@ -2,7 +2,8 @@
 
 Canonical form is what ``str`` prints and round-trips exactly. Two shorthands of the paper's appendix B are
 also accepted: a bare string where an element set is expected means ``Like(string)`` (``Near("Subject")``,
-``Near(Field("by"))``), and ``Click(set, Class(...))`` means ``Click(And(set, Class(...)))``.
+``Near(Field("by"))``), and ``Click(set, Class(...))`` means ``Click(And(set, Class(...)))`` (so do
+``DoubleClick(set, Class(...))`` and ``Hover(set, Class(...))``).
 """
 
 from __future__ import annotations
@@ -11,18 +12,22 @@ import json
 import re
 from dataclasses import dataclass
 
+from webagent.core.actions import PRESS_KEYS
 from webagent.core.errors import WebAgentError
 from webagent.workflows.constraints import (
     After,
     And,
     AnyField,
     ClickStep,
+    DoubleClickStep,
     ElementSet,
     Field,
+    HoverStep,
     InGroup,
     Like,
     Lit,
     Near,
+    PressStep,
     SameCol,
     SameRow,
     StringExpr,
@@ -31,6 +36,11 @@ from webagent.workflows.constraints import (
     TypeStep,
     WorkflowStep,
 )
+
+
+_ONE_ELEMENT_STEPS: dict[str, type[ClickStep | DoubleClickStep | HoverStep]] = {
+    "Click": ClickStep, "DoubleClick": DoubleClickStep, "Hover": HoverStep,
+}
 
 
 class ConstraintSyntaxError(WebAgentError, ValueError):
@@ -93,18 +103,27 @@ class _Parser:
         name = self.take(kind="name").text
         self.take("(")
         elements = self.element_set()
-        if name == "Click":
+        if name in _ONE_ELEMENT_STEPS:
             if self.peek(","):  # paper shorthand Click(set, Class(...))
                 self.take(",")
                 elements = And(elements, self.classes())
             self.take(")")
-            return ClickStep(elements)
+            return _ONE_ELEMENT_STEPS[name](elements)
         if name == "Type":
             self.take(",")
             string = AnyField() if self._peek_any_field() else self.string()
             self.take(")")
             return TypeStep(elements, string)
-        raise ConstraintSyntaxError(f"unknown step {name!r} in {self.source!r} (expected Click or Type)")
+        if name == "Press":
+            self.take(",")
+            key = self.string_literal()
+            if key not in PRESS_KEYS:
+                raise ConstraintSyntaxError(f"unknown key {key!r} in {self.source!r} (expected one of "
+                                            f"{', '.join(PRESS_KEYS)})")
+            self.take(")")
+            return PressStep(elements, key)
+        raise ConstraintSyntaxError(f"unknown step {name!r} in {self.source!r} (expected "
+                                    f"{', '.join([*_ONE_ELEMENT_STEPS, 'Type', 'Press'])})")
 
     def _peek_any_field(self) -> bool:
         if self.peek("Field") and self.k + 2 < len(self.tokens) and self.tokens[self.k + 2].text == "*":
@@ -180,7 +199,8 @@ class _Parser:
 
 
 def parse_step(source: str) -> WorkflowStep:
-    """Parse ``Click(...)`` / ``Type(...)``; raises ConstraintSyntaxError with the position on bad input."""
+    """Parse ``Click(...)``, ``Type(...)``, ``DoubleClick(...)``, ``Hover(...)`` or ``Press(...)``; raises
+    ConstraintSyntaxError with the position on bad input."""
     parser = _Parser(source)
     out = parser.step()
     parser.done()

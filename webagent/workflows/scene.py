@@ -76,6 +76,7 @@ class Scene:
         self.norm_text: list[str] = [normalize_text(e.text) for e in self.elements]
         self.has_text = np.array([bool(t) for t in self.norm_text], dtype=bool)
         self.clickable = np.array([e.is_leaf and not e.is_text for e in self.elements], dtype=bool)
+        self.targetable = np.array([not e.is_text for e in self.elements], dtype=bool)  # Hover and Press targets
         self.typeable = np.array([e.is_leaf and e.is_typeable for e in self.elements], dtype=bool)
         self.class_sets: list[frozenset[str]] = [frozenset(e.classes) for e in self.elements]
         self._boxes = boxes_of(self.elements)
