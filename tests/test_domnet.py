@@ -19,7 +19,19 @@ from test_domnet_pages import (
     large_form_page,
     login_user_page,
 )
-from webagent.core import Click, Episode, EpisodeStep, Observation, Terminate, Type, validate_action
+from webagent.core import (
+    Action,
+    Click,
+    DoubleClick,
+    Episode,
+    EpisodeStep,
+    Hover,
+    Observation,
+    Press,
+    Terminate,
+    Type,
+    validate_action,
+)
 from webagent.policies.domnet import (
     DYNAMIC_AXES,
     ONNX_OPSET,
@@ -31,19 +43,30 @@ from webagent.policies.domnet import (
     run_mean,
     to_tensors,
 )
-from webagent.policies.action_coding import decode_action, encode_action, stack_action_indices
+from webagent.policies.action_coding import (
+    ACTION_KINDS,
+    CONTINUE,
+    TYPE,
+    decode_action,
+    encode_action,
+    stack_action_indices,
+)
 from webagent.policies.featurize import INPUT_NAMES, Features, Featurizer, collate
 from webagent.policies.featurizer_config import FeaturizerConfig
 from webagent.policies.neural_policy import NeuralPolicy, PolicyLoadError, WordDropout
 
-# (page, demonstrated action) pairs a trained pi_n should reproduce.
-DEMO_PAIRS: list[tuple[Observation, Click | Type]] = [
+# (page, demonstrated action) pairs a trained pi_n should reproduce: every kind of action DOMnet chooses among.
+DEMO_PAIRS: list[tuple[Observation, Action]] = [
     (login_user_page(), Type(ref=7, text="ashlea")),
     (login_user_page(typed_user="ashlea"), Type(ref=10, text="k0UQp")),
     (click_checkboxes_page(), Click(ref=9)),  # the "kd" checkbox
     (click_checkboxes_page(checked=(False, True, False, False)), Click(ref=15)),  # then "6D"
     (email_inbox_page(), Click(ref=6)),  # Ilka's email
     (email_forward_page(), Type(ref=7, text="Kiley")),
+    (email_inbox_page("Open the email from Bob."), DoubleClick(ref=14)),  # Bob's email
+    (click_checkboxes_page(targets=("Ab",)), Hover(ref=12)),  # the "Ab" checkbox
+    (email_forward_page("Send the email to Kiley."), Press(ref=7, key="Enter")),
+    (email_forward_page("Cancel the email to Kiley."), Press(ref=11, key="Escape")),
 ]
 
 
@@ -60,10 +83,12 @@ def test_shapes_and_normalised_distributions(pages: list[Features]) -> None:
     torch.manual_seed(0)
     out = _forward(DOMnet(), pages)
     b, e, u = len(pages), max(p.n_elements for p in pages), max(p.n_units for p in pages)
-    assert out.element_logp.shape == (b, e) and out.type_logp.shape == (b, e, 2)
+    assert out.element_logp.shape == (b, e) and out.type_logp.shape == (b, e, len(ACTION_KINDS))
     assert out.field_logp.shape == (b, e, u) and out.span_logp.shape == (b, e, u, u) and out.value.shape == (b,)
+    assert out.stop_logp.shape == (b, 2)
     torch.testing.assert_close(out.element_logp.exp().sum(1), torch.ones(b))
-    torch.testing.assert_close(out.type_logp.exp().sum(-1), torch.ones(b, e))
+    torch.testing.assert_close(out.type_logp.exp().sum(-1), torch.ones(b, e))  # over every action kind
+    torch.testing.assert_close(out.stop_logp.exp().sum(-1), torch.ones(b))
     for i, p in enumerate(pages):
         n, k = p.n_elements, p.n_units
         torch.testing.assert_close(out.field_logp[i, :n, :k].exp().sum(-1), torch.ones(n))
@@ -80,8 +105,10 @@ def test_masking_non_targets_non_typeables_and_spans(pages: list[Features]) -> N
         assert torch.isneginf(logp[:n][~targets]).all() and torch.isfinite(logp[:n][targets]).all()
         assert torch.isneginf(logp[n:]).all()  # padding
         typeable = torch.as_tensor(p.arrays["typeable_mask"])
-        assert torch.isneginf(out.type_logp[i, :n, 1][~typeable]).all()
-        assert torch.isfinite(out.type_logp[i, :n, 0]).all()
+        assert torch.isneginf(out.type_logp[i, :n, TYPE][~typeable]).all()
+        assert torch.isfinite(out.type_logp[i, :n, TYPE][typeable]).all()
+        others = [k for k in range(len(ACTION_KINDS)) if k != TYPE]  # every other kind on any element
+        assert torch.isfinite(out.type_logp[i, :n][:, others]).all()
         start, end = torch.meshgrid(torch.arange(out.span_logp.shape[2]), torch.arange(out.span_logp.shape[3]),
                                     indexing="ij")  # fmt: skip
         impossible = (start > end) | (end >= k)
@@ -93,7 +120,7 @@ def test_masking_non_targets_non_typeables_and_spans(pages: list[Features]) -> N
     one = {name: value[3].detach().numpy().copy() for name, value in out._asdict().items()}
     typeable = forward_page.arrays["typeable_mask"]
     one["element_logp"][: forward_page.n_elements][~typeable] = -np.inf  # only inputs, and always type into them
-    one["type_logp"][: forward_page.n_elements][typeable] = [-np.inf, 0.0]
+    one["type_logp"][: forward_page.n_elements][typeable] = np.where(np.arange(len(ACTION_KINDS)) == TYPE, 0.0, -np.inf)
     rng, obs = np.random.default_rng(0), email_forward_page()
     spans = set()
     for _ in range(200):
@@ -175,7 +202,9 @@ def test_gradients_reach_every_parameter() -> None:
     torch.manual_seed(0)
     policy = NeuralPolicy()
     observations = [o for o, _ in DEMO_PAIRS]
+    features = policy.featurize(observations)
     loss = -policy.log_probs(observations, [a for _, a in DEMO_PAIRS]).sum() + policy.values(observations).pow(2).sum()
+    loss = loss - policy.score_states(features, [None] * len(features), [CONTINUE] * len(features)).stop.sum()
     loss.backward()
     missing = [name for name, p in policy.model.named_parameters() if p.grad is None or not p.grad.abs().sum() > 0]
     assert not missing, f"no gradient reaches {missing}"
@@ -285,7 +314,7 @@ def test_episode_log_probs_sum_steps_and_skip_terminate() -> None:
     policy = NeuralPolicy()
     login = [EpisodeStep(observation=o, action=a) for o, a in DEMO_PAIRS[:2]]
     login.append(EpisodeStep(observation=login_user_page(typed_user="ashlea"), action=Terminate()))
-    email = [EpisodeStep(observation=o, action=a) for o, a in DEMO_PAIRS[4:]]
+    email = [EpisodeStep(observation=o, action=a) for o, a in DEMO_PAIRS[4:6]]
     episodes = [Episode(task="login-user", goal=login[0].observation.goal, steps=tuple(login), reward=1.0),
                 Episode(task="email", goal=email[0].observation.goal, steps=tuple(email), reward=1.0)]  # fmt: skip
     result = policy.episode_log_probs(episodes)

@@ -16,7 +16,7 @@ from webagent.export import ExportError, PolicyNameError, check_parity, export_p
 from webagent.export.example import synthetic_page
 from webagent.export.onnx_export import onnx_bytes
 from webagent.policies.domnet import OUTPUT_NAMES, to_tensors
-from webagent.policies.action_coding import decode_action
+from webagent.policies.action_coding import ACTION_KINDS, decode_action
 from webagent.policies.featurize import DECODE_OUTPUTS, collate
 from webagent.policies.manifest import ManifestError, load_manifest, sha256_of
 from webagent.policies.neural_policy import NeuralPolicy
@@ -88,7 +88,9 @@ def test_export_keeps_only_what_its_goal_kind_decodes(tmp_path: Path) -> None:
     for kind, language in (("structured", False), ("language", True)):
         manifest = load_manifest(export_policy(policy, kind, models_dir=tmp_path, policies_dir=tmp_path, goal_kind=kind))
         graph = onnxruntime.InferenceSession(str(tmp_path / f"{kind}.onnx"), providers=["CPUExecutionProvider"])
-        assert tuple(o.name for o in graph.get_outputs()) == manifest.model.output_names == DECODE_OUTPUTS[language]
+        assert tuple(o.name for o in graph.get_outputs()) == manifest.model.output_names == \
+            DECODE_OUTPUTS[language] + ("stop_logp",)  # and the stop head, which the runtime reads too
+        assert manifest.model.stop_head and manifest.model.action_kinds == ACTION_KINDS
     full = onnx_bytes(policy.model)  # the default keeps every output, critic included
     assert [o.name for o in onnxruntime.InferenceSession(full).get_outputs()] == list(OUTPUT_NAMES)
     assert check_parity(policy.model, full).worst <= 1e-4
@@ -156,7 +158,7 @@ def test_onnx_matches_torch_on_real_observations(exported: tuple[NeuralPolicy, P
         got = onnx.infer(features)
         with torch.no_grad():
             want = policy.model.run(to_tensors(collate([features])))
-        assert tuple(got) == DECODE_OUTPUTS[features.is_language]  # the graph holds only what decoding reads
+        assert tuple(got) == DECODE_OUTPUTS[features.is_language] + ("stop_logp",)  # only what the runtime reads
         for name in got:
             g, w = got[name], getattr(want, name)[0].numpy()
             assert g.shape == w.shape, name
@@ -245,7 +247,8 @@ def test_parity_failures_say_what_differed(tmp_path: Path) -> None:
 def test_parity_runs_on_real_observations(exported: tuple[NeuralPolicy, Path],
                                           real_observations: list[Observation]) -> None:
     policy, _ = exported
-    report = check_parity(policy.model, onnx_bytes(policy.model, DECODE_OUTPUTS[False]), real_observations)
+    report = check_parity(policy.model, onnx_bytes(policy.model, DECODE_OUTPUTS[False] + ("stop_logp",)),
+                          real_observations)
     assert report.observations == 64 and report.pages == 3 + 64  # evenly spaced over all of them
     assert report.worst <= 1e-4
 

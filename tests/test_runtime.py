@@ -14,7 +14,7 @@ import pytest
 import torch
 
 from webagent.browser import BrowserPage
-from webagent.core import Click, Goal, Type
+from webagent.core import ELEMENT_ACTIONS, Goal, Type
 from webagent.export import export_policy
 from webagent.policies.goal_units import MATCH_CHANNELS
 from webagent.policies.manifest import ManifestError, sha256_of
@@ -169,7 +169,7 @@ def test_dry_run_reports_the_action_and_leaves_the_page_alone(run, page: Browser
     result = run(agent.arun({"username": "bob"}, page, dry_run=True))
     assert isinstance(result, RunResult) and result.stop == "dry_run"
     assert len(result.steps) == 1 and not result.steps[0].acted
-    assert isinstance(result.steps[0].action, Click | Type) and result.steps[0].target_tag
+    assert isinstance(result.steps[0].action, ELEMENT_ACTIONS) and result.steps[0].target_tag  # any kind DOMnet has
     assert run(page.evaluate(STATE_JS)) == before
 
 

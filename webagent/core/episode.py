@@ -20,13 +20,16 @@ class EpisodeStep(BaseModel):
 
 
 class Episode(BaseModel):
-    """``reward`` is the task's raw reward (MiniWoB: +1 / -1, partial on flight pages); success is reward > 0."""
+    """``reward`` is the task's raw reward (MiniWoB: +1 / -1, partial on flight pages); success is reward > 0.
+    ``final_observation``: the page after the last action (None when it is not known, e.g. the action failed),
+    what a policy learns to recognise as done."""
 
     model_config = ConfigDict(frozen=True)
 
     task: str
     goal: Goal
     steps: tuple[EpisodeStep, ...] = ()
+    final_observation: Observation | None = None
     reward: float = 0.0
     seed: int | None = None
     split: Split = "train"
@@ -40,3 +43,10 @@ class Episode(BaseModel):
     @property
     def actions(self) -> list[Action]:
         return [s.action for s in self.steps]
+
+    def states(self) -> list[Observation]:
+        """Every state: before each step, then the final one when known."""
+        out = [s.observation for s in self.steps]
+        if self.final_observation is not None:
+            out.append(self.final_observation)
+        return out

@@ -18,15 +18,15 @@ from webagent.core.errors import WebAgentError
 from webagent.core.files import atomic_write_bytes
 from webagent.core.observation import Observation
 from webagent.export.example import example_pages, synthetic_page
-from webagent.policies.action_coding import TYPE, ActionIndex, decode_action
+from webagent.policies.action_coding import STOP, STOP_THRESHOLD, TYPE, ActionIndex, decode_action
 from webagent.policies.domnet import DYNAMIC_AXES, ONNX_OPSET, OUTPUT_NAMES, DOMnet, to_tensors
 from webagent.policies.featurize import DECODE_OUTPUTS, INPUT_NAMES, Features, Featurizer, collate
 from webagent.policies.featurizer_config import FeaturizationError
 
 # The parity check compares what decides actions: the probabilities (the outputs are log-probabilities, so their
-# exp) and the greedy action. Raw log-probabilities are the wrong scale: float32 rounds each value to about
-# FLOAT32_EPS of its magnitude, so a trained network whose unlikely actions score -3000 differs by 1e-3 there
-# between two correct implementations, while those actions' probabilities are 0 in both.
+# exp), the greedy action and the stop decision. Raw log-probabilities are the wrong scale: float32 rounds each
+# value to about FLOAT32_EPS of its magnitude, so a trained network whose unlikely actions score -3000 differs by
+# 1e-3 there between two correct implementations, while those actions' probabilities are 0 in both.
 PROB_ATOL = 1e-4  # largest |p_onnx - p_torch| allowed on a page whose log-probabilities are all small
 FLOAT32_EPS = float(np.finfo(np.float32).eps)
 # Allowed probability error per unit of log-probability magnitude, in float32 roundings: each operation of the
@@ -50,7 +50,7 @@ class ParityReport:
     observations: int  # of which real observations
     worst: float  # largest |p_onnx - p_torch| over every log-probability output
     worst_allowed: float  # the tolerance on the page where worst / tolerance was largest
-    ties: int  # pages where the two greedy actions differ only between near-equally likely choices
+    ties: int  # pages where the greedy actions (or stop decisions) differ only between near-equally likely choices
 
     def __str__(self) -> str:
         return (f"ONNX matches torch on {self.pages} pages ({self.observations} real observations): probabilities "
@@ -111,8 +111,8 @@ def check_parity(model: DOMnet, graph: bytes, observations: Sequence[Observation
     """Run the graph in ONNX Runtime and torch on pages the trace did not see (synthetic ones of other element
     and unit counts, batch 1 and 2) and on up to MAX_PARITY_OBSERVATIONS of ``observations``. Raise ExportError,
     saying what differed on which page, when: a shape or the set of impossible actions differs, either engine
-    gives NaN, a probability differs by more than ``parity_tolerance``, or the greedy action differs other than
-    between two choices whose probabilities are within that tolerance."""
+    gives NaN, a probability differs by more than ``parity_tolerance``, or the greedy action or the stop decision
+    differs other than between two choices whose probabilities are within that tolerance."""
     import onnxruntime as ort
 
     featurizer = Featurizer(model.featurizer_config)
@@ -154,6 +154,8 @@ def check_parity(model: DOMnet, graph: bytes, observations: Sequence[Observation
                     worst, worst_allowed, worst_ratio = diff, allowed, diff / allowed
                 if all(name in names for name in DECODE_OUTPUTS[page.is_language]):
                     ties += _compare_actions(g, w, page, allowed, where)
+                if "stop_logp" in names:
+                    ties += _compare_stop(g["stop_logp"], w["stop_logp"], allowed, where)
     finally:
         model.train(was_training)
     return ParityReport(sum(len(pages) for _, pages in batches), checked, worst, worst_allowed, ties)
@@ -202,6 +204,17 @@ def _compare_actions(got: dict[str, np.ndarray], want: dict[str, np.ndarray], pa
         raise ExportError(f"ONNX picks {g_action} on {where} and torch picks {w_action} ({name}: torch gives "
                           f"them probabilities {p_g:.4f} and {p_w:.4f})")
     return 1
+
+
+def _compare_stop(got: np.ndarray, want: np.ndarray, allowed: float, where: str) -> int:
+    """0 when both engines make the same stop decision, 1 when p(stop) is within ``allowed`` of the threshold in
+    torch (a near tie); else ExportError."""
+    p_got, p_want = float(np.exp(got[STOP])), float(np.exp(want[STOP]))
+    if (p_got > STOP_THRESHOLD) == (p_want > STOP_THRESHOLD):
+        return 0
+    if abs(p_want - STOP_THRESHOLD) <= allowed:
+        return 1
+    raise ExportError(f"ONNX gives p(stop) {p_got:.4f} on {where} and torch {p_want:.4f}: they stop differently")
 
 
 def _choices(index: ActionIndex, page: Features) -> list[tuple[str, tuple[int, ...]]]:

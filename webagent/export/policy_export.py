@@ -13,6 +13,7 @@ from webagent.core.errors import WebAgentError
 from webagent.core.files import atomic_write_bytes
 from webagent.core.observation import Observation
 from webagent.export.onnx_export import check_parity, onnx_bytes
+from webagent.policies.action_coding import ACTION_KINDS
 from webagent.policies.domnet import ONNX_OPSET
 from webagent.policies.featurize import DECODE_OUTPUTS, INPUT_NAMES
 from webagent.policies.goal_profile import GoalProfile
@@ -56,15 +57,15 @@ def export_policy(
     goal_profile: GoalProfile | None = None,
     observations: Sequence[Observation] = (),
 ) -> Path:
-    """Write ``models_dir/NAME.onnx`` (checked against torch; only the outputs the runtime decodes for the goal
-    kind) and ``policies_dir/NAME.json``; return the manifest path. The manifest names the model by a path
-    relative to itself, so the two folders can move together. ``observations``: real pages of the task (a run's
-    demos and replayed episodes) that the ONNX-vs-torch check runs on besides its synthetic ones. A failed
-    check raises ExportError and writes neither file."""
+    """Write ``models_dir/NAME.onnx`` (checked against torch; only the outputs the runtime reads for the goal
+    kind: what decoding an action reads, and the stop head) and ``policies_dir/NAME.json``; return the manifest
+    path. The manifest names the model by a path relative to itself, so the two folders can move together.
+    ``observations``: real pages of the task (a run's demos and replayed episodes) that the ONNX-vs-torch check
+    runs on besides its synthetic ones. A failed check raises ExportError and writes neither file."""
     if not _NAME.match(name):
         raise PolicyNameError(f"policy name {name!r}: use letters, digits, '.', '_' or '-' (it becomes a file name)")
     goal_kind = goal_kind or infer_goal_kind(workflows)
-    outputs = DECODE_OUTPUTS[goal_kind == "language"]  # what the runtime reads; the rest is not exported
+    outputs = DECODE_OUTPUTS[goal_kind == "language"] + ("stop_logp",)  # what the runtime reads; no more
     graph = onnx_bytes(policy.model, outputs)
     parity = check_parity(policy.model, graph, observations)
     model_path = atomic_write_bytes(Path(models_dir) / f"{name}.onnx", graph)
@@ -74,6 +75,7 @@ def export_policy(
         model=ModelFile(
             path=Path(os.path.relpath(model_path.resolve(), manifest_path.parent.resolve())).as_posix(),
             sha256=sha256_of(model_path), opset=ONNX_OPSET, input_names=INPUT_NAMES, output_names=outputs,
+            action_kinds=ACTION_KINDS, stop_head=True,
         ),
         goal_kind=goal_kind,
         featurizer=policy.featurizer.config,

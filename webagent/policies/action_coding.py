@@ -1,5 +1,10 @@
 """Actions <-> network coordinates: a demo's or explorer's action as indices DOMnet can score (``encode_action``),
-and one page's network outputs back into a core Action (``decode_action``); numpy only."""
+and one page's network outputs back into a core Action (``decode_action``); numpy only.
+
+DOMnet chooses an element, then the kind of action on it (one of ``ACTION_KINDS``), then for Type the typed field
+or utterance span. Separately, its stop head says whether the task is already done on the page
+(``stop_probability``).
+"""
 
 from __future__ import annotations
 
@@ -7,30 +12,58 @@ from typing import NamedTuple, Sequence
 
 import numpy as np
 
-from webagent.core.actions import Action, Click, Terminate, Type
+from webagent.core.actions import (
+    PRESS_KEYS,
+    Action,
+    Click,
+    DoubleClick,
+    ElementAction,
+    Hover,
+    Press,
+    Terminate,
+    Type,
+)
 from webagent.core.errors import WebAgentError
 from webagent.core.goal import token_spans
 from webagent.policies.featurize import Features
 
-CLICK, TYPE = 0, 1
+# The columns of DOMnet's per-element action-type head (``type_logp``), in order. Only ever appended to: a network
+# trained with an older tuple scores a prefix of this one, so its outputs still decode by column.
+ACTION_KINDS: tuple[str, ...] = ("click", "type", "double_click", "hover", *(f"press:{key}" for key in PRESS_KEYS))
+CLICK, TYPE = ACTION_KINDS.index("click"), ACTION_KINDS.index("type")
+# What DOMnet 3 and older networks (and the graphs exported from them) score: a 2-wide head.
+LEGACY_ACTION_KINDS: tuple[str, ...] = ACTION_KINDS[:2]
+
+# The stop head's two columns (``stop_logp``): the task is not done yet / the task is done on this page.
+CONTINUE, STOP = 0, 1
+STOP_THRESHOLD = 0.5  # p(stop) above which a run ends before acting
 
 
 class ActionNotRepresentableError(WebAgentError):
     """An action DOMnet cannot express: Terminate, a non-target element, or typed text not taken from the goal."""
 
 
-
 class ActionIndex(NamedTuple):
-    """An action in network coordinates. ``field`` is -1 unless a structured Type; ``start``/``end`` (inclusive
-    token indices) are -1 unless a language-goal Type."""
+    """An action in network coordinates. ``kind`` indexes ``ACTION_KINDS``; ``field`` is -1 unless a structured
+    Type; ``start``/``end`` (inclusive token indices) are -1 unless a language-goal Type."""
 
     element: int
-    kind: int  # CLICK or TYPE
+    kind: int
     field: int = -1
     start: int = -1
     end: int = -1
 
 
+def kind_of(action: ElementAction) -> str:
+    """The ``ACTION_KINDS`` name of an element action (a Press is one kind per key)."""
+    return f"press:{action.key}" if isinstance(action, Press) else action.kind
+
+
+def untyped_action(kind: str, ref: int) -> ElementAction:
+    """The action of ``kind`` on ``ref`` for every kind but type (which also needs its text)."""
+    if kind.startswith("press:"):
+        return Press(ref=ref, key=kind.removeprefix("press:"))  # type: ignore[arg-type]  # a PRESS_KEYS key
+    return {"click": Click, "double_click": DoubleClick, "hover": Hover}[kind](ref=ref)
 
 
 def _typed_target(text: str, features: Features) -> tuple[int, int, int]:
@@ -58,13 +91,13 @@ def _typed_target(text: str, features: Features) -> tuple[int, int, int]:
 
 def encode_action(action: Action, features: Features) -> ActionIndex:
     """The network's coordinates of ``action`` on the page ``features`` came from."""
-    if not isinstance(action, (Click, Type)):  # Terminate, or a demo's Unresolved placeholder
-        raise ActionNotRepresentableError(f"{action}: DOMnet outputs clicks and typing only")
+    if not isinstance(action, (Click, Type, DoubleClick, Hover, Press)):  # Terminate, or a demo's Unresolved
+        raise ActionNotRepresentableError(f"{action}: DOMnet outputs actions on one element only")
     element = features.index_of(action.ref)
     if element is None or not features.arrays["target_mask"][element]:
         raise ActionNotRepresentableError(f"{action}: ref {action.ref} is not a leaf, non-text element of the page")
-    if isinstance(action, Click):
-        return ActionIndex(element, CLICK)
+    if not isinstance(action, Type):
+        return ActionIndex(element, ACTION_KINDS.index(kind_of(action)))
     if not features.arrays["typeable_mask"][element]:
         raise ActionNotRepresentableError(f"{action}: ref {action.ref} does not accept typed text")
     field, start, end = _typed_target(action.text, features)
@@ -109,20 +142,36 @@ def _pick(logp: np.ndarray, rng: np.random.Generator | None) -> int:
 
 
 def decode_action(
-    outputs: dict[str, np.ndarray], features: Features, rng: np.random.Generator | None = None
+    outputs: dict[str, np.ndarray], features: Features, rng: np.random.Generator | None = None,
+    kinds: Sequence[str] | None = None,
 ) -> tuple[Action, ActionIndex]:
     """Choose an action from one page's network outputs (no batch axis): greedy when ``rng`` is None, else sampled
-    step by step (element, then click/type, then field or span). Terminate when the page has no target."""
+    step by step (element, then the kind of action, then for Type the field or span). Terminate when the page has
+    no target. ``kinds`` names the columns of ``type_logp`` (a manifest's ``action_kinds``); by default the first
+    ones of ``ACTION_KINDS``, as many as the head is wide. ``ActionIndex.kind`` is a column of that head."""
     n, u = features.n_elements, features.n_units
     element_logp = outputs["element_logp"][:n]
     if n == 0 or not np.isfinite(element_logp).any():
         return Terminate(), ActionIndex(-1, CLICK)
+    kind_logp = outputs["type_logp"]
+    kinds = ACTION_KINDS[: kind_logp.shape[-1]] if kinds is None else tuple(kinds)
+    if len(kinds) != kind_logp.shape[-1]:
+        raise ValueError(f"type_logp scores {kind_logp.shape[-1]} action kinds, {len(kinds)} named: {kinds}")
     e = _pick(element_logp, rng)
     ref = int(features.refs[e])
-    if _pick(outputs["type_logp"][e], rng) == CLICK or u == 0:
-        return Click(ref=ref), ActionIndex(e, CLICK)
+    k = _pick(kind_logp[e], rng)
+    if kinds[k] != "type":
+        return untyped_action(kinds[k], ref), ActionIndex(e, k)
+    if u == 0:  # nothing to type: a goal with no units (the head does not see that), as a click
+        return Click(ref=ref), ActionIndex(e, kinds.index("click"))
     if not features.is_language:
         f = _pick(outputs["field_logp"][e, :u], rng)
-        return Type(ref=ref, text=features.unit_texts[f]), ActionIndex(e, TYPE, field=f)
+        return Type(ref=ref, text=features.unit_texts[f]), ActionIndex(e, k, field=f)
     s, t = divmod(_pick(outputs["span_logp"][e, :u, :u], rng), u)
-    return Type(ref=ref, text=span_text(features, s, t)), ActionIndex(e, TYPE, start=s, end=t)
+    return Type(ref=ref, text=span_text(features, s, t)), ActionIndex(e, k, start=s, end=t)
+
+
+def stop_probability(outputs: dict[str, np.ndarray]) -> float | None:
+    """p(the task is done) from one page's ``stop_logp`` (no batch axis); None for a network without a stop head."""
+    stop_logp = outputs.get("stop_logp")
+    return None if stop_logp is None else float(np.exp(stop_logp[STOP]))

@@ -16,9 +16,12 @@ Reads top to bottom as the paper describes it:
   6. two goal contexts: sentinel attention over goal units (a learned NULL unit) queried by the DOM context;
   7. element selection: two attention heads queried by [goal ctx 1; goal ctx 2; DOM ctx], mixed by
      softmax(Linear(goal ctxs)), restricted to targets;
-  8. per element: ReLU(Linear(element) + Linear(goal ctxs)) -> click/type, a field distribution (structured goals) and a
-     joint start <= end span distribution over utterance tokens (language goals);
-  9. critic V(s) = Linear(query).
+  8. per element: ReLU(Linear(element) + Linear(goal ctxs)) -> the kind of action (``ACTION_KINDS``: click, type,
+     double click, hover, press of a key; type only into typeable elements), a field distribution (structured
+     goals) and a joint start <= end span distribution over utterance tokens (language goals);
+  9. stop: log p(continue), log p(stop) = log_softmax(Linear(query)). The paper's tasks end with the environment's
+     reward; a real app sends none, so the policy itself says when the goal is done;
+ 10. critic V(s) = Linear(query).
 
 Text encoder choice: a mean over hashed word + 3-gram piece embeddings followed by a Linear+ReLU (a bag, like
 fastText). It is order-free but a few gathers and one matmul per string, which keeps a forward at a few ms for
@@ -40,7 +43,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from torch import Tensor, nn
 from torch.nn import functional as F
 
-from webagent.policies.action_coding import TYPE
+from webagent.policies.action_coding import ACTION_KINDS, TYPE
 from webagent.policies.featurize import FLAG_NAMES, INPUT_NAMES
 from webagent.policies.featurizer_config import FeaturizerConfig
 from webagent.policies.goal_units import MATCH_CHANNELS
@@ -49,8 +52,12 @@ from webagent.policies.page_structure import TREE_DEPTHS
 # 1: scatter-max tree pooling over tree_groups; 2: run means over tree_spans, one shared neighbour map;
 # 3: a fourth goal-match channel (id / class names) and narrower default widths. (Word-shape keys for utterance
 # tokens, FeaturizerConfig.utterance_keys, are a setting a policy's config records, off by default: no new version.)
-DOMNET_VERSION = 3
+# 4: the action-type head scores every kind of ACTION_KINDS (not just click / type), and a stop head.
+DOMNET_VERSION = 4
 NEG = -1e9  # masked score before a softmax (finite, so an all-masked row gives no NaN)
+# p(stop) of an untrained stop head (its bias starts there, as a rare class's does in detection): a network that has
+# not learned what "done" looks like goes on acting, and the runtime's other limits end its runs as before.
+STOP_PRIOR = 0.01
 ONNX_OPSET = 18
 
 
@@ -76,7 +83,7 @@ class DOMnetConfig(BaseModel):
     match_index_slots: int = Field(default=20, description="learned per-field-index match vectors, as the reference")
     tree_dim: int = 32
     hidden_dim: int = Field(default=64, description="final element embedding and attention width")
-    head_dim: int = Field(default=64, description="click/type and typed-value query per element")
+    head_dim: int = Field(default=64, description="action-kind and typed-value query per element")
     max_span_tokens: int = Field(default=12, description="longest utterance span DOMnet can type")
 
 
@@ -90,10 +97,15 @@ NETWORKS: dict[str, DOMnetConfig] = {
 
 
 class DOMnetOutput(NamedTuple):
+    """The network's outputs. ``type_logp`` (the action-type head) keeps the name it had when its only kinds were
+    click and type, so graphs exported then and now name their outputs alike; a manifest's ``action_kinds`` says
+    what its columns are."""
+
     element_logp: Tensor  # [B, E] log pi(element); -inf on non-targets and padding
-    type_logp: Tensor  # [B, E, 2] log pi(click | e), log pi(type | e); type is -inf on non-typeable elements
+    type_logp: Tensor  # [B, E, K] log pi(kind | e) over ACTION_KINDS; type is -inf on non-typeable elements
     field_logp: Tensor  # [B, E, U] log pi(field | e, type) for structured goals
     span_logp: Tensor  # [B, E, U, U] log pi(start, end | e, type) for language goals; -inf unless start <= end
+    stop_logp: Tensor  # [B, 2] log p(continue), log p(stop): whether the goal is done on this page
     value: Tensor  # [B] critic V(s)
 
 
@@ -125,6 +137,7 @@ DYNAMIC_AXES: dict[str, dict[int, str]] = {
     "type_logp": {0: "batch", 1: _E},
     "field_logp": {0: "batch", 1: _E, 2: _U},
     "span_logp": {0: "batch", 1: _E, 2: _U, 3: _U},
+    "stop_logp": {0: "batch"},
     "value": {0: "batch"},
 }
 
@@ -216,9 +229,13 @@ class DOMnet(nn.Module):
         # 8. per-element action heads
         self.head = nn.Linear(c.hidden_dim, c.head_dim)
         self.head_goal = nn.Linear(2 * c.goal_dim, c.head_dim, bias=False)  # once per page, not per element
-        self.action_type = nn.Linear(c.head_dim, 2)
+        self.action_type = nn.Linear(c.head_dim, len(ACTION_KINDS))
         self.value_queries = nn.Linear(c.head_dim, 3 * c.goal_dim)  # field, span start, span end
-        # 9. critic
+        # 9. stop
+        self.stop = nn.Linear(query_dim, 2)
+        with torch.no_grad():
+            self.stop.bias.copy_(torch.tensor([0.0, float(np.log(STOP_PRIOR / (1 - STOP_PRIOR)))]))
+        # 10. critic
         self.critic = nn.Linear(query_dim, 1)
 
     def forward(
@@ -297,9 +314,10 @@ class DOMnet(nn.Module):
         element_logp = torch.logsumexp(head_logp.masked_fill(~target_mask.unsqueeze(-1), NEG) + mix, -1)
         element_logp = element_logp.masked_fill(~target_mask, float("-inf"))
 
-        # 8. per-element heads: click/type, typed field, typed span
+        # 8. per-element heads: the kind of action, typed field, typed span
         hidden = F.relu(self.head(elements) + self.head_goal(goal_both).unsqueeze(1))
-        type_allowed = torch.stack([torch.ones_like(typeable_mask, dtype=torch.bool), typeable_mask.bool()], -1)
+        is_type = torch.tensor([kind == "type" for kind in ACTION_KINDS])  # a constant of the graph
+        type_allowed = ~is_type | typeable_mask.bool().unsqueeze(-1)  # [B, E, K]: typing into typeables only
         type_logp = masked_log_softmax(self.action_type(hidden), type_allowed)
         unit_allowed = unit_mask.unsqueeze(1).expand(-1, n_elements, -1)
         #    (W hidden + b) . unit for the field, span start and span end queries, computed as hidden . (W^T unit)
@@ -319,9 +337,12 @@ class DOMnet(nn.Module):
         span_logp = masked_log_softmax(span_scores, span_ok.reshape(batch, n_elements, -1))
         span_logp = span_logp.reshape(batch, n_elements, n_units, n_units)
 
-        # 9. critic
+        # 9. stop: is the goal done on this page? (from the same page/goal query as the element selection)
+        stop_logp = torch.log_softmax(self.stop(query), -1)
+
+        # 10. critic
         value = self.critic(query)[:, 0]  # not squeeze: that exports as an If on the batch size
-        return DOMnetOutput(element_logp, type_logp, field_logp, span_logp, value)
+        return DOMnetOutput(element_logp, type_logp, field_logp, span_logp, stop_logp, value)
 
     def run(self, batch: dict[str, Tensor]) -> DOMnetOutput:
         """Forward from a dict keyed by INPUT_NAMES (what ``collate`` + ``to_tensors`` give)."""
@@ -333,10 +354,12 @@ def to_tensors(batch: dict[str, np.ndarray]) -> dict[str, Tensor]:
     return {name: torch.as_tensor(batch[name]) for name in INPUT_NAMES}
 
 
-def action_log_probs(out: DOMnetOutput, targets: dict[str, Tensor], goal_is_language: Tensor) -> Tensor:
-    """[N] log pi(a) of encoded actions (``stack_action_indices``), one per batch row: element + click/type +
-    (typed) field, or for language goals the log of the summed probability of every span typing the same text."""
-    rows = torch.arange(out.element_logp.shape[0])
+def action_log_probs(out: DOMnetOutput, targets: dict[str, Tensor], goal_is_language: Tensor,
+                     rows: Tensor | None = None) -> Tensor:
+    """[N] log pi(a) of encoded actions (``stack_action_indices``): element + kind + (typed) field, or for language
+    goals the log of the summed probability of every span typing the same text. Action i was taken on batch row
+    ``rows[i]`` (default: row i), so pages scored only for the stop head can share the forward."""
+    rows = torch.arange(targets["element"].shape[0]) if rows is None else rows
     element, kind = targets["element"], targets["kind"]
     logp = out.element_logp[rows, element] + out.type_logp[rows, element, kind]
     field = out.field_logp[rows, element, targets["field"].clamp(min=0)]

@@ -1,10 +1,10 @@
 """The policy manifest: one JSON file that says everything a runtime needs to run an exported policy.
 
 ``policies/NAME.json`` names its ONNX network (``models/NAME.onnx``, a path relative to the manifest) with the
-network's sha256, the goal kind it was trained for, the featurizer settings (so the runtime featurises exactly as
-training did), the action limits, the learned workflows in the paper's notation, training provenance and
-validation metrics. This module is numpy/pydantic only: the export layer writes manifests, the torch-free runtime
-reads them.
+network's sha256 and what its outputs mean (the action kinds it chooses among, whether it has a stop head), the
+goal kind it was trained for, the featurizer settings (so the runtime featurises exactly as training did), the
+action limits, the learned workflows in the paper's notation, training provenance and validation metrics. This
+module is numpy/pydantic only: the export layer writes manifests, the torch-free runtime reads them.
 """
 
 from __future__ import annotations
@@ -16,17 +16,22 @@ import os
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from webagent.core.errors import WebAgentError
 from webagent.core.limits import MAX_SECONDS_LIMIT, MAX_STEPS_LIMIT
 from webagent.core.files import atomic_write_text
+from webagent.policies.action_coding import ACTION_KINDS, LEGACY_ACTION_KINDS
 from webagent.policies.featurize import INPUT_NAMES
 from webagent.policies.featurizer_config import FeaturizerConfig
 from webagent.policies.goal_profile import GoalProfile
 
 MANIFEST_FORMAT = "webagent.policy"
-MANIFEST_VERSION = 2  # 2: DOMnet v2 takes tree_spans (document-ordered runs) instead of tree_groups
+# 2: DOMnet v2 takes tree_spans (document-ordered runs) instead of tree_groups; 3: model.action_kinds and
+# model.stop_head (DOMnet 4). A version 2 manifest reads as version 3 with their defaults, which is what its
+# network is: clicks and typing, no stop head.
+MANIFEST_VERSION = 3
+READABLE_VERSIONS = (2, 3)
 
 GoalKind = Literal["structured", "language"]
 
@@ -55,6 +60,26 @@ class ModelFile(BaseModel):
     opset: int
     input_names: tuple[str, ...] = INPUT_NAMES
     output_names: tuple[str, ...]
+    action_kinds: tuple[str, ...] = Field(default=LEGACY_ACTION_KINDS, description="the columns of type_logp, the "
+                                          "first ones of webagent.policies.action_coding.ACTION_KINDS")
+    stop_head: bool = Field(default=False, description="the graph computes stop_logp: p(the goal is done)")
+
+    @field_validator("action_kinds")
+    @classmethod
+    def _known_kinds(cls, kinds: tuple[str, ...]) -> tuple[str, ...]:
+        # Kinds are only ever appended to ACTION_KINDS, so every network's are a prefix of this webagent's or come
+        # from a newer one.
+        if len(kinds) < 2 or kinds != ACTION_KINDS[: len(kinds)]:
+            raise ValueError(f"{list(kinds)[:12]} are not the first of this webagent's action kinds "
+                             f"{list(ACTION_KINDS)} (a network from a newer webagent?)")
+        return kinds
+
+    @model_validator(mode="after")
+    def _stop_output(self) -> ModelFile:
+        if self.stop_head != ("stop_logp" in self.output_names):
+            raise ValueError(f"stop_head is {self.stop_head} but output_names "
+                             f"{'lack' if self.stop_head else 'have'} stop_logp")
+        return self
 
 
 class ActionLimits(BaseModel):
@@ -144,10 +169,16 @@ def load_manifest(path: str | os.PathLike[str]) -> PolicyManifest:
     if not isinstance(data, dict) or data.get("format") != MANIFEST_FORMAT:
         found = _short(data.get("format") if isinstance(data, dict) else None)
         raise ManifestError(path, f"not a {MANIFEST_FORMAT} manifest (format={found})")
-    if data.get("format_version") != MANIFEST_VERSION:
-        raise ManifestError(path, f"manifest format version {_short(data.get('format_version'))}, this webagent "
-                                  f"reads {MANIFEST_VERSION} (an older webagent's network takes other inputs: "
-                                  "retrain it)")
+    version = data.get("format_version")
+    if type(version) is not int or version not in READABLE_VERSIONS:
+        raise ManifestError(path, f"manifest format version {_short(version)}, this webagent reads "
+                                  f"{' and '.join(map(str, READABLE_VERSIONS))} (an older webagent's network takes "
+                                  "other inputs: retrain it; a newer one's may have outputs this one cannot read: "
+                                  "upgrade webagent)")
+    model = data.get("model")
+    if version == 2 and isinstance(model, dict) and {"action_kinds", "stop_head"} & model.keys():
+        raise ManifestError(path, "a format version 2 manifest has no model.action_kinds or model.stop_head "
+                                  f"(they came with version {MANIFEST_VERSION})")
     try:
         # JSON mode, strict: JSON arrays still fill tuples, but no value is coerced into another type.
         manifest = PolicyManifest.model_validate_json(text, strict=True)

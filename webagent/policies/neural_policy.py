@@ -20,8 +20,10 @@ from webagent.core.errors import WebAgentError
 from webagent.core.files import atomic_write_bytes
 from webagent.core.goal import Goal
 from webagent.core.observation import Observation
-from webagent.policies.domnet import DOMnet, DOMnetConfig, DOMnetOutput, action_log_probs, to_tensors
+from webagent.policies.domnet import DOMNET_VERSION, DOMnet, DOMnetConfig, DOMnetOutput, action_log_probs, to_tensors
 from webagent.policies.action_coding import (
+    CONTINUE,
+    STOP,
     ActionIndex,
     ActionNotRepresentableError,
     decode_action,
@@ -46,13 +48,36 @@ class PolicyLoadError(WebAgentError):
 
 
 @dataclass(frozen=True)
+class StateScores:
+    """One training forward's log-likelihoods (differentiable): ``actions`` [A], log pi_n(a | s) of each page's
+    action where it has one; ``stop`` [S], log p(label | s) of each page's stop label where it has one."""
+
+    actions: Tensor
+    stop: Tensor
+
+
+@dataclass(frozen=True)
 class EpisodeLogProbs:
     """``log_probs[i]``: sum of log pi_n(a_t | s_t) over episode i's representable steps (differentiable).
-    ``steps[i]`` counts them; ``skipped`` counts steps left out (Terminate, or text not from the goal)."""
+    ``steps[i]`` counts them; ``skipped`` counts steps left out (Terminate, or text not from the goal).
+    ``stop_log_probs`` [S]: log p(label | s) of the stop head on the episodes' labelled states (empty unless
+    asked for; see ``stop_labels``)."""
 
     log_probs: Tensor
     steps: list[int]
     skipped: int
+    stop_log_probs: Tensor
+
+
+def stop_labels(observations: Sequence[Observation], final: Observation | None, succeeded: bool
+                ) -> list[tuple[Observation, int]]:
+    """The stop head's training states of one demo or episode: every state before an action is CONTINUE (the goal
+    is not done yet, or the action would not have been needed), and the state after the last action is STOP
+    when the episode succeeded. A failed episode's final state is left out: nothing says what it lacked."""
+    labelled = [(obs, CONTINUE) for obs in observations]
+    if succeeded and final is not None:
+        labelled.append((final, STOP))
+    return labelled
 
 
 @dataclass
@@ -121,11 +146,29 @@ class NeuralPolicy:
             self.word_dropout.apply(batch)
         return self.model.run(to_tensors(batch))
 
+    def score_states(self, features: Sequence[Features], indices: Sequence[ActionIndex | None],
+                     stop: Sequence[int | None] | None = None) -> StateScores:
+        """One training forward over ``features``: log pi_n of ``indices[i]`` on page i (None: no action scored
+        there, such as a final state) and log p(``stop[i]`` | page i) of the stop head (None or no ``stop``: not
+        scored), so actions and termination learn from the same batch."""
+        out = self.forward(features)
+        acted = [i for i, index in enumerate(indices) if index is not None]
+        if acted:
+            pages = [features[i] for i in acted]
+            stacked = stack_action_indices([indices[i] for i in acted], pages)  # type: ignore[misc]
+            targets = {k: torch.as_tensor(v) for k, v in stacked.items()}
+            actions = action_log_probs(out, targets, torch.tensor([p.is_language for p in pages]),
+                                       rows=torch.tensor(acted, dtype=torch.long))
+        else:
+            actions = torch.zeros(0)
+        labelled = [i for i, label in enumerate(stop or ()) if label is not None]
+        rows = torch.tensor(labelled, dtype=torch.long)
+        labels = torch.tensor([stop[i] for i in labelled], dtype=torch.long)  # type: ignore[index]
+        return StateScores(actions, out.stop_logp[rows, labels])
+
     def log_probs_from_features(self, features: Sequence[Features], indices: Sequence[ActionIndex]) -> Tensor:
         """[N] log pi_n of encoded actions on already featurised pages (a replay buffer may keep Features)."""
-        out = self.forward(features)
-        targets = {k: torch.as_tensor(v) for k, v in stack_action_indices(indices, features).items()}
-        return action_log_probs(out, targets, torch.tensor([f.is_language for f in features]))
+        return self.score_states(features, indices).actions
 
     def log_probs(self, observations: Sequence[Observation], actions: Sequence[Action]) -> Tensor:
         """[N] log pi_n(actions[i] | observations[i]) in one batched forward; raises ActionNotRepresentableError."""
@@ -136,23 +179,44 @@ class NeuralPolicy:
     def log_prob(self, obs: Observation, action: Action) -> Tensor:
         return self.log_probs([obs], [action])[0]
 
-    def episode_log_probs(self, episodes: Sequence[Episode]) -> EpisodeLogProbs:
+    def episode_log_probs(self, episodes: Sequence[Episode], with_stop: bool = False) -> EpisodeLogProbs:
         """Per-episode summed log-likelihood of the taken actions, all steps in one batched forward.
-        Steps DOMnet cannot express (Terminate, typed text not from the goal) are skipped and counted."""
-        features, indices, owner, skipped = [], [], [], 0
+        Steps DOMnet cannot express (Terminate, typed text not from the goal) are skipped and counted.
+        ``with_stop``: the same forward also scores the stop head on each episode's ``stop_labels`` states."""
+        features: list[Features] = []
+        indices: list[ActionIndex | None] = []
+        labels: list[int | None] = []
+        owner: list[int] = []  # the episode of each scored action
+        skipped = 0
         for i, episode in enumerate(episodes):
-            for step in episode.steps:
-                page = self.features_of(step.observation)
-                try:
-                    indices.append(encode_action(step.action, page))
-                except ActionNotRepresentableError:
-                    skipped += 1
-                    continue
-                features.append(page)
-                owner.append(i)
-        per_step = self.log_probs_from_features(features, indices) if features else torch.zeros(0)
-        totals = torch.zeros(len(episodes)).index_add(0, torch.tensor(owner, dtype=torch.long), per_step)
-        return EpisodeLogProbs(totals, [owner.count(i) for i in range(len(episodes))], skipped)
+            states = stop_labels([s.observation for s in episode.steps], episode.final_observation, episode.success)
+            actions = [step.action for step in episode.steps]
+            for k, (obs, label) in enumerate(states):
+                page = self.features_of(obs)
+                index = None
+                if k < len(actions):  # the final state has no action
+                    try:
+                        index = encode_action(actions[k], page)
+                        owner.append(i)
+                    except ActionNotRepresentableError:
+                        skipped += 1
+                if index is not None or with_stop:
+                    features.append(page)
+                    indices.append(index)
+                    labels.append(label if with_stop else None)
+        if not features:
+            return EpisodeLogProbs(torch.zeros(len(episodes)), [0] * len(episodes), skipped, torch.zeros(0))
+        scores = self.score_states(features, indices, labels)
+        totals = torch.zeros(len(episodes)).index_add(0, torch.tensor(owner, dtype=torch.long), scores.actions)
+        return EpisodeLogProbs(totals, [owner.count(i) for i in range(len(episodes))], skipped, scores.stop)
+
+    def stop_probabilities(self, observations: Sequence[Observation]) -> np.ndarray:
+        """[N] p(the goal is done) of the stop head on each observation (no gradient; batched)."""
+        if not observations:
+            return np.zeros(0)
+        with torch.no_grad():
+            stop_logp = self.model.run(to_tensors(collate(self.featurize(observations)))).stop_logp
+        return stop_logp[:, STOP].exp().numpy().astype(np.float64)
 
     def values(self, observations: Sequence[Observation]) -> Tensor:
         """[N] critic V(s) (differentiable)."""
@@ -167,6 +231,7 @@ class NeuralPolicy:
             {
                 "format": CHECKPOINT_FORMAT,
                 "version": CHECKPOINT_VERSION,
+                "domnet": DOMNET_VERSION,
                 "featurizer": self.featurizer.config.model_dump(),
                 "model": self.model.config.model_dump(),
                 "state_dict": self.model.state_dict(),
@@ -185,6 +250,11 @@ class NeuralPolicy:
             raise PolicyLoadError(path, f"not a {CHECKPOINT_FORMAT} checkpoint")
         if blob.get("version") != CHECKPOINT_VERSION:
             raise PolicyLoadError(path, f"checkpoint version {blob.get('version')}, expected {CHECKPOINT_VERSION}")
+        if blob.get("domnet") != DOMNET_VERSION:  # checkpoints before DOMnet 4 did not say
+            raise PolicyLoadError(path, f"a DOMnet {blob.get('domnet', '3 or older')} network; this webagent's is "
+                                        f"DOMnet {DOMNET_VERSION} (every action kind and a stop head), and the "
+                                        "weights do not carry over: retrain it, or export it with the webagent "
+                                        "that trained it")
         policy = cls(FeaturizerConfig(**blob["featurizer"]), DOMnetConfig(**blob["model"]), greedy=greedy)
         try:
             policy.model.load_state_dict(blob["state_dict"])

@@ -7,9 +7,10 @@ asynchronously (our BrowserPage, a Playwright async Page). So the safety rules b
   check the goal's words against the policy's training goals (refuse before any page call)
   observe -> stop if the task is over / the page left the allowed origins / the step or time limit is reached
           -> on the first page: refuse a goal whose page slots are not on it
-          -> featurize -> ONNX -> greedy action -> stop on Terminate, on a repeat (same page, same action), on
-             an action that would finish a block of actions a second time, on typed text that is not from the
-             goal -> act (unless dry run) -> observe ...
+          -> featurize -> ONNX -> greedy action -> stop when the policy's stop head judges the goal done
+             (p(stop) > 0.5, before acting), on Terminate, on a repeat (same page, same action), on an action
+             that would finish a block of actions a second time, on typed text that is not from the goal
+          -> act (unless dry run) -> observe ...
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from typing import Any
 from urllib.parse import urlsplit
 
 from webagent.browser import InvalidOriginError, PageSnapshot, origin_of, parse_origin
-from webagent.core.actions import Action, Click, Terminate, Type
+from webagent.core.actions import Action, ElementAction, Press, Terminate, Type
 from webagent.core.errors import WebAgentError
 from webagent.core.goal import Goal
 from webagent.core.observation import Observation
@@ -54,6 +55,9 @@ class RunOptions:
     screenshots: Path | None = None  # folder for one PNG per step, taken before the step's action
     on_step: Callable[[StepRecord], None] | None = None
     check_goal: bool = True  # refuse goals unlike the policy's training goals (see policies/goal_profile.py)
+    # end the run when the policy's stop head judges the goal done (a policy without one never stops this way);
+    # off: only a success check, the task's outcome or a limit ends it
+    learned_stop: bool = True
 
     def __post_init__(self) -> None:
         if self.max_steps is not None and (isinstance(self.max_steps, bool) or not isinstance(self.max_steps, int)
@@ -65,6 +69,8 @@ class RunOptions:
             raise ValueError(f"max_seconds must be a number in (0, {MAX_SECONDS_LIMIT:g}], got {self.max_seconds!r}")
         if isinstance(self.max_repeats, bool) or not isinstance(self.max_repeats, int) or self.max_repeats < 1:
             raise ValueError(f"max_repeats must be a positive integer, got {self.max_repeats!r}")
+        if not isinstance(self.learned_stop, bool):
+            raise ValueError(f"learned_stop must be True or False, got {self.learned_stop!r}")
         if self.allowed_origins is not None:  # InvalidOriginError unless each is scheme://host[:port]
             if isinstance(self.allowed_origins, str | bytes):
                 raise InvalidOriginError(f"allowed_origins is a list of origins, not str {self.allowed_origins!r}")
@@ -81,7 +87,7 @@ class Observe:
 
 @dataclass(frozen=True)
 class Act:
-    action: Click | Type
+    action: ElementAction
 
 
 @dataclass(frozen=True)
@@ -222,7 +228,7 @@ def repeated_block(done: list[tuple[str, ...]], candidate: tuple[str, ...]) -> i
 
 
 def target_of(action: Action, obs: Observation) -> tuple[str, str]:
-    element = obs.element(action.ref) if isinstance(action, (Click, Type)) else None
+    element = None if isinstance(action, Terminate) else obs.element(action.ref)
     if element is None:
         return "", ""
     return element.tag, (element.text or element.value or element.id)[:80]
@@ -279,8 +285,11 @@ def episode(
                 check_page(grounding, obs)
             except GoalRefused as error:
                 raise refused_by(policy, error) from error
-        decision = policy.decide(obs)
+        decision = policy.decide(obs, learned_stop=options.learned_stop)
         action = decision.action
+        if decision.stop:  # the goal looks done: acting again could undo it (or send a form twice)
+            return finish("policy_done", f"the policy judged the goal done (p(stop) = {decision.stop_p:.2f}), "
+                                         f"instead of {action}", None if options.success is None else False)
         if isinstance(action, Terminate):
             return finish("policy_ended", "the policy ended the episode (no target on the page)")
         check_typed_text(action, goal)
@@ -289,8 +298,9 @@ def episode(
         if seen[key] >= options.max_repeats:
             return finish("no_progress", f"{action} chosen again on an unchanged page")
         tag, text = target_of(action, obs)
-        # the action as a person would describe it (refs change from page to page): kind, target, typed text
-        signature = (type(action).__name__, tag, text, action.text if isinstance(action, Type) else "")
+        # the action as a person would describe it (refs change from page to page): kind, target, typed text / key
+        signature = (type(action).__name__, tag, text,
+                     action.text if isinstance(action, Type) else action.key if isinstance(action, Press) else "")
         repeated = repeated_block(signatures, signature)
         if repeated:
             return finish("repeated_sequence", f"{action} would repeat the last {repeated} actions, which were "

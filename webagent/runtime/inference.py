@@ -1,4 +1,5 @@
-"""An exported DOMnet in ONNX Runtime: verify the file, then observation -> featurize -> infer -> greedy action.
+"""An exported DOMnet in ONNX Runtime: verify the file, then observation -> featurize -> infer -> greedy action,
+and p(the goal is done) from the stop head when the network has one.
 
 Uses exactly the training featurizer (``webagent.policies.featurize`` and its modules, numpy only) with the
 settings stored in the manifest, so the network sees the arrays it was trained on. No torch anywhere on this path.
@@ -20,7 +21,7 @@ from webagent.core.actions import Action
 from webagent.core.dom import DOMElement
 from webagent.core.goal import Goal
 from webagent.core.observation import Observation
-from webagent.policies.action_coding import decode_action
+from webagent.policies.action_coding import STOP_THRESHOLD, decode_action, stop_probability
 from webagent.policies.featurize import DECODE_OUTPUTS, Features, Featurizer, collate
 from webagent.policies.featurizer_config import FeaturizationError
 from webagent.policies.goal_units import MATCH_CHANNELS
@@ -30,10 +31,12 @@ from webagent.runtime.errors import ManifestError, ModelIntegrityError, ModelLoa
 
 @dataclass(frozen=True)
 class Decision:
-    action: Action
+    action: Action  # the greedy action (decoded even when ``stop``: a log can say what was not done)
     features: Features
     featurize_s: float
     infer_s: float  # ONNX Runtime plus decoding the outputs into an action
+    stop_p: float | None = None  # p(the goal is done on this page); None for a network without a stop head
+    stop: bool = False  # the learned stop is on and stop_p > STOP_THRESHOLD: end the run before acting
 
 
 # ONNX's protobuf limit is 2 GiB and a DOMnet is a few MB: far above this is no policy, and the file is read whole
@@ -74,6 +77,14 @@ class OnnxPolicy:
         if self.match_width <= MATCH_CHANNELS.index("similar_to_unit"):
             config = config.model_copy(update={"synonyms": "none"})
         self.featurizer = Featurizer(config)
+        # What the graph's outputs mean: the columns of type_logp, and whether it says when the goal is done.
+        # Manifests of DOMnet 3 and older networks leave both out: click / type, no stop head.
+        self.action_kinds = manifest.model.action_kinds
+        self.has_stop = manifest.model.stop_head
+
+    def output_names(self, language: bool) -> tuple[str, ...]:
+        """What deciding on a page fetches: what decoding reads, and the stop head's output when there is one."""
+        return DECODE_OUTPUTS[language] + (("stop_logp",) if self.has_stop else ())
 
     @classmethod
     def load(cls, manifest_path: str | os.PathLike[str], threads: int = 1) -> OnnxPolicy:
@@ -151,15 +162,23 @@ class OnnxPolicy:
             if wanted is not None and graph_input.type != wanted:
                 raise ModelLoadError(model_path, f"graph input {graph_input.name} is {graph_input.type}, and the "
                                                  f"featurizer gives {wanted}")
-        names = list(DECODE_OUTPUTS[features.is_language])
+        names = list(self.output_names(features.is_language))
         quiet = ort.RunOptions()
         quiet.log_severity_level = 4  # the failure is reported as a ModelLoadError; ORT's own log line adds noise
         try:
             values = self.session.run(names, feeds, quiet)
-            decode_action({name: value[0] for name, value in zip(names, values, strict=True)}, features)
         except Exception as error:  # ONNX Runtime's exception types are not exported
             raise ModelLoadError(model_path, "the graph fails on a probe page featurised with the settings in "
                                              f"{self.manifest_path} ({str(error).splitlines()[0][:200]})") from error
+        outputs = {name: value[0] for name, value in zip(names, values, strict=True)}
+        kinds = outputs["type_logp"].shape[-1]
+        if kinds != len(self.action_kinds):
+            raise ModelLoadError(model_path, f"the graph scores {kinds} action kinds and {self.manifest_path} names "
+                                             f"{len(self.action_kinds)} {list(self.action_kinds)}")
+        if self.has_stop and outputs["stop_logp"].shape != (2,):
+            raise ModelLoadError(model_path, f"the graph's stop_logp gives {list(outputs['stop_logp'].shape)} per "
+                                             "page, not [2]")
+        decode_action(outputs, features, kinds=self.action_kinds)
 
     def _feeds(self, features: Features) -> dict[str, np.ndarray]:
         batch = collate([features])
@@ -173,14 +192,17 @@ class OnnxPolicy:
         values = self.session.run(names, self._feeds(features))
         return {name: value[0] for name, value in zip(names, values, strict=True)}
 
-    def decide(self, obs: Observation) -> Decision:
-        """The greedy action for ``obs`` and how long featurising and inference took."""
+    def decide(self, obs: Observation, learned_stop: bool = True) -> Decision:
+        """The greedy action for ``obs``, whether the policy judges the goal done there (never when
+        ``learned_stop`` is off or the network has no stop head), and how long featurising and inference took."""
         start = time.perf_counter()
         features = self.featurizer.featurize(obs)
         featurized = time.perf_counter()
-        outputs = self.infer(features, DECODE_OUTPUTS[features.is_language])
-        action, _ = decode_action(outputs, features)
-        return Decision(action, features, featurized - start, time.perf_counter() - featurized)
+        outputs = self.infer(features, self.output_names(features.is_language))
+        action, _ = decode_action(outputs, features, kinds=self.action_kinds)
+        stop_p = stop_probability(outputs)
+        stop = learned_stop and stop_p is not None and stop_p > STOP_THRESHOLD
+        return Decision(action, features, featurized - start, time.perf_counter() - featurized, stop_p, stop)
 
 
 def _probe_page(language: bool) -> Observation:

@@ -13,6 +13,7 @@ StopReason = Literal[
     "success",  # the success check (JS, task outcome, MiniWoB reward > 0) passed
     "failure",  # the task reported a finished episode that did not succeed
     "policy_ended",  # the policy chose Terminate (no target on the page)
+    "policy_done",  # the policy's stop head judged the goal done (p(stop) > 0.5) before acting again
     "no_progress",  # the same action on the same page again: a greedy policy would loop forever
     "step_limit",
     "time_limit",  # the run's wall-clock limit (max_seconds) passed

@@ -22,7 +22,7 @@ from webagent.core.observation import Observation
 from webagent.workflows.buffer import ReplayBuffer
 
 CHECKPOINT_FORMAT = "webagent.training-checkpoint"
-CHECKPOINT_VERSION = 1
+CHECKPOINT_VERSION = 2  # 2: DOMnet 4 weights (every action kind, a stop head), which version 1's do not fit
 CHECKPOINT_FILE = "checkpoint.pt"  # in a run folder: the last checkpoint, what resuming continues from
 
 
@@ -44,7 +44,8 @@ def load_checkpoint(path: Path) -> dict[str, Any]:
     if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
         raise CheckpointError(f"{path}: not a {CHECKPOINT_FORMAT} file")
     if state.get("version") != CHECKPOINT_VERSION:
-        raise CheckpointError(f"{path}: version {state.get('version')}, this webagent reads {CHECKPOINT_VERSION}")
+        raise CheckpointError(f"{path}: version {state.get('version')}, this webagent reads {CHECKPOINT_VERSION} "
+                              "(a run of another webagent, whose network this one cannot continue: start a new run)")
     return state
 
 

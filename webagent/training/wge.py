@@ -7,11 +7,14 @@ Every control step (mode ``wge``):
   2. every ``neural_explore_every`` steps DOMnet rolls out one episode per page on-policy: an A2C update
      (advantage G_t - V(s_t), critic loss (V - G_t)^2, gamma 1) and its +1 episodes into the buffer too.
   3. every ``replay_every`` steps, ``replay_updates`` gradient steps on ``replay_batch`` buffer episodes each:
-     REINFORCE with a constant baseline, which on +1-only episodes is supervised learning on successes.
+     REINFORCE with a constant baseline, which on +1-only episodes is supervised learning on successes. The
+     same forward trains the stop head: each state before an action is "continue", the page after the last
+     action "stop" (real apps send no reward: the exported policy must know when it is done).
   4. every ``eval_every`` steps DOMnet (greedy) plays the validation seeds in test mode; the best network is
      kept (on a tie, the later one), and training stops early once validation success reaches
      ``early_stop_success``.
-Mode ``bc_rl``: cross-entropy on the demos' own actions until validation stops improving, then on-policy A2C.
+Mode ``bc_rl``: cross-entropy on the demos' own actions (and their stop labels) until validation stops
+improving, then on-policy A2C.
 Mode ``workflow_only``: step 1 alone; pi_w is evaluated greedily.
 
 Seeds: training episodes use seeds from ``train_seed0`` up (train mode); validation always the same
@@ -27,7 +30,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
 import torch
@@ -48,7 +51,7 @@ from webagent.policies.action_coding import (
 )
 from webagent.policies.featurize import Features
 from webagent.policies.featurizer_config import FeaturizerConfig, UtteranceKeys
-from webagent.policies.neural_policy import NeuralPolicy, WordDropout
+from webagent.policies.neural_policy import NeuralPolicy, WordDropout, stop_labels
 from webagent.training.checkpoint import CheckpointError, file_bytes, from_file_bytes, load_checkpoint, \
     require_checkpoint, restore_rng, rng_state, save_checkpoint
 from webagent.training.evaluate import EvalResult, evaluate_on
@@ -103,6 +106,8 @@ class TrainConfig(BaseModel):
                                          "(paper figure 1). Off by default, as in the authors' released config: on "
                                          "the webmail task it drove validation success from 0.74 down to 0.42")
     critic_weight: float = 1.0
+    stop_weight: float = Field(default=1.0, ge=0.0, description="weight of the stop head's cross-entropy in the "
+                               "replay and BC losses (0: the stop head does not train)")
     utterance_keys: UtteranceKeys = Field(default="none", description="FeaturizerConfig.utterance_keys: "
                                                      "'shape' keys utterance tokens by word shape")
     word_dropout: float = Field(default=0.0, ge=0.0, lt=1.0, description="in DOMnet updates, the chance that an "
@@ -197,32 +202,58 @@ def a2c_loss(policy: NeuralPolicy, episodes: Sequence[Episode], critic_weight: f
     return -(advantage * log_probs).mean() + critic_weight * ((out.value - g) ** 2).mean()
 
 
-def replay_loss(policy: NeuralPolicy, episodes: Sequence[Episode], baseline: float) -> torch.Tensor | None:
-    """REINFORCE with a constant baseline over whole replayed episodes."""
-    result = policy.episode_log_probs(episodes)
+def stop_loss(stop_log_probs: torch.Tensor, weight: float) -> torch.Tensor:
+    """Binary cross-entropy of the stop head: -log p(label | s), averaged over labelled states. The classes are
+    not rebalanced: the "continue" states outnumber the final ones, which leans the head towards acting on, the
+    safer mistake (a run that stops early has not done its task; one that goes on meets the runtime's limits)."""
+    return weight * -stop_log_probs.mean() if stop_log_probs.numel() else torch.zeros(())
+
+
+def replay_loss(policy: NeuralPolicy, episodes: Sequence[Episode], baseline: float,
+                stop_weight: float = 0.0) -> torch.Tensor | None:
+    """REINFORCE with a constant baseline over whole replayed episodes, plus the stop loss on their states."""
+    result = policy.episode_log_probs(episodes, with_stop=stop_weight > 0)
     if sum(result.steps) == 0:
         return None
     rewards = torch.tensor([e.reward for e in episodes], dtype=torch.float32)
-    return -((rewards - baseline) * result.log_probs).mean()
+    return -((rewards - baseline) * result.log_probs).mean() + stop_loss(result.stop_log_probs, stop_weight)
 
 
-def demo_examples(policy: NeuralPolicy, demos: Sequence[Demo]) -> list[list[tuple[Features, ActionIndex]]]:
-    """Per demo, its steps in network coordinates (behavioural cloning targets); unexpressible steps skipped."""
+class DemoRow(NamedTuple):
+    """One state of a demo for behavioural cloning: its page, the demonstrated action in network coordinates (None
+    on the final state, or where DOMnet cannot express it) and its stop label (``stop_labels``)."""
+
+    features: Features
+    action: ActionIndex | None
+    stop: int
+
+
+def demo_examples(policy: NeuralPolicy, demos: Sequence[Demo]) -> list[list[DemoRow]]:
+    """Per demo, its states as BC targets. A demo of unknown outcome counts as a success, as demo selection does."""
     out = []
     for demo in demos:
+        succeeded = demo.reward is None or demo.reward > 0
+        states = stop_labels([s.observation for s in demo.steps], demo.final_observation, succeeded)
         rows = []
-        for step in demo.steps:
-            page = policy.features_of(step.observation)
-            try:
-                rows.append((page, encode_action(step.action, page)))  # type: ignore[arg-type]
-            except ActionNotRepresentableError:
-                continue  # Unresolved placeholders, text not from the goal
+        for k, (obs, label) in enumerate(states):
+            page = policy.features_of(obs)
+            index = None
+            if k < len(demo.steps):
+                try:
+                    index = encode_action(demo.steps[k].action, page)  # type: ignore[arg-type]
+                except ActionNotRepresentableError:
+                    pass  # Unresolved placeholders, text not from the goal: a stop label only
+            rows.append(DemoRow(page, index, label))
         out.append(rows)
     return out
 
 
-def bc_loss(policy: NeuralPolicy, rows: Sequence[tuple[Features, ActionIndex]]) -> torch.Tensor:
-    return -policy.log_probs_from_features([r[0] for r in rows], [r[1] for r in rows]).mean()
+def bc_loss(policy: NeuralPolicy, rows: Sequence[DemoRow], stop_weight: float = 0.0) -> torch.Tensor:
+    """Cross-entropy on the demonstrated actions, plus the stop loss on every state."""
+    scores = policy.score_states([r.features for r in rows], [r.action for r in rows],
+                                 [r.stop for r in rows] if stop_weight > 0 else None)
+    actions = -scores.actions.mean() if scores.actions.numel() else torch.zeros(())
+    return actions + stop_loss(scores.stop, stop_weight)
 
 
 def gradient_step(loss: torch.Tensor, optimizer: torch.optim.Optimizer, policy: NeuralPolicy,
@@ -312,6 +343,8 @@ async def train_async(
         backend = await EnvPoolBackend.create(config.task, config.pages, config.step_limit, config.seed)
     pi_w = TracingPolicy(workflows)
     validation_policy: Policy = greedy_neural if greedy_neural is not None else workflows.greedy()
+    # The environment's success check ends every episode; evaluation also measures where the stop head would have.
+    stop_scorer = greedy_neural.stop_probabilities if greedy_neural is not None else None
     started = time.perf_counter() - counters.seconds
 
     def elapsed() -> float:
@@ -383,19 +416,21 @@ async def train_async(
                         losses = []
                         for _ in range(config.replay_updates):
                             batch = buffer.sample(config.replay_batch, rng, min_group_size=config.buffer_min_group)
-                            loss = replay_loss(neural, batch, config.replay_baseline) if batch else None
+                            loss = replay_loss(neural, batch, config.replay_baseline, config.stop_weight) \
+                                if batch else None
                             if loss is None:
                                 break
                             losses.append(gradient_step(loss, optimizer, neural, config.grad_clip_norm))
                         if losses:
                             record["replay_loss"] = float(np.mean(losses))
                     if config.mode == "bc_rl" and counters.phase == "bc":
-                        usable = [rows for rows in bc_rows if rows]
+                        usable = [rows for rows in bc_rows if any(row.action is not None for row in rows)]
                         losses = []
                         for _ in range(config.bc_updates_per_step if usable else 0):
                             picks = rng.choice(len(usable), size=min(config.bc_batch_demos, len(usable)), replace=False)
                             rows = [row for k in picks for row in usable[int(k)]]
-                            losses.append(gradient_step(bc_loss(neural, rows), optimizer, neural, config.grad_clip_norm))
+                            loss = bc_loss(neural, rows, config.stop_weight)
+                            losses.append(gradient_step(loss, optimizer, neural, config.grad_clip_norm))
                         if losses:
                             record["bc_loss"] = float(np.mean(losses))
 
@@ -414,7 +449,7 @@ async def train_async(
 
                 if counters.step % config.eval_every == 0 or not budget_left():
                     result = await evaluate_on(backend, validation_policy, config.task, config.eval_episodes,
-                                               config.validation_seed0)
+                                               config.validation_seed0, stop_scorer=stop_scorer)
                     counters.eval_episodes += result.episodes
                     counters.last_validation = result.success_rate
                     improved = result.success_rate > counters.best_validation
@@ -431,6 +466,8 @@ async def train_async(
                                    "ci_low": result.ci_low, "ci_high": result.ci_high,
                                    "mean_reward": result.mean_reward, "best": counters.best_validation,
                                    "improved": improved}
+                    if result.termination is not None:
+                        eval_record["stop_exact"] = result.termination.exact_rate
                     metrics.write(eval_record)
                     if on_step is not None:
                         on_step(eval_record)
@@ -451,7 +488,7 @@ async def train_async(
             test = None
             if config.test_episodes > 0:
                 test = await evaluate_on(backend, validation_policy, config.task, config.test_episodes,
-                                         config.test_seed0)
+                                         config.test_seed0, stop_scorer=stop_scorer)
                 progress.log(f"test: {test}")
     finally:
         await backend.close()
