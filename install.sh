@@ -39,3 +39,13 @@ if ! "$PY" -c "import sys; from webagent.policies.wordnet import find_wordnet; s
          "policies train without synonym matching" >&2
   fi
 fi
+
+# The files of sites we do not ship (examples/todomvc: the TodoMVC apps, from npm) go to the cache, once
+# (~/.cache/webagent/sites; WEBAGENT_CACHE moves it). Without npm, or offline, their tests and benchmarks skip.
+if command -v npm >/dev/null; then
+  .venv/bin/webagent sites fetch examples/todomvc/todomvc.json \
+    || echo "install.sh: could not fetch the TodoMVC apps; their tests skip (retry: webagent sites fetch examples/todomvc/todomvc.json)" >&2
+else
+  echo "install.sh: npm not found, so the TodoMVC apps (examples/todomvc) are not fetched and their tests skip;" \
+       "install npm, then run: .venv/bin/webagent sites fetch examples/todomvc/todomvc.json" >&2
+fi

@@ -149,8 +149,8 @@ def test_the_profile_command_writes_a_new_manifest_and_overwrites_nothing(tmp_pa
 
     original = load_manifest(REPO / "policies" / "webmail.json")
     bare = tmp_path / "webmail.json"
-    bare.write_text(original.model_copy(update={"goal_profile": None, "model": original.model.model_copy(
-        update={"path": str(original.model_path(REPO / "policies" / "webmail.json"))})}).model_dump_json())
+    original.model_copy(update={"goal_profile": None, "model": original.model.model_copy(
+        update={"path": str(original.model_path(REPO / "policies" / "webmail.json"))})}).save(bare)
     runner = CliRunner()
     done = runner.invoke(app, ["profile", str(bare), "--demos", str(REPO / "examples" / "webmail" / "demos")])
     assert done.exit_code == 0, done.output

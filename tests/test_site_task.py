@@ -74,3 +74,91 @@ def test_bad_specs_fail_clearly(tmp_path: Path) -> None:
     bad.write_text(json.dumps({"name": "x", "root": "nowhere", "success": "true"}))
     with pytest.raises(SiteSpecError, match="is not a folder"):
         SiteSpec.load(bad)
+
+
+# A site with a link off it: the link's host never resolves (.invalid), so offline or not the browser lands on
+# its error page (chrome-error://) if it gets that far. The seed says whether the goal is to leave or to stay.
+LINKY_HTML = """<!doctype html><html><body>
+<a id="away" href="http://unreachable.invalid/">Somewhere else</a> <button id="stay">Stay here</button>
+<script>
+const seed = Number(new URLSearchParams(location.search).get('seed') || 0);
+const target = seed % 2 ? 'stay' : 'away';
+window.site = {pressed: false, goal: () => ({utterance: 'Click ' + target, fields: {target, note: null}})};
+document.getElementById('stay').onclick = () => { window.site.pressed = true; };
+</script></body></html>"""
+
+
+@pytest.fixture
+def linky(tmp_path: Path) -> str:
+    (tmp_path / "index.html").write_text(LINKY_HTML)
+    (tmp_path / "task.json").write_text(json.dumps({
+        "name": "linky", "root": ".", "seeded_url": "index.html?seed={seed}", "goal": "site.goal()",
+        "success": "site.pressed", "max_steps": 3}))
+    return f"site:{tmp_path / 'task.json'}"
+
+
+def _click_target(goal: Goal, obs) -> Click:  # noqa: ANN001
+    return Click(ref=next(e for e in obs.elements if e.id == goal.fields["target"]).ref)
+
+
+def test_a_null_goal_field_is_left_out_not_made_the_string_none(run, browser, linky: str) -> None:
+    env = run(AsyncWebEnv.create(linky, browser=browser))
+    try:
+        obs, _ = run(env.reset(1))
+        assert obs.goal.fields == {"target": "stay"}
+    finally:
+        run(env.close())
+
+
+def test_leaving_the_site_fails_the_episode_and_training_goes_on(run, browser, linky: str) -> None:
+    from tests.solvers import Solver
+    from webagent.tasks import EnvPool
+
+    env = run(AsyncWebEnv.create(linky, browser=browser))
+    try:
+        obs, _ = run(env.reset(0))
+        _, reward, terminated, truncated, info = run(env.step(_click_target(obs.goal, obs)))
+        assert (reward, terminated, truncated) == (-1.0, True, False)
+        assert info["reason"].startswith("left the site"), info["reason"]
+    finally:
+        run(env.close())
+    pool = run(EnvPool.create(linky, n_pages=1, browser=browser, max_steps=3))
+    try:  # a training-style loop: episodes that leave and episodes that succeed, one after another on one page
+        episodes = run(pool.run(Solver(_click_target), seeds=[0, 1, 2, 3, 4, 5]))
+    finally:
+        run(pool.close())
+    assert [e.reward for e in episodes] == [-1.0, 1.0] * 3, [e.reason for e in episodes]
+    assert all(e.reason.startswith("left the site") for e in episodes[::2])
+
+
+def test_recorder_opens_a_site_task(run, browser) -> None:
+    from webagent.demos.recorder import Recorder
+
+    recorder = run(Recorder.open(SPEC, browser=browser, headless=True))
+    try:
+        goal = run(recorder.start(3))
+        assert goal.fields["task"] in {"forward", "reply", "delete", "star"}
+    finally:
+        run(recorder.close())
+
+
+def test_pages_of_a_family_from_a_glob_and_picked_by_name(tmp_path: Path) -> None:
+    from webagent.tasks.site import split_site_ref
+
+    for name in ("alpha", "beta", "gamma"):
+        (tmp_path / "apps" / name).mkdir(parents=True)
+        (tmp_path / "apps" / name / "index.html").write_text(f"<p>{name}</p>")
+    (tmp_path / "apps" / "notes").mkdir()  # no index.html: not a page
+    path = tmp_path / "family.json"
+    path.write_text(json.dumps({"name": "family", "pages": {"glob": "apps/*/index.html"},
+                                "excluded_pages": {"gamma": "broken here"}, "success": "true"}))
+    spec = SiteSpec.load(path)
+    assert spec.pages == {"alpha": "apps/alpha/index.html", "beta": "apps/beta/index.html"}
+    assert spec.page_names() == ["alpha", "beta"] and spec.page_names(["beta"]) == ["beta"]
+    with pytest.raises(SiteSpecError, match="no page 'gamma'"):
+        spec.page_names(["gamma"])
+    assert split_site_ref(f"site:{path}#alpha, beta") == (str(path), ["alpha", "beta"])
+    assert split_site_ref(f"site:{path}") == (str(path), None)
+    path.write_text(json.dumps({"name": "family", "pages": {"glob": "apps/*/*.html"}, "success": "true"}))
+    with pytest.raises(SiteSpecError, match="exactly one path segment"):
+        SiteSpec.load(path)

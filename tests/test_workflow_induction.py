@@ -308,3 +308,14 @@ def test_exploration_samples_only_steps_that_can_act() -> None:
         for actor in actors[:20]:
             policy.update(actor.trace, -1.0)
         assert all(np.isfinite(v).all() for v in policy.logits[0])
+
+
+def test_demo_choice_follows_the_goals_kind() -> None:
+    """Demos of several goal kinds with the same field keys: pi_w walks a demo of the goal's own kind (a closed
+    field's value), and falls back to every same-key demo when no demo has that kind."""
+    kinds = ["add", "delete", "complete"] * 4
+    goals = [Goal(fields={"kind": k, "title": f"title {i}"}) for i, k in enumerate(kinds)]
+    weights = goal_similarity_weights(Goal(fields={"kind": "delete", "title": "new"}), goals)
+    assert [round(w, 3) for w in weights] == [0.0, 0.25, 0.0] * 4
+    unseen = goal_similarity_weights(Goal(fields={"kind": "rename", "title": "new"}), goals)
+    assert np.allclose(unseen, 1 / 12)

@@ -52,6 +52,9 @@ def export(
     max_seconds: float = typer.Option(120.0, "--max-seconds", help="Wall-clock limit per run stored in the "
                                                                     "manifest."),
     allow_origin: list[str] = typer.Option([], "--allow-origin", help="Origins a run may visit besides its start page's."),
+    site: list[str] = typer.Option([], "--site", help="What the policy is for, so `webagent run` picks it: a URL "
+                                   "pattern (* within a segment, ** across) or site:NAME (repeatable; default: "
+                                   "the run's site spec and its pages on local ports)."),
 ) -> None:
     """Export a trained DOMnet to ONNX (checked against torch, on the run's replayed pages too) with its policy
     manifest."""
@@ -61,6 +64,7 @@ def export(
     from webagent.export import export_policy
     from webagent.policies.manifest import ActionLimits
     from webagent.policies.neural_policy import NeuralPolicy
+    from webagent.runtime.selection import declared_sites
     from webagent.training.checkpoint import checkpoint_observations
 
     if goal_kind not in (None, "structured", "language"):
@@ -83,6 +87,7 @@ def export(
             provenance={"checkpoint": str(checkpoint.resolve()), **{k: v for k, v in summary.items() if k != "metrics"}},
             metrics=summary.get("metrics", {}), observations=checkpoint_observations(run_dir), limits=limits,
             goal_profile=_goal_profile(source),
+            sites=site or declared_sites(str(config.get("task", ""))) if isinstance(config, dict) else site,
         )
     except WebAgentError as error:
         typer.echo(f"error: {error} (nothing was written; {checkpoint} is unchanged)", err=True)

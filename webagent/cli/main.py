@@ -40,6 +40,10 @@ from webagent.cli import run_cmd as _run_cmd  # noqa: E402
 
 app.command("run")(_run_cmd.run)
 
+from webagent.cli import sites_cmd as _sites_cmd  # noqa: E402
+
+app.add_typer(_sites_cmd.app, name="sites")
+
 from webagent.cli import workflows_cmd as _workflows_cmd  # noqa: E402
 
 app.command("workflows")(_workflows_cmd.workflows)

@@ -35,6 +35,9 @@ def run(
     policy: Path | None = typer.Option(None, help="Policy manifest (policies/NAME.json); default: the task's."),
     url: str | None = typer.Option(None, help="Start page (any site); default: the embedded webmail app."),
     task: str | None = typer.Option(None, help="site:SPEC.json or miniwob:NAME instead of a URL."),
+    site: str | None = typer.Option(None, help="A site spec (SPEC.json, or SPEC.json#PAGE for one page of a "
+                                                "family): its set-up for the goal runs first, on --url or the "
+                                                "spec's page, and its success predicate judges the run."),
     seed: int | None = typer.Option(None, help="Seed for a site/MiniWoB task (default: its unseeded page)."),
     headed: bool = typer.Option(False, help="Show the browser window."),
     trace: Path | None = typer.Option(None, help="Write a Playwright trace.zip here."),
@@ -64,17 +67,22 @@ def run(
             parse_origin(origin)
         except InvalidOriginError as error:
             raise typer.BadParameter(str(error), param_hint="--allow-origin") from None
-    if url is None and task is None:
-        task = f"site:{DEFAULT_SITE}"
-        goal = goal or DEFAULT_GOAL
-    policy_path = (policy or default_policy(task or "")) if url is None else policy
+    if site is not None and (task is not None or success is not None):
+        raise typer.BadParameter("a site spec brings its own task and success check", param_hint="--site")
+    if site is not None:
+        policy_path = policy or default_policy(f"site:{site.partition('#')[0]}")
+    else:
+        if url is None and task is None:
+            task = f"site:{DEFAULT_SITE}"
+            goal = goal or DEFAULT_GOAL
+        policy_path = (policy or default_policy(task or "")) if url is None else policy
     if policy_path is None:
         raise typer.BadParameter("a --url run needs --policy", param_hint="--policy")
     try:
         result = run_cli(goal, policy_path, url, task=task, headed=headed, trace=trace, log=log,
                          screenshots=screenshots, max_steps=max_steps, max_seconds=max_seconds, dry_run=dry_run,
                          allowed_origins=tuple(allow_origin) or None, success=success, seed=seed,
-                         check_goal=goal_check)
+                         check_goal=goal_check, site=site)
     except WebAgentError as error:  # bad policy files, goals the policy cannot take...: a message, not a traceback
         typer.echo(f"error: {show_controls(error)}", err=True)  # it may quote the page or the goal: no escapes
         raise typer.Exit(2) from None

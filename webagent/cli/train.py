@@ -158,13 +158,14 @@ def export_run(result: TrainResult, name: str, provenance: dict, demo_pages: lis
     is, and the message says what differed and how to export again; the exit status is 1 all the same, so a
     script does not go on to use a policy that was not written."""
     from webagent.export import ExportError
+    from webagent.runtime.selection import declared_sites
     from webagent.training.checkpoint import checkpoint_observations
     from webagent.training.wge import export_trained
 
     if result.neural is None:  # workflow_only: no network to export
         return None
     try:
-        return export_trained(result, name, provenance,
+        return export_trained(result, name, provenance, sites=declared_sites(result.config.task),
                               observations=[*demo_pages, *checkpoint_observations(result.out_dir)])
     except ExportError as error:
         again = f"webagent export {result.out_dir} --name {name} --models-dir {result.out_dir / 'models'} " \

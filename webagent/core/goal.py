@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import re
+from collections import Counter
+from collections.abc import Iterable
 from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
@@ -54,3 +56,21 @@ class Goal(BaseModel):
         if self.utterance:
             return self.utterance
         return ", ".join(f"{k}: {v}" for k, v in self.fields.items())
+
+
+# A field is closed (its values name the goal's kind, e.g. forward / reply / delete) when it has few values that
+# repeat: at most the square root of the number of goals that have it, each seen twice on average. Names drawn
+# from a list of a hundred repeat in a few hundred goals too, but there are many of them; one goal per value never
+# repeats.
+CLOSED_FIELD_REPEATS = 2.0
+
+
+def closed_fields(goals: Iterable[Goal]) -> dict[str, tuple[str, ...]]:
+    """The closed fields of a set of goals, each with its values (stripped, lower-cased, sorted)."""
+    values: dict[str, Counter[str]] = {}
+    for goal in goals:
+        for key, value in goal.fields.items():
+            values.setdefault(key, Counter())[value.strip().lower()] += 1
+    return {key: tuple(sorted(counts)) for key, counts in values.items()
+            if len(counts) * CLOSED_FIELD_REPEATS <= sum(counts.values())
+            and len(counts) ** 2 <= sum(counts.values())}

@@ -55,6 +55,7 @@ def export_policy(
     goal_kind: GoalKind | None = None,
     limits: ActionLimits | None = None,
     goal_profile: GoalProfile | None = None,
+    sites: Sequence[str] = (),
     observations: Sequence[Observation] = (),
 ) -> Path:
     """Write ``models_dir/NAME.onnx`` (checked against torch; only the outputs the runtime reads for the goal
@@ -80,6 +81,7 @@ def export_policy(
         goal_kind=goal_kind,
         featurizer=policy.featurizer.config,
         limits=limits or ActionLimits(),
+        sites=tuple(sites),
         goal_profile=goal_profile,
         workflows=None if workflows is None else LearnedWorkflows(
             rendered=render_workflows(workflows), n_demos=len(workflows.lattices), scores=workflows.scores_json(),

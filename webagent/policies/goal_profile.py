@@ -33,17 +33,13 @@ from dataclasses import dataclass
 from pydantic import BaseModel, ConfigDict, Field
 
 from webagent.core.dom import DOMElement
-from webagent.core.goal import Goal, tokenize
+from webagent.core.goal import Goal, closed_fields, tokenize
 from webagent.core.observation import Observation
 from webagent.core.text import CONTROL_CHARS
 
 GOAL_PROFILE_FILE = "goal_profile.json"  # in a training run's folder, for `webagent export` to put in the manifest
 MAX_TEMPLATES = 500  # distinct phrasings kept; beyond this a profile adds little and the manifest grows
 MAX_WORDS = 5000
-# A field is closed (its values are the goal's kind, kept as words) when it has few values that repeat: at most
-# the square root of the number of goals that have it, each seen twice on average. Names drawn from a list of a
-# hundred repeat in a few hundred goals too, but there are many of them; one demo per value never repeats.
-CLOSED_FIELD_REPEATS = 2.0
 _SLOT = re.compile(r"\{([^{}]+)\}")
 _QUOTES = frozenset('"\u201c\u201d')
 _RUN_ENDS = frozenset(".,;:!?")
@@ -158,13 +154,7 @@ def build_profile(examples: Iterable[tuple[Goal, Observation | None]],
                   thresholds: GroundingThresholds | None = None) -> GoalProfile:
     """A profile from training goals, each with its episode's first observation (None when unknown)."""
     pairs = list(examples)
-    values: dict[str, Counter[str]] = {}
-    for goal, _ in pairs:
-        for key, value in goal.fields.items():
-            values.setdefault(key, Counter())[value.strip().lower()] += 1
-    closed = {key: tuple(sorted(counts)) for key, counts in values.items()
-              if len(counts) * CLOSED_FIELD_REPEATS <= sum(counts.values())
-              and len(counts) ** 2 <= sum(counts.values())}
+    closed = closed_fields(goal for goal, _ in pairs)
     page_counts: Counter[str] = Counter()
     seen_counts: Counter[str] = Counter()
     kinds: dict[str, dict[str, None]] = {}

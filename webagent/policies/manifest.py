@@ -115,6 +115,8 @@ class PolicyManifest(BaseModel):
     goal_kind: GoalKind
     featurizer: FeaturizerConfig
     limits: ActionLimits = ActionLimits()
+    sites: tuple[str, ...] = Field(default=(), description="what the policy was trained for, for `webagent run` "
+                                   "to pick it: URL patterns (* within a segment, ** across) and site:NAME specs")
     workflows: LearnedWorkflows | None = None
     goal_profile: GoalProfile | None = Field(default=None, description="the training goals, to refuse goals that "
                                              "do not fit them (none: only empty or control-character goals are)")
@@ -128,7 +130,9 @@ class PolicyManifest(BaseModel):
         return (Path(manifest_path).parent / self.model.path).resolve()
 
     def save(self, path: str | os.PathLike[str]) -> Path:
-        return atomic_write_text(path, self.model_dump_json(indent=2) + "\n")
+        """Written in the current format: a manifest read from version 2 holds every version 3 field already."""
+        current = self.model_copy(update={"format_version": MANIFEST_VERSION})
+        return atomic_write_text(path, current.model_dump_json(indent=2) + "\n")
 
 
 def sha256_of(path: str | os.PathLike[str]) -> str:

@@ -3,6 +3,11 @@
     agent = Agent.load("policies/login-user.json")      # checks the model's sha256 and that it loads
     result = agent.run("Enter ashlea and k0UQp", url="http://...", fields=lambda u: {...})
     result = await agent.arun(goal, page=my_playwright_async_page)
+    result = agent.run("Delete 'buy milk'", site="examples/todomvc/todomvc.json", url="http://.../react/index.html")
+
+With ``site`` (a site spec, ``SPEC.json`` or ``SPEC.json#PAGE``), the goal's fields come from the spec's phrasings,
+the spec's set-up for that goal runs before the first step (a clean slate, then the items it needs, entered
+through the page's UI), and the spec's success predicate is the run's success check.
 """
 
 from __future__ import annotations
@@ -30,8 +35,14 @@ from webagent.runtime.inference import OnnxPolicy
 from webagent.runtime.log import StepLog
 from webagent.runtime.result import RunResult
 from webagent.tasks.base import Task
+from webagent.tasks.factory import make_task
+from webagent.tasks.site import SITE_PREFIX
 
 GoalLike = str | dict[str, str] | Goal
+SiteLike = str | os.PathLike[str]
+# Stops that, on a run with a success check, mean the check did not pass in time (as the episode loop says for a
+# success expression): a site's predicate is such a check.
+_UNMET_STOPS = ("step_limit", "time_limit", "action_failed")
 
 
 class RunSetupError(WebAgentError, ValueError):
@@ -74,10 +85,10 @@ class Agent:
 
     # --- runs -----------------------------------------------------------------------------------------------
 
-    def _prepare(self, goal: GoalLike, options: dict[str, Any], log: Path | None, console: Console | None
-                 ) -> tuple[Goal, RunOptions, StepLog]:
+    def _prepare(self, goal: GoalLike, options: dict[str, Any], log: Path | None, console: Console | None,
+                 site: bool = False) -> tuple[Goal, RunOptions, StepLog]:
         run_options = RunOptions(**options)
-        checked = check_goal(as_goal(goal), self.policy, can_parse=run_options.fields is not None,
+        checked = check_goal(as_goal(goal), self.policy, can_parse=site or run_options.fields is not None,
                              ground=run_options.check_goal)
         step_log = StepLog(console, log)
         user_hook = run_options.on_step
@@ -98,15 +109,19 @@ class Agent:
 
     async def arun(
         self, goal: GoalLike, page: BrowserPage | AsyncPage | None = None, *, url: str | None = None,
-        task: Task | None = None, trace: str | os.PathLike[str] | None = None,
+        task: Task | None = None, site: SiteLike | None = None, trace: str | os.PathLike[str] | None = None,
         log: str | os.PathLike[str] | None = None, console: Console | None = None, headed: bool = False,
         **options: Any,
     ) -> RunResult:
         """Run on ``page`` (a BrowserPage or a Playwright async Page; opened at ``url`` if given), or on a browser
-        of its own at ``url``. ``task``: a site/MiniWoB task whose outcome ends the run. ``options``: RunOptions."""
+        of its own at ``url``. ``task``: a site/MiniWoB task whose outcome ends the run. ``site``: a site spec
+        whose set-up runs first and whose predicate ends the run (``url`` then defaults to the spec's page).
+        ``options``: RunOptions."""
         trace_path, log_path = _path(trace), _path(log)
-        checked, run_options, step_log = self._prepare(goal, options, log_path, console)
-        if page is None and url is None:
+        checked, run_options, step_log = self._prepare(goal, options, log_path, console, site=site is not None)
+        if site is not None and task is not None:
+            raise RunSetupError("arun: give a site or a task, not both")
+        if page is None and url is None and site is None:
             raise RunSetupError("arun: give a page or a url to open")
         if isinstance(page, SyncBrowserPage | SyncPage):
             raise RunSetupError("arun: this is a sync page; call agent.run(...) instead")
@@ -114,8 +129,11 @@ class Agent:
         try:
             browser_page = (await own_browser.new_page() if own_browser is not None
                             else page if isinstance(page, BrowserPage) else wrap_async_page(page))
+            if site is not None:
+                task, checked = await self._set_up_site(site, browser_page, checked, url, run_options)
+                url = url if url is not None else browser_page.url  # the spec's page, where the set-up left it
             driver = AsyncDriver(browser_page, task)
-            if url is not None:
+            if url is not None and site is None:
                 await driver.goto(url)
             if trace_path is not None:
                 await driver.start_trace()
@@ -126,6 +144,8 @@ class Agent:
             finally:
                 if trace_path is not None:
                     await driver.stop_trace(trace_path)
+            if site is not None and result.success is None and result.stop in _UNMET_STOPS:
+                result = result.model_copy(update={"success": False})
         finally:
             if own_browser is not None:
                 await own_browser.close()
@@ -133,8 +153,9 @@ class Agent:
 
     def run(
         self, goal: GoalLike, page: SyncPage | SyncBrowserPage | None = None, *, url: str | None = None,
-        trace: str | os.PathLike[str] | None = None, log: str | os.PathLike[str] | None = None,
-        console: Console | None = None, headed: bool = False, **options: Any,
+        site: SiteLike | None = None, trace: str | os.PathLike[str] | None = None,
+        log: str | os.PathLike[str] | None = None, console: Console | None = None, headed: bool = False,
+        **options: Any,
     ) -> RunResult:
         """Blocking run on a Playwright sync Page, a webagent SyncBrowserPage, or (page None) a browser of its own
         opened at ``url``. Same options as ``arun``."""
@@ -142,8 +163,11 @@ class Agent:
             raise RunSetupError("run: this is an async page; use `await agent.arun(...)` instead")
         if not isinstance(page, SyncPage):
             inner = page.page if isinstance(page, SyncBrowserPage) else None
-            return shared_loop().run(self.arun(goal, inner, url=url, trace=trace, log=log, console=console,
-                                               headed=headed, **options))
+            return shared_loop().run(self.arun(goal, inner, url=url, site=site, trace=trace, log=log,
+                                               console=console, headed=headed, **options))
+        if site is not None:  # the set-up drives the page through Playwright's async API
+            raise RunSetupError("run: site= needs a SyncBrowserPage or a browser of the agent's own, not a "
+                                "Playwright sync Page")
         trace_path, log_path = _path(trace), _path(log)
         checked, run_options, step_log = self._prepare(goal, options, log_path, console)
         driver = SyncPlaywrightDriver(page)
@@ -158,6 +182,16 @@ class Agent:
             if trace_path is not None:
                 driver.stop_trace(trace_path)
         return self._finish(result, step_log, trace_path, log_path)
+
+
+    async def _set_up_site(self, site: SiteLike, page: BrowserPage, goal: Goal, url: str | None,
+                           options: RunOptions) -> tuple[Task, Goal]:
+        """The site task of a run on ``page``: reset on the goal (its fields parsed from the words by the spec,
+        its set-up done), and the goal as the policy takes it."""
+        ref = os.fspath(site)
+        the_task = make_task(ref if ref.startswith(SITE_PREFIX) else SITE_PREFIX + ref, page, goal=goal, url=url)
+        drawn = await the_task.reset(None)
+        return the_task, check_goal(drawn, self.policy, can_parse=True, ground=options.check_goal)
 
 
 def _path(value: str | os.PathLike[str] | None) -> Path | None:

@@ -1,7 +1,8 @@
 """``run_cli``: what ``webagent run`` does, so the command itself stays a thin typer wrapper.
 
 Loads the policy (checks first), opens ``url`` (or a ``site:``/``miniwob:`` task, whose own goal and outcome are
-used), prints each action and the outcome, and returns the RunResult (exit code: 0 on success)."""
+used; or ``url`` under a site spec, whose set-up and success predicate are used), prints each action and the
+outcome, and returns the RunResult (exit code: 0 on success)."""
 
 from __future__ import annotations
 
@@ -26,18 +27,26 @@ def run_cli(
     headed: bool = False, trace: Path | None = None, log: Path | None = None, screenshots: Path | None = None,
     max_steps: int | None = None, max_seconds: float | None = None, dry_run: bool = False, allowed_origins: tuple[str, ...] | None = None,
     success: str | None = None, fields: str | None = None, seed: int | None = None, check_goal: bool = True,
-    console: Console | None = None,
+    site: str | None = None, console: Console | None = None,
 ) -> RunResult:
     """``task``: ``site:examples/webmail/task.json`` (the goal's fields come from the site's parse_goal, success
-    from its check) or ``miniwob:NAME`` (the task draws the goal for ``seed``; ``goal`` must be None)."""
+    from its check) or ``miniwob:NAME`` (the task draws the goal for ``seed``; ``goal`` must be None).
+    ``site``: a site spec (``SPEC.json`` or ``SPEC.json#PAGE``) for a run on ``url`` (default: the spec's page):
+    the goal's fields come from the spec's phrasings, its set-up runs first, its predicate is the success check."""
     console = console or Console()
+    if site is not None and (task is not None or success is not None):
+        raise RunSetupError("a site spec brings its own task and success check: leave out --task and --success")
     agent = Agent.load(policy)
     if goal is not None:  # an empty or malformed goal, or one the policy refuses: said before a browser starts
-        check_goal_fits(as_goal(goal), agent.policy, can_parse=fields is not None or task is not None,
-                        ground=check_goal)
+        check_goal_fits(as_goal(goal), agent.policy,
+                        can_parse=fields is not None or task is not None or site is not None, ground=check_goal)
     console.print(f"policy [bold]{markup_safe(agent.name)}[/bold] ({agent.manifest.goal_kind} goals)", highlight=False)
     options = dict(max_steps=max_steps, max_seconds=max_seconds, dry_run=dry_run, allowed_origins=allowed_origins,
                    success=success, fields=fields, screenshots=screenshots, check_goal=check_goal)
+    if site is not None:
+        if not goal:
+            raise RunSetupError("a run on a site spec needs a goal (what to do there)")
+        return agent.run(goal, url=url, site=site, headed=headed, trace=trace, log=log, console=console, **options)
     if task is None:
         if url is None or not goal:
             raise RunSetupError("give a goal and a url (or a task)")

@@ -93,3 +93,25 @@ def select_policy(url: str | None = None, site: str | None = None,
         raise PolicySelectionError(f"several policies declare {what}: {names}; pick one with --policy")
     listed = "; ".join(f"{c.name}: {', '.join(c.sites) or 'no sites declared'}" for c in candidates) or "none"
     raise PolicySelectionError(f"no installed policy declares {what} (installed: {listed}); pass --policy")
+
+
+LOCAL_ORIGINS = ("http://127.0.0.1:*", "http://localhost:*")  # where `webagent sites` and a user's server serve
+
+
+def declared_sites(task: str) -> tuple[str, ...]:
+    """What a policy trained on ``task`` declares: for a site spec, its name and its pages (all of a family's,
+    served on any local port); nothing for other tasks."""
+    from webagent.tasks.site import SITE_PREFIX as TASK_SITE_PREFIX
+    from webagent.tasks.site import PageGlob, SiteSpec, split_site_ref
+
+    if not task.startswith(TASK_SITE_PREFIX):
+        return ()
+    path, _ = split_site_ref(task.removeprefix(TASK_SITE_PREFIX))
+    spec = SiteSpec.read(path)
+    if isinstance(spec.pages, PageGlob):
+        pages = [spec.pages.glob]
+    elif isinstance(spec.pages, dict):
+        pages = sorted(spec.pages.values())
+    else:
+        pages = [spec.url]
+    return (f"{SITE_PREFIX}{spec.name}", *(f"{origin}/{page}" for page in pages for origin in LOCAL_ORIGINS))

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import asyncio
 import time
 from collections.abc import Callable
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
+from playwright.async_api import Error as PlaywrightError
 
 from webagent.browser import (
     Browser,
@@ -23,6 +25,7 @@ from webagent.core.errors import WebAgentError
 from webagent.core.policy import EpisodeActor, Policy
 from webagent.tasks.base import SnapshotOutcome, Split, Task, TaskOutcome
 from webagent.tasks.factory import make_task
+from webagent.tasks.site_setup import SiteSetupError
 
 TaskFactory = Callable[[BrowserPage], Task]
 
@@ -30,6 +33,9 @@ TaskFactory = Callable[[BrowserPage], Task]
 TERMINATE_UNFINISHED_REWARD = -1.0
 # Errors after which the page (or browser) is replaced on the next reset.
 RECOVERABLE_ERRORS = (PageCrashedError, BrowserCrashedError, BrowserTimeoutError)
+# An action the page made impossible, or a step whose page went away under it (a link that navigated while it
+# was observed): the episode fails, and the run goes on.
+ACTION_FAILED_REWARD = -1.0
 
 
 class EnvStateError(WebAgentError, RuntimeError):
@@ -41,6 +47,14 @@ class ObservesOnReset(Protocol):
     """Tasks whose reset already observed the page in the same page call (saves a round trip per episode)."""
 
     def pop_reset_snapshot(self) -> PageSnapshot | None: ...
+
+
+@runtime_checkable
+class StaysOnSite(Protocol):
+    """Tasks on one site: a step whose page left it (a link to another site; offline, the browser's error page)
+    ends the episode with the task's failure, before anything is read from the foreign page."""
+
+    def left_site(self, url: str, leaving: str | None = None) -> TaskOutcome | None: ...
 
 
 class AsyncWebEnv:
@@ -120,6 +134,29 @@ class AsyncWebEnv:
             return obs, self.task.outcome_from_snapshot(snapshot)
         return obs, await self.task.outcome()
 
+    async def _observe_after_action(self) -> tuple[Observation, TaskOutcome | None]:
+        """As ``_observe``, where the action may have started a navigation: a document that went away while it
+        was observed is waited for and observed again, and a page that left its site (or is leaving it) ends
+        the episode there."""
+        assert self.task is not None and self._goal is not None
+        try:
+            snapshot = await self.page.snapshot()
+        except NavigationError:
+            await self._wait_for_load()
+            snapshot = await self.page.snapshot()
+        if isinstance(self.task, StaysOnSite):
+            left = self.task.left_site(snapshot.url, snapshot.leaving)
+            if left is not None:
+                return Observation(goal=self._goal, elements=snapshot.elements, url=snapshot.url,
+                                   step=self._steps), left
+        return await self._observe(snapshot)
+
+    async def _wait_for_load(self) -> None:
+        try:
+            await asyncio.wait_for(self.page.raw.wait_for_load_state("load"), self.page.timeout_s)
+        except (asyncio.TimeoutError, PlaywrightError):
+            pass  # a document that never finishes loading is observed as it is
+
     async def reset(self, seed: int | None = None, options: dict[str, Any] | None = None
                     ) -> tuple[Observation, dict[str, Any]]:
         split: Split = (options or {}).get("split", "train")
@@ -133,7 +170,12 @@ class AsyncWebEnv:
                 taken = self.task.pop_reset_snapshot() if isinstance(self.task, ObservesOnReset) else None
                 obs, _ = await self._observe(taken)
                 break
-            except RECOVERABLE_ERRORS:
+            except NavigationError:
+                # A navigation the last episode started (a link to another site, failing slowly offline) cut
+                # into this reset's: it has landed by now, so the same page can start over.
+                if attempt == 1:
+                    raise
+            except (*RECOVERABLE_ERRORS, SiteSetupError):
                 if attempt == 1:
                     raise
                 self.task.page.crashed = True  # force a fresh page (and browser if needed) on the retry
@@ -156,10 +198,14 @@ class AsyncWebEnv:
         try:
             await self.page.act(action)
             self._steps += 1
-            obs, outcome = await self._observe()
+            obs, outcome = await self._observe_after_action()
         except RECOVERABLE_ERRORS:
             self._done = True
             raise
+        except NavigationError as error:  # the document went away twice while it was being observed
+            self._done = True
+            return self.obs, ACTION_FAILED_REWARD, True, False, {
+                "reason": f"the page navigated away during the step ({error})", "outcome": None}
         self.obs = obs
         terminated = outcome is not None
         truncated = not terminated and self._steps >= self.max_steps
@@ -204,14 +250,17 @@ async def rollout(env: AsyncWebEnv, actor: EpisodeActor | Policy, seed: int | No
         actor = actor.start(obs.goal, rng if rng is not None else np.random.default_rng(seed))
     steps: list[EpisodeStep] = []
     reward, reason = TRUNCATED_REWARD, "max steps reached"
+    final_obs = None  # the page after the last action, once seen
     for _ in range(limit):
         action = actor.act(obs)
         steps.append(EpisodeStep(observation=obs, action=action))
         try:
             next_obs, step_reward, terminated, truncated, info = await env.step(action)
         except ACTION_FAILURES as error:  # the page changed under the agent: a failed episode, not a crash
-            reward, reason = TRUNCATED_REWARD, f"action failed: {error}"
+            reward, reason = ACTION_FAILED_REWARD, f"action failed: {error}"
+            final_obs = None
             break
+        final_obs = next_obs
         if terminated:
             reward, reason = step_reward, info["reason"]
             break
@@ -219,4 +268,5 @@ async def rollout(env: AsyncWebEnv, actor: EpisodeActor | Policy, seed: int | No
             break
         obs = next_obs
     return Episode(task=env.name, goal=steps[0].observation.goal if steps else obs.goal, steps=tuple(steps),
-                   reward=reward, seed=seed, split=split, reason=reason, seconds=time.perf_counter() - started)
+                   final_observation=final_obs, reward=reward, seed=seed, split=split, reason=reason,
+                   seconds=time.perf_counter() - started)

@@ -9,7 +9,7 @@ from webagent.core.errors import WebAgentError
 from webagent.tasks.base import Task
 from webagent.tasks.miniwob import MiniWoBTask
 from webagent.tasks.page_task import PageTask
-from webagent.tasks.site import SITE_PREFIX, SiteSpec, SiteTask
+from webagent.tasks.site import SITE_PREFIX, SiteSpec, SiteTask, split_site_ref
 
 MINIWOB_PREFIX = "miniwob:"
 
@@ -19,12 +19,14 @@ class TaskSpecError(WebAgentError, ValueError):
 
 
 def make_task(spec: str, page: BrowserPage, **kwargs: Any) -> Task:
-    """``make_task("miniwob:click-button", page)``, ``make_task("site:examples/webmail/task.json", page)`` or
+    """``make_task("miniwob:click-button", page)``, ``make_task("site:examples/webmail/task.json", page)``,
+    ``make_task("site:examples/todomvc/todomvc.json#react,vue", page)`` (pages of a family) or
     ``make_task(url, page, goal=..., success="js expr")``."""
     if spec.startswith(MINIWOB_PREFIX):
         return MiniWoBTask(spec.removeprefix(MINIWOB_PREFIX), page, **kwargs)
     if spec.startswith(SITE_PREFIX):
-        return SiteTask(SiteSpec.load(spec.removeprefix(SITE_PREFIX)), page, **kwargs)
+        path, pages = split_site_ref(spec)
+        return SiteTask(SiteSpec.load(path), page, pages=pages, **kwargs)
     if spec.startswith(("http://", "https://", "file://")):
         return PageTask(spec, page, **kwargs)
     raise TaskSpecError(f"task spec {spec!r}: expected 'miniwob:<task-name>', 'site:<spec.json>' or an http(s):// / file:// URL")

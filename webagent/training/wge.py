@@ -516,9 +516,10 @@ async def train_async(
 
 
 def export_trained(result: TrainResult, name: str, provenance: dict[str, Any],
-                   observations: Sequence[Observation] = ()) -> Path | None:
+                   observations: Sequence[Observation] = (), sites: Sequence[str] = ()) -> Path | None:
     """Hand the trained policy to ``webagent.export`` (ONNX + manifest) when that layer is installed; its
-    ONNX-vs-torch check also runs on ``observations`` (real pages of the task)."""
+    ONNX-vs-torch check also runs on ``observations`` (real pages of the task). ``sites``: what the manifest
+    declares the policy is for (``webagent.runtime.selection``)."""
     try:
         from webagent.export import export_policy  # type: ignore[attr-defined]
     except ImportError:
@@ -534,7 +535,7 @@ def export_trained(result: TrainResult, name: str, provenance: dict[str, Any],
     return export_policy(result.neural, name, models_dir=result.out_dir / "models",
                          policies_dir=result.out_dir / "policies", workflows=result.workflows,
                          goal_kind="language" if result.config.neural_goal == "language" else None,
-                         goal_profile=result.goal_profile, observations=observations,
+                         goal_profile=result.goal_profile, observations=observations, sites=sites,
                          provenance={"config": result.config.model_dump(), **provenance}, metrics=metrics)
 
 

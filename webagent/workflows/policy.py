@@ -14,7 +14,7 @@ The greedy (test) mode takes the most probable executable edge at every vertex.
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -23,7 +23,7 @@ import numpy as np
 from webagent.core.actions import Action, Terminate
 from webagent.core.errors import WebAgentError
 from webagent.core.files import atomic_write_text, read_text
-from webagent.core.goal import Goal
+from webagent.core.goal import Goal, closed_fields
 from webagent.core.observation import Observation
 from webagent.workflows.lattice import WorkflowLattice
 from webagent.workflows.scene import scene_of
@@ -61,11 +61,19 @@ class WorkflowTrace:
     steps: list[TraceStep] = field(default_factory=list)
 
 
-def goal_similarity_weights(goal: Goal, demo_goals: Sequence[Goal]) -> np.ndarray:
-    """Uniform over demos with the same field keys; otherwise weights 1 / (|symmetric key difference| + 1)^2."""
+def goal_similarity_weights(goal: Goal, demo_goals: Sequence[Goal],
+                            closed: Mapping[str, tuple[str, ...]] | None = None) -> np.ndarray:
+    """Uniform over demos with the same field keys and, among those, the same values of the closed fields (the
+    goal's kind: a demo that adds a todo says nothing about deleting one); otherwise weights
+    1 / (|symmetric key difference| + 1)^2. ``closed``: the demo goals' closed fields (computed when None)."""
     same = np.array([g.keys == goal.keys for g in demo_goals], dtype=float)
     if same.any():
-        return same / same.sum()
+        closed = closed_fields(demo_goals) if closed is None else closed
+        kind = {k: goal.fields[k].strip().lower() for k in closed if k in goal.fields}
+        alike = same * np.array([all(g.fields.get(k, "").strip().lower() == v for k, v in kind.items())
+                                 for g in demo_goals], dtype=float)
+        chosen = alike if alike.any() else same
+        return chosen / chosen.sum()
     weights = np.array([1.0 / (len(g.keys ^ goal.keys) + 1) ** 2 for g in demo_goals])
     return weights / weights.sum()
 
@@ -143,9 +151,10 @@ class WorkflowPolicy:
             [np.array([e.init_logit for e in out], dtype=float) for out in lat.edges] for lat in self.lattices
         ]
         self.baseline: list[np.ndarray] = [np.zeros(lat.n_steps) for lat in self.lattices]
+        self.closed = closed_fields(lat.goal for lat in self.lattices)
 
     def choose_demo(self, goal: Goal, rng: np.random.Generator) -> int:
-        weights = goal_similarity_weights(goal, [lat.goal for lat in self.lattices])
+        weights = goal_similarity_weights(goal, [lat.goal for lat in self.lattices], self.closed)
         return int(rng.choice(len(weights), p=weights))
 
     def start(self, goal: Goal, rng: np.random.Generator) -> WorkflowActor:
@@ -154,7 +163,7 @@ class WorkflowPolicy:
     def greedy(self) -> WorkflowPolicy:
         """A view in test mode that shares this policy's scores."""
         view = WorkflowPolicy.__new__(WorkflowPolicy)
-        view.lattices, view.logits, view.baseline = self.lattices, self.logits, self.baseline
+        view.lattices, view.logits, view.baseline, view.closed = self.lattices, self.logits, self.baseline, self.closed
         view.config = WorkflowPolicyConfig(**{**asdict(self.config), "greedy": True})
         return view
 

@@ -1,0 +1,274 @@
+"""One TodoMVC policy on every implementation in the npm package: does it transfer to apps it never saw?
+
+For each implementation the spec lists (``examples/todomvc/todomvc.json``; the ones that do not load offline are
+listed there with the reason), test-split goals (phrasings and titles training never used) are spread evenly over
+the goal kinds, and each episode starts from a fresh browser context with the todos the goal needs entered through
+the UI. Three methods run on the same seeds:
+
+- ``policy``: the exported policy through the torch-free runtime (ONNX + Playwright, ``Agent.arun``) with only the
+  goal's words. It must also stop by itself: an episode counts as a success only when the spec's success
+  predicate holds on the page where the policy's stop head said "done" (``stop exact``). The run is ended by
+  the predicate as soon as it holds (so it cannot undo the task), and the stop head is then asked about that page;
+  ``done`` is the share where the task got done at all, stop or no stop.
+- ``workflow``: pi_w alone (the run's learned workflow scores, greedy), which ends when its workflow does.
+- ``macro``: what record-and-replay tools do: the first demo of the goal's kind, replayed by its elements' selectors
+  (id, else tag and classes, with the element's text where it has some), the demo's field values in typed text and
+  selected texts swapped for the goal's.
+
+    python benchmarks/todomvc_transfer.py --episodes 12 --trained-episodes 30    # resumable: rows already in the
+                                                                                  # JSON are kept
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import platform
+import random
+import re
+import time
+from collections import Counter, defaultdict
+from pathlib import Path
+from typing import Any
+
+from webagent.browser import Browser, BrowserPage
+from webagent.core import Click, DoubleClick, Goal, Hover, Observation, Press, Type
+from webagent.demos import Demo
+from webagent.runtime import Agent
+from webagent.tasks import AsyncWebEnv, rollout
+from webagent.tasks.provision import load_or_skip
+from webagent.tasks.site import SiteTask
+from webagent.training.demo_source import select_demos
+from webagent.training.evaluate import wilson_interval
+from webagent.workflows.induction import induce_lattice
+from webagent.workflows.policy import WorkflowPolicy, WorkflowPolicyConfig
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results"
+SPEC = ROOT / "examples" / "todomvc" / "todomvc.json"
+TEST_SEED0 = 2_000_000
+METHODS = ("policy", "workflow", "macro")
+
+
+def balanced_seeds(spec: Any, impl: str, n: int) -> list[int]:
+    """``n`` test seeds whose goals cycle through the kinds (SiteTask.reset draws the page, then the goal)."""
+    kinds = list(spec.goals.kinds)
+    wanted = [kinds[i % len(kinds)] for i in range(n)]
+    seeds, seed = [], TEST_SEED0
+    while wanted:
+        rng = random.Random(seed)
+        rng.choice([impl])
+        kind = spec.goals.sample(rng, "test").goal.fields[spec.goals.kind_field]
+        if kind in wanted:
+            wanted.remove(kind)
+            seeds.append(seed)
+        seed += 1
+    return seeds
+
+
+async def fresh_task(browser: Browser, spec: Any, impl: str, seed: int) -> tuple[BrowserPage, SiteTask, Goal]:
+    page = await browser.new_page()
+    task = SiteTask(spec, page, pages=[impl])
+    goal = await task.reset(seed, "test")
+    return page, task, goal
+
+
+async def run_policy(agent: Agent, page: BrowserPage, task: SiteTask, goal: Goal) -> dict[str, Any]:
+    words = Goal(utterance=goal.utterance)  # what a user types: no fields
+    result = await agent.arun(words, page, task=task, check_goal=False)
+    done = bool(result.success)
+    stop_p = None
+    if done:  # would the policy have stopped here by itself?
+        snapshot = await page.snapshot()
+        final = Observation(goal=words, elements=snapshot.elements, url=page.url)
+        stop_p = agent.policy.decide(final).stop_p
+    stopped_early = result.stop == "policy_done"
+    exact = done and stop_p is not None and stop_p > 0.5
+    return {"success": exact, "done": done, "stop": "exact" if exact else "early" if stopped_early else
+            "late" if done else "never", "steps": len(result.steps), "reason": result.reason[:160]}
+
+
+async def run_workflow(policy: WorkflowPolicy, browser: Browser, spec: Any, impl: str, seed: int) -> dict[str, Any]:
+    env = await AsyncWebEnv.create(lambda page: SiteTask(spec, page, pages=[impl]), browser=browser,
+                                   max_steps=spec.max_steps)
+    try:
+        episode = await rollout(env, policy, seed=seed, split="test")
+    finally:
+        await env.close()
+    return {"success": episode.success, "done": episode.success, "steps": len(episode.steps),
+            "reason": episode.reason[:160]}
+
+
+# --- the recorded-macro baseline ----------------------------------------------------------------------------------
+
+def selector_of(obs: Observation, ref: int) -> tuple[str, str]:
+    """(CSS selector, text) of the demo's target, as a recorder of macros would write it."""
+    element = obs.element(ref)
+    assert element is not None
+    tag = element.tag.split("_")[0]
+    if element.id:
+        return f"#{element.id}", ""
+    css = tag + "".join(f".{c}" for c in element.classes if re.fullmatch(r"[A-Za-z_-][\w-]*", c))
+    return css, element.text.strip()
+
+
+def substitute(text: str, demo: Demo, goal: Goal) -> str:
+    for key, value in demo.goal.fields.items():
+        if key in goal.fields and value and value in text:
+            text = text.replace(value, goal.fields[key])
+    return text
+
+
+async def run_macro(demo: Demo, page: BrowserPage, task: SiteTask, goal: Goal) -> dict[str, Any]:
+    raw = page.raw
+    for i, step in enumerate(demo.steps):
+        action = step.action
+        css, text = selector_of(step.observation, action.ref)  # type: ignore[union-attr]
+        locator = raw.locator(css)
+        if text:
+            wanted = substitute(text, demo, goal)
+            locator = locator.filter(has_text=re.compile(rf"^\s*{re.escape(wanted)}\s*$"))
+        target = locator.first
+        try:
+            if isinstance(action, Click):
+                await target.click(timeout=2000)
+            elif isinstance(action, DoubleClick):
+                await target.dblclick(timeout=2000)
+            elif isinstance(action, Hover):
+                await target.hover(timeout=2000)
+            elif isinstance(action, Press):
+                await target.press(action.key, timeout=2000)
+            elif isinstance(action, Type):
+                await target.fill(substitute(action.text, demo, goal), timeout=2000)
+        except Exception as error:  # a selector that finds nothing on this implementation: the macro breaks
+            return {"success": False, "done": False, "steps": i, "reason": f"step {i + 1} ({css}): "
+                    f"{str(error).splitlines()[0][:120]}"}
+    await asyncio.sleep(0.1)  # let the app render what the last event did
+    outcome = await task.outcome()
+    success = outcome is not None and outcome.reward > 0
+    return {"success": success, "done": success, "steps": len(demo.steps),
+            "reason": outcome.reason if outcome is not None else "the predicate does not hold"}
+
+
+# --- the table -----------------------------------------------------------------------------------------------------
+
+def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    n, wins = len(rows), sum(r["success"] for r in rows)
+    low, high = wilson_interval(wins, n)
+    kinds: dict[str, list[int]] = defaultdict(lambda: [0, 0])
+    for r in rows:
+        kinds[r["kind"]][0] += r["success"]
+        kinds[r["kind"]][1] += 1
+    return {"episodes": n, "success": wins / n if n else None, "ci95": [low, high],
+            "done": sum(r["done"] for r in rows) / n if n else None,
+            "stops": dict(Counter(r.get("stop", "") for r in rows if "stop" in r)),
+            "per_kind": {k: v[0] / v[1] for k, v in sorted(kinds.items())}}
+
+
+def markdown(data: dict[str, Any]) -> str:
+    trained = set(data["trained"])
+    lines = [f"# TodoMVC transfer: one policy, {len(data['pages'])} implementations", "",
+             f"Command: `{data['command']}`", f"Machine: {data['machine']}", "",
+             "Success on test goals (unseen phrasings and titles); trained implementations marked *. `policy` "
+             "counts an episode only when the policy also stopped by itself on the done page.", "",
+             "| implementation | " + " | ".join(data["methods"]) + " | policy: task done | policy stops (exact/early/late/never) |",
+             "|---|" + "---|" * (len(data["methods"]) + 2)]
+    means: dict[str, list[float]] = defaultdict(list)
+    for impl, row in sorted(data["pages"].items()):
+        if "error" in row:
+            lines.append(f"| {impl} | failed to load: {row['error']} |")
+            continue
+        cells = []
+        for method in data["methods"]:
+            s = row.get(method)
+            cells.append("" if s is None else f"{s['success']:.2f} ({s['episodes']})")
+            if s is not None and impl not in trained:
+                means[method].append(s["success"])
+        p = row.get("policy") or {}
+        stops = p.get("stops", {})
+        lines.append(f"| {impl}{'*' if impl in trained else ''} | " + " | ".join(cells)
+                     + f" | {p.get('done', 0):.2f} | " + "/".join(str(stops.get(k, 0)) for k in ("exact", "early", "late", "never")) + " |")
+    lines += ["", "Mean over the implementations not trained on: "
+              + ", ".join(f"{m} {sum(v) / len(v):.3f} ({len(v)} implementations)" for m, v in means.items() if v), ""]
+    for name, reason in sorted(data.get("excluded", {}).items()):
+        lines.append(f"- {name}: not run ({reason})")
+    return "\n".join(lines) + "\n"
+
+
+async def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--policy", type=Path, default=ROOT / "policies" / "todomvc.json")
+    parser.add_argument("--demos", type=Path, default=ROOT / "examples" / "todomvc" / "demos")
+    parser.add_argument("--scores", type=Path, default=None, help="pi_w's learned scores (workflow_scores.json of "
+                        "the training run); default: the manifest's")
+    parser.add_argument("--trained", default="vanillajs,backbone,react")
+    parser.add_argument("--episodes", type=int, default=60, help="per implementation not trained on")
+    parser.add_argument("--trained-episodes", type=int, default=200, help="per trained implementation")
+    parser.add_argument("--methods", default=",".join(METHODS))
+    parser.add_argument("--pages", default=None, help="implementations to run (default: all the spec lists)")
+    parser.add_argument("--out", type=Path, default=RESULTS / "todomvc_transfer.json")
+    args = parser.parse_args()
+    spec = load_or_skip(SPEC)
+    methods = args.methods.split(",")
+    trained = args.trained.split(",")
+    data: dict[str, Any] = json.loads(args.out.read_text()) if args.out.exists() else {"pages": {}}
+    data.update({"command": "python benchmarks/todomvc_transfer.py " + " ".join(__import__("sys").argv[1:]),
+                 "machine": f"{platform.machine()}, {__import__('os').cpu_count()} cores", "trained": trained,
+                 "methods": methods, "excluded": dict(spec.excluded_pages)})
+    agent = Agent.load(args.policy)
+    demos = select_demos(args.demos).demos
+    workflow = WorkflowPolicy([induce_lattice(d) for d in demos], WorkflowPolicyConfig(greedy=True))
+    scores = args.scores or None
+    if scores is None and agent.manifest.workflows is not None and agent.manifest.workflows.scores:
+        scores_path = Path("/tmp/todomvc_scores.json")
+        scores_path.write_text(json.dumps(agent.manifest.workflows.scores))
+        scores = scores_path
+    if scores is not None:
+        workflow.load_scores(scores)
+    macros = {}
+    for demo in sorted(demos, key=lambda d: d.task or ""):
+        macros.setdefault(demo.goal.fields["kind"], demo)  # the first demo of each kind (by implementation name)
+    pages = args.pages.split(",") if args.pages else spec.page_names()
+    browser = await Browser.launch(headless=True)
+    try:
+        for impl in pages:
+            row = data["pages"].setdefault(impl, {})
+            n = args.trained_episodes if impl in trained else args.episodes
+            seeds = balanced_seeds(spec, impl, n)
+            for method in methods:
+                if method in row and row[method]["episodes"] >= n:
+                    continue
+                episodes, started = [], time.perf_counter()
+                for seed in seeds:
+                    try:
+                        if method == "workflow":
+                            probe_page, probe, goal = await fresh_task(browser, spec, impl, seed)
+                            await probe_page.close()
+                            result = await run_workflow(workflow, browser, spec, impl, seed)
+                        else:
+                            page, task, goal = await fresh_task(browser, spec, impl, seed)
+                            try:
+                                result = (await run_policy(agent, page, task, goal) if method == "policy"
+                                          else await run_macro(macros[goal.fields["kind"]], page, task, goal))
+                            finally:
+                                await page.close()
+                    except Exception as error:  # the implementation fails to set up: say so, go on
+                        row.setdefault("errors", []).append(f"{method} seed {seed}: {str(error)[:200]}")
+                        result = {"success": False, "done": False, "steps": 0, "reason": f"error: {error}"[:160]}
+                        goal = Goal(utterance="?", fields={"kind": "?"})
+                    episodes.append({"seed": seed, "kind": goal.fields.get("kind", "?"), **result})
+                row[method] = {**summarise(episodes), "seconds": round(time.perf_counter() - started, 1),
+                               "failures": [e for e in episodes if not e["success"]][:12]}
+                print(f"{impl:28s} {method:9s} {row[method]['success']:.2f} of {n}  "
+                      f"done {row[method]['done']:.2f}  {row[method].get('stops', '')}", flush=True)
+                args.out.write_text(json.dumps(data, indent=1))
+    finally:
+        await browser.close()
+    args.out.write_text(json.dumps(data, indent=1))
+    args.out.with_suffix(".md").write_text(markdown(data))
+    print(markdown(data))
+
+
+if __name__ == "__main__":
+    asyncio.run(main())
