@@ -36,6 +36,8 @@ from webagent.browser import Browser, BrowserPage
 from webagent.core import Click, DoubleClick, Goal, Hover, Observation, Press, Type
 from webagent.demos import Demo
 from webagent.runtime import Agent
+from webagent.runtime.episode import check_goal
+from webagent.runtime.errors import GoalRefusedError
 from webagent.tasks import AsyncWebEnv, rollout
 from webagent.tasks.provision import load_or_skip
 from webagent.tasks.site import SiteTask
@@ -76,17 +78,18 @@ async def fresh_task(browser: Browser, spec: Any, impl: str, seed: int) -> tuple
 
 async def run_policy(agent: Agent, page: BrowserPage, task: SiteTask, goal: Goal) -> dict[str, Any]:
     words = Goal(utterance=goal.utterance)  # what a user types: no fields
+    try:  # the goal check on its own (measured, not applied: this table is about acting)
+        check_goal(words, agent.policy, can_parse=False)
+        refused = False
+    except GoalRefusedError:
+        refused = True
     result = await agent.arun(words, page, task=task, check_goal=False)
     done = bool(result.success)
-    stop_p = None
-    if done:  # would the policy have stopped here by itself?
-        snapshot = await page.snapshot()
-        final = Observation(goal=words, elements=snapshot.elements, url=page.url)
-        stop_p = agent.policy.decide(final).stop_p
+    stop_p = await agent.judges_done(words, page) if done else None  # would it have stopped here by itself?
     stopped_early = result.stop == "policy_done"
     exact = done and stop_p is not None and stop_p > 0.5
     return {"success": exact, "done": done, "stop": "exact" if exact else "early" if stopped_early else
-            "late" if done else "never", "steps": len(result.steps), "reason": result.reason[:160]}
+            "late" if done else "never", "steps": len(result.steps), "reason": result.reason[:160], "refused": refused}
 
 
 async def run_workflow(policy: WorkflowPolicy, browser: Browser, spec: Any, impl: str, seed: int) -> dict[str, Any]:
@@ -102,15 +105,47 @@ async def run_workflow(policy: WorkflowPolicy, browser: Browser, spec: Any, impl
 
 # --- the recorded-macro baseline ----------------------------------------------------------------------------------
 
-def selector_of(obs: Observation, ref: int) -> tuple[str, str]:
-    """(CSS selector, text) of the demo's target, as a recorder of macros would write it."""
+def _css(element: Any) -> str:
+    if element.id:
+        return f"#{element.id}"
+    return element.tag.split("_")[0] + "".join(f".{c}" for c in element.classes
+                                               if re.fullmatch(r"[A-Za-z_-][\w-]*", c))
+
+
+def subtree_text(obs: Observation, ref: int) -> str:
+    children: dict[int, list[Any]] = defaultdict(list)
+    for e in obs.elements:
+        if e.parent is not None:
+            children[e.parent].append(e)
+    texts, todo = [], [ref]
+    while todo:
+        for child in children.get(todo.pop(), []):
+            texts.append(child.text)
+            todo.append(child.ref)
+    element = obs.element(ref)
+    return " ".join([element.text if element is not None else "", *texts])
+
+
+def selector_of(obs: Observation, ref: int, demo: Demo) -> tuple[str, str, str]:
+    """(CSS selector, its text, an anchor) of the demo's target, as a macro recorder writes it: the element's
+    id, else its tag and classes with its own text; an element without text (a checkbox, an icon button, a row)
+    is anchored in the nearest element, itself or an ancestor, whose content shows one of the demo's field values
+    ("the checkbox in the row that says 'buy milk'"), so the macro finds the same row again. The anchor is
+    "ANCESTOR_CSS|VALUE" ("|VALUE": the element itself shows it) or ""."""
     element = obs.element(ref)
     assert element is not None
-    tag = element.tag.split("_")[0]
     if element.id:
-        return f"#{element.id}", ""
-    css = tag + "".join(f".{c}" for c in element.classes if re.fullmatch(r"[A-Za-z_-][\w-]*", c))
-    return css, element.text.strip()
+        return _css(element), "", ""
+    if element.text.strip():
+        return _css(element), element.text.strip(), ""
+    values = [v for v in demo.goal.fields.values() if len(v) > 2]
+    at: Any = element
+    while at is not None:
+        shown = next((v for v in values if v.lower() in subtree_text(obs, at.ref).lower()), None)
+        if shown is not None:
+            return _css(element), "", f"{'' if at is element else _css(at)}|{shown}"
+        at = obs.element(at.parent) if at.parent is not None else None
+    return _css(element), "", ""
 
 
 def substitute(text: str, demo: Demo, goal: Goal) -> str:
@@ -124,12 +159,17 @@ async def run_macro(demo: Demo, page: BrowserPage, task: SiteTask, goal: Goal) -
     raw = page.raw
     for i, step in enumerate(demo.steps):
         action = step.action
-        css, text = selector_of(step.observation, action.ref)  # type: ignore[union-attr]
-        locator = raw.locator(css)
+        css, text, anchor = selector_of(step.observation, action.ref, demo)  # type: ignore[union-attr]
+        if anchor:
+            scope_css, shown = anchor.split("|", 1)
+            scope = raw.locator(scope_css or css).filter(has_text=substitute(shown, demo, goal))
+            locator = scope.locator(css) if scope_css else scope
+        else:
+            locator = raw.locator(css)
         if text:
             wanted = substitute(text, demo, goal)
             locator = locator.filter(has_text=re.compile(rf"^\s*{re.escape(wanted)}\s*$"))
-        target = locator.first
+        target = locator.filter(visible=True).first  # what a person could act on; hidden editors are not
         try:
             if isinstance(action, Click):
                 await target.click(timeout=2000)
@@ -163,6 +203,7 @@ def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
     return {"episodes": n, "success": wins / n if n else None, "ci95": [low, high],
             "done": sum(r["done"] for r in rows) / n if n else None,
             "stops": dict(Counter(r.get("stop", "") for r in rows if "stop" in r)),
+            "goal_check_refused": sum(r.get("refused", False) for r in rows),
             "per_kind": {k: v[0] / v[1] for k, v in sorted(kinds.items())}}
 
 
@@ -208,7 +249,17 @@ async def main() -> None:
     parser.add_argument("--methods", default=",".join(METHODS))
     parser.add_argument("--pages", default=None, help="implementations to run (default: all the spec lists)")
     parser.add_argument("--out", type=Path, default=RESULTS / "todomvc_transfer.json")
+    parser.add_argument("--merge", type=Path, nargs="*", default=None, help="only merge these result files (runs "
+                        "of disjoint --pages, e.g. one per core) into --out and write its table")
     args = parser.parse_args()
+    if args.merge:
+        merged = json.loads(args.merge[0].read_text())
+        for part in args.merge[1:]:
+            merged["pages"].update(json.loads(part.read_text())["pages"])
+        args.out.write_text(json.dumps(merged, indent=1))
+        args.out.with_suffix(".md").write_text(markdown(merged))
+        print(markdown(merged))
+        return
     spec = load_or_skip(SPEC)
     methods = args.methods.split(",")
     trained = args.trained.split(",")
@@ -224,7 +275,7 @@ async def main() -> None:
         scores_path = Path("/tmp/todomvc_scores.json")
         scores_path.write_text(json.dumps(agent.manifest.workflows.scores))
         scores = scores_path
-    if scores is not None:
+    if scores is not None and "workflow" in methods:
         workflow.load_scores(scores)
     macros = {}
     for demo in sorted(demos, key=lambda d: d.task or ""):

@@ -16,6 +16,7 @@ import platform
 import statistics
 import sys
 import time
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -33,8 +34,12 @@ RESULTS = ROOT / "benchmarks" / "results"
 SPECS = {"forward": ROOT / "examples" / "webmail" / "forward.json", "any": ROOT / "examples" / "webmail" / "task.json"}
 
 
-async def runtime_success(agent: Agent, spec: SiteSpec, seeds: range, browser: Browser) -> tuple[list[bool], list[float]]:
-    wins, seconds = [], []
+async def runtime_success(agent: Agent, spec: SiteSpec, seeds: range, browser: Browser
+                          ) -> tuple[list[bool], list[float], Counter[str]]:
+    """Success of each run (the site's check ends it), its time, and how the learned stop did: ``exact`` when
+    the stop head says "done" on the page where the check first held, ``late`` when it would act on, ``early``
+    when it stopped before the task was done, ``unfinished`` for the other failures."""
+    wins, seconds, stops = [], [], Counter()
     for seed in seeds:
         page = await browser.new_page()
         task = SiteTask(spec, page)
@@ -44,8 +49,13 @@ async def runtime_success(agent: Agent, spec: SiteSpec, seeds: range, browser: B
         result = await agent.arun(words, page, task=task)
         seconds.append(time.perf_counter() - started)
         wins.append(bool(result.success))
+        if result.success:
+            stop_p = await agent.judges_done(words, page)
+            stops["exact" if stop_p is not None and stop_p > 0.5 else "late"] += 1
+        else:
+            stops["early" if result.stop == "policy_done" else "unfinished"] += 1
         await page.close()
-    return wins, seconds
+    return wins, seconds, stops
 
 
 async def random_success(spec_path: Path, seeds: range, browser: Browser, max_steps: int) -> list[bool]:
@@ -65,13 +75,13 @@ async def main(args: argparse.Namespace) -> dict:
         for goal_kind in args.goals:
             spec = SiteSpec.load(SPECS[goal_kind])
             seeds = range(args.seed0, args.seed0 + args.episodes)
-            wins, seconds = await runtime_success(agent, spec, seeds, browser)
+            wins, seconds, stops = await runtime_success(agent, spec, seeds, browser)
             random_wins = await random_success(SPECS[goal_kind], seeds, browser, agent.manifest.limits.max_steps)
             ours, base = sum(wins) / len(wins), sum(random_wins) / len(random_wins)
             rows.append({"goals": goal_kind, "episodes": len(wins), "runtime_success": ours,
                          "runtime_ci95": wilson_interval(sum(wins), len(wins)), "random_success": base,
                          "ratio_vs_random": (ours / base) if base else None,
-                         "median_run_s": statistics.median(seconds)})
+                         "median_run_s": statistics.median(seconds), "learned_stop": dict(stops)})
     finally:
         await browser.close()
     return {"policy": str(args.policy), "split": "test (held-out names)", "rows": rows,
@@ -84,13 +94,17 @@ def write(report: dict) -> None:
     (RESULTS / "webmail_runtime.json").write_text(json.dumps(report, indent=2) + "\n")
     lines = ["# Shipped webmail policy through the ONNX runtime (test-split inboxes, unseen names)", "",
              f"Command: `{report['command']}`  ", f"Policy: `{report['policy']}`", "",
-             "| goals | episodes | runtime success [95% CI] | uniform random | ratio | median run (s) |",
-             "|---|---|---|---|---|---|"]
+             "Learned stop: on each successful run, whether the policy's stop head says \"done\" on the page where "
+             "the site's check first held (exact) or would act on (late); early = it stopped before the task was done.",
+             "",
+             "| goals | episodes | runtime success [95% CI] | uniform random | ratio | median run (s) | stop exact / late / early |",
+             "|---|---|---|---|---|---|---|"]
     for r in report["rows"]:
         lo, hi = r["runtime_ci95"]
         ratio = f"{r['ratio_vs_random']:.1f}x" if r["ratio_vs_random"] else "inf (random: 0)"
         lines.append(f"| {r['goals']} | {r['episodes']} | {r['runtime_success']:.3f} [{lo:.2f}, {hi:.2f}] | "
-                     f"{r['random_success']:.3f} | {ratio} | {r['median_run_s']:.2f} |")
+                     f"{r['random_success']:.3f} | {ratio} | {r['median_run_s']:.2f} | "
+                     + " / ".join(str(r.get("learned_stop", {}).get(k, 0)) for k in ("exact", "late", "early")) + " |")
     (RESULTS / "webmail_runtime.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

@@ -62,3 +62,18 @@ def test_policy_path_env_adds_folders(folder: Path, monkeypatch: pytest.MonkeyPa
     monkeypatch.chdir(tmp_path_factory.mktemp("elsewhere"))
     names = {c.name for c in installed_policies()}
     assert {"todo", "mail", "plain"} <= names
+
+
+def test_run_without_policy_names_the_candidates(folder: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """`webagent run GOAL --url URL` with no --policy: a page no installed policy declares is a usage error that
+    lists what is installed, before any browser starts."""
+    from typer.testing import CliRunner
+
+    from webagent.cli.main import app
+
+    monkeypatch.setenv(POLICY_PATH_ENV, str(folder))
+    done = CliRunner().invoke(app, ["run", "Delete 'buy milk'", "--url", "https://example.org/app/"])
+    assert done.exit_code == 2
+    text = " ".join(word for word in done.output.split() if word != "│")  # the error box's borders
+    assert "no installed policy declares https://example.org/app/" in text
+    assert "todo:" in text

@@ -30,9 +30,28 @@ def default_policy(task: str) -> Path:
     raise typer.BadParameter(f"no policy given and no policies/{name}.json found: pass --policy", param_hint="--policy")
 
 
+def choose_policy(url: str | None, task: str | None, site: str | None) -> Path:
+    """The installed policy that declares the run's page or site spec (``webagent.runtime.selection``); for a
+    spec or MiniWoB task whose policy declares nothing, policies/<its name>.json."""
+    from webagent.runtime.selection import PolicySelectionError, select_policy
+    from webagent.tasks.site import SITE_PREFIX, SiteSpec, split_site_ref
+
+    spec = site or (task.removeprefix(SITE_PREFIX) if task and task.startswith(SITE_PREFIX) else None)
+    if task is not None and spec is None:
+        return default_policy(task)
+    name = SiteSpec.read(split_site_ref(spec)[0]).name if spec is not None else None
+    try:
+        return select_policy(url=url, site=name)
+    except PolicySelectionError as error:
+        if spec is not None and "several" not in str(error):
+            return default_policy(f"{SITE_PREFIX}{split_site_ref(spec)[0]}")
+        raise typer.BadParameter(str(error), param_hint="--policy") from None
+
+
 def run(
     goal: str | None = typer.Argument(None, help=f"What to do, e.g. {DEFAULT_GOAL!r} (MiniWoB tasks bring their own)."),
-    policy: Path | None = typer.Option(None, help="Policy manifest (policies/NAME.json); default: the task's."),
+    policy: Path | None = typer.Option(None, help="Policy manifest (policies/NAME.json); default: the installed "
+                                                  "policy whose manifest declares the page or site spec."),
     url: str | None = typer.Option(None, help="Start page (any site); default: the embedded webmail app."),
     task: str | None = typer.Option(None, help="site:SPEC.json or miniwob:NAME instead of a URL."),
     site: str | None = typer.Option(None, help="A site spec (SPEC.json, or SPEC.json#PAGE for one page of a "
@@ -52,6 +71,8 @@ def run(
     goal_check: bool = typer.Option(True, "--goal-check/--no-goal-check",
                                     help="Refuse goals unlike the policy's training goals (empty goals and control "
                                          "characters are refused either way)."),
+    learned_stop: bool = typer.Option(True, "--learned-stop/--no-learned-stop",
+                                      help="End the run when the policy's stop head judges the goal done."),
 ) -> None:
     """Run a trained policy on a page and print each action and the outcome."""
     from webagent.browser import InvalidOriginError, parse_origin
@@ -69,20 +90,15 @@ def run(
             raise typer.BadParameter(str(error), param_hint="--allow-origin") from None
     if site is not None and (task is not None or success is not None):
         raise typer.BadParameter("a site spec brings its own task and success check", param_hint="--site")
-    if site is not None:
-        policy_path = policy or default_policy(f"site:{site.partition('#')[0]}")
-    else:
-        if url is None and task is None:
-            task = f"site:{DEFAULT_SITE}"
-            goal = goal or DEFAULT_GOAL
-        policy_path = (policy or default_policy(task or "")) if url is None else policy
-    if policy_path is None:
-        raise typer.BadParameter("a --url run needs --policy", param_hint="--policy")
+    if site is None and url is None and task is None:
+        task = f"site:{DEFAULT_SITE}"
+        goal = goal or DEFAULT_GOAL
     try:
+        policy_path = policy or choose_policy(url, task, site)
         result = run_cli(goal, policy_path, url, task=task, headed=headed, trace=trace, log=log,
                          screenshots=screenshots, max_steps=max_steps, max_seconds=max_seconds, dry_run=dry_run,
                          allowed_origins=tuple(allow_origin) or None, success=success, seed=seed,
-                         check_goal=goal_check, site=site)
+                         check_goal=goal_check, site=site, learned_stop=learned_stop)
     except WebAgentError as error:  # bad policy files, goals the policy cannot take...: a message, not a traceback
         typer.echo(f"error: {show_controls(error)}", err=True)  # it may quote the page or the goal: no escapes
         raise typer.Exit(2) from None

@@ -19,8 +19,11 @@ Reads top to bottom as the paper describes it:
   8. per element: ReLU(Linear(element) + Linear(goal ctxs)) -> the kind of action (``ACTION_KINDS``: click, type,
      double click, hover, press of a key; type only into typeable elements), a field distribution (structured
      goals) and a joint start <= end span distribution over utterance tokens (language goals);
-  9. stop: log p(continue), log p(stop) = log_softmax(Linear(query)). The paper's tasks end with the environment's
-     reward; a real app sends none, so the policy itself says when the goal is done;
+  9. stop: log p(continue), log p(stop) = log_softmax(Linear([query; max over elements of
+     ReLU(Linear(element) + Linear(goal ctxs))])). The paper's tasks end with the environment's reward; a real app
+     sends none, so the policy itself says when the goal is done. Whether it is done is mostly whether some element
+     shows it ("buy milk" is on the list, its box is checked) or none does any more; a pooled DOM context barely
+     moves when one row of a hundred elements changes, a max over goal-conditioned elements does;
  10. critic V(s) = Linear(query).
 
 Text encoder choice: a mean over hashed word + 3-gram piece embeddings followed by a Linear+ReLU (a bag, like
@@ -232,7 +235,9 @@ class DOMnet(nn.Module):
         self.action_type = nn.Linear(c.head_dim, len(ACTION_KINDS))
         self.value_queries = nn.Linear(c.head_dim, 3 * c.goal_dim)  # field, span start, span end
         # 9. stop
-        self.stop = nn.Linear(query_dim, 2)
+        self.stop_element = nn.Linear(c.hidden_dim, c.head_dim)
+        self.stop_goal = nn.Linear(2 * c.goal_dim, c.head_dim, bias=False)
+        self.stop = nn.Linear(query_dim + c.head_dim, 2)
         with torch.no_grad():
             self.stop.bias.copy_(torch.tensor([0.0, float(np.log(STOP_PRIOR / (1 - STOP_PRIOR)))]))
         # 10. critic
@@ -337,8 +342,11 @@ class DOMnet(nn.Module):
         span_logp = masked_log_softmax(span_scores, span_ok.reshape(batch, n_elements, -1))
         span_logp = span_logp.reshape(batch, n_elements, n_units, n_units)
 
-        # 9. stop: is the goal done on this page? (from the same page/goal query as the element selection)
-        stop_logp = torch.log_softmax(self.stop(query), -1)
+        # 9. stop: is the goal done on this page? The page/goal query, and the strongest goal-conditioned evidence
+        #    of any element (>= 0 after the ReLU, so masked elements may count as 0)
+        evidence = F.relu(self.stop_element(elements) + self.stop_goal(goal_both).unsqueeze(1))
+        evidence = (evidence * element_mask.unsqueeze(-1)).max(dim=1).values
+        stop_logp = torch.log_softmax(self.stop(torch.cat([query, evidence], -1)), -1)
 
         # 10. critic
         value = self.critic(query)[:, 0]  # not squeeze: that exports as an If on the batch size

@@ -83,6 +83,15 @@ class Agent:
     def act(self, obs: Observation) -> Action:
         return self.policy.decide(obs).action
 
+    async def judges_done(self, goal: GoalLike, page: BrowserPage) -> float | None:
+        """p(stop) of the policy's stop head on the page as it is now (None: the network has none): whether a
+        run would end by itself here. Benchmarks ask it on the page where a task's own check first held."""
+        if not self.policy.has_stop:
+            return None
+        snapshot = await page.snapshot()
+        obs = Observation(goal=as_goal(goal), elements=snapshot.elements, url=page.url)
+        return self.policy.decide(obs).stop_p
+
     # --- runs -----------------------------------------------------------------------------------------------
 
     def _prepare(self, goal: GoalLike, options: dict[str, Any], log: Path | None, console: Console | None,

@@ -27,6 +27,7 @@ def run_cli(
     headed: bool = False, trace: Path | None = None, log: Path | None = None, screenshots: Path | None = None,
     max_steps: int | None = None, max_seconds: float | None = None, dry_run: bool = False, allowed_origins: tuple[str, ...] | None = None,
     success: str | None = None, fields: str | None = None, seed: int | None = None, check_goal: bool = True,
+    learned_stop: bool = True,
     site: str | None = None, console: Console | None = None,
 ) -> RunResult:
     """``task``: ``site:examples/webmail/task.json`` (the goal's fields come from the site's parse_goal, success
@@ -42,7 +43,8 @@ def run_cli(
                         can_parse=fields is not None or task is not None or site is not None, ground=check_goal)
     console.print(f"policy [bold]{markup_safe(agent.name)}[/bold] ({agent.manifest.goal_kind} goals)", highlight=False)
     options = dict(max_steps=max_steps, max_seconds=max_seconds, dry_run=dry_run, allowed_origins=allowed_origins,
-                   success=success, fields=fields, screenshots=screenshots, check_goal=check_goal)
+                   success=success, fields=fields, screenshots=screenshots, check_goal=check_goal,
+                   learned_stop=learned_stop)
     if site is not None:
         if not goal:
             raise RunSetupError("a run on a site spec needs a goal (what to do there)")

@@ -32,7 +32,7 @@ from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from webagent.browser import BrowserPage, origin_of
+from webagent.browser import BrowserPage, NavigationError, origin_of
 from webagent.core import Goal
 from webagent.core.errors import WebAgentError
 from webagent.tasks.base import Split, TaskOutcome
@@ -47,6 +47,7 @@ PAGES_SEPARATOR = ","
 ALL_PAGES = "*"  # site:SPEC.json#* says "every page" as a bare site:SPEC.json does
 # The reward of an episode whose page left the site (a link to another site, offline an error page).
 LEFT_SITE_REWARD = -1.0
+RESET_NAVIGATION_TRIES = 3
 
 
 class SiteSpecError(WebAgentError, ValueError):
@@ -246,9 +247,17 @@ class SiteTask:
         self.origin = origin_of(url)
         if self.spec.viewport is not None:  # a control laid out past a narrower window cannot be clicked
             await self.page.raw.set_viewport_size(self.spec.viewport.model_dump())
-        if self.spec.fresh_context:
-            await clean_slate(self.page, url)
-        await self.page.goto(url)
+        for attempt in range(RESET_NAVIGATION_TRIES):
+            try:
+                if self.spec.fresh_context:
+                    await clean_slate(self.page, url)
+                await self.page.goto(url)
+                break
+            except NavigationError:
+                # A navigation the last episode's page had started (a submit, a redirect) can still land and
+                # interrupt ours: the page is ours again after it, so go again.
+                if attempt == RESET_NAVIGATION_TRIES - 1:
+                    raise
         if drawn is not None:
             self.goal, self.items = drawn.goal, drawn.items
         elif self.fixed_goal is not None:
