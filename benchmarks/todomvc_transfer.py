@@ -83,7 +83,7 @@ async def run_policy(agent: Agent, page: BrowserPage, task: SiteTask, goal: Goal
         refused = False
     except GoalRefusedError:
         refused = True
-    result = await agent.arun(words, page, task=task, check_goal=False)
+    result = await agent.arun(words, page, task=task, check_goal=False, learned_stop=True)
     done = bool(result.success)
     stop_p = await agent.judges_done(words, page) if done else None  # would it have stopped here by itself?
     stopped_early = result.stop == "policy_done"

@@ -46,7 +46,7 @@ async def runtime_success(agent: Agent, spec: SiteSpec, seeds: range, browser: B
         drawn = await task.reset(seed, "test")
         words = Goal(utterance=drawn.utterance)  # what a user types: no fields
         started = time.perf_counter()
-        result = await agent.arun(words, page, task=task)
+        result = await agent.arun(words, page, task=task, learned_stop=True)
         seconds.append(time.perf_counter() - started)
         wins.append(bool(result.success))
         if result.success:

@@ -60,7 +60,7 @@ from webagent.training.evaluate import TerminationReport, termination_report
 from webagent.training.wge import bc_loss, demo_examples, replay_loss
 
 REPO = Path(__file__).parents[1]
-SHIPPED = ("webmail", "miniwob-email-inbox-forward-nl")
+SHIPPED = ("miniwob-email-inbox-forward-nl",)  # a DOMnet 3 policy, still shipped (webmail is DOMnet 4 now)
 
 
 # ------------------------------------------------------------------------------------------------ action kinds

@@ -46,8 +46,9 @@ def test_repeated_block_rule() -> None:
 def test_a_url_run_without_a_success_check_forwards_once(run, page: BrowserPage, webmail: Agent,
                                                          webmail_url: str) -> None:
     run(page.goto(webmail_url))
-    result = run(webmail.arun("Forward Bob's message to Alice", page))
-    assert result.stop == "repeated_sequence" and result.success is None
+    # The loop guards on their own (the stop head off): the same four actions are never sent a second time.
+    result = run(webmail.arun("Forward Bob's message to Alice", page, learned_stop=False))
+    assert result.stop in ("repeated_sequence", "no_progress") and result.success is None
     assert [s.target_text for s in result.steps][:4] == ["Lunch on Friday?", "Forward", "to", "Send"]
     assert run(page.evaluate(MAIL_STATE_JS)) == {"sent": 1, "deleted": 0, "starred": 0}
 

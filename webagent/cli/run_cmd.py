@@ -7,6 +7,7 @@ locally, with the shipped policy policies/webmail.json.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Optional
 
 import typer
 
@@ -71,8 +72,9 @@ def run(
     goal_check: bool = typer.Option(True, "--goal-check/--no-goal-check",
                                     help="Refuse goals unlike the policy's training goals (empty goals and control "
                                          "characters are refused either way)."),
-    learned_stop: bool = typer.Option(True, "--learned-stop/--no-learned-stop",
-                                      help="End the run when the policy's stop head judges the goal done."),
+    learned_stop: Optional[bool] = typer.Option(None, "--learned-stop/--no-learned-stop",
+                                                help="End the run when the policy's stop head judges the goal "
+                                                     "done (default: when the run has no success check)."),
 ) -> None:
     """Run a trained policy on a page and print each action and the outcome."""
     from webagent.browser import InvalidOriginError, parse_origin

@@ -141,6 +141,9 @@ class Agent:
             if site is not None:
                 task, checked = await self._set_up_site(site, browser_page, checked, url, run_options)
                 url = url if url is not None else browser_page.url  # the spec's page, where the set-up left it
+            if run_options.learned_stop is None:  # a check of the run's own knows better when it is done
+                run_options = dataclasses.replace(run_options,
+                                                  learned_stop=task is None and run_options.success is None)
             driver = AsyncDriver(browser_page, task)
             if url is not None and site is None:
                 await driver.goto(url)
@@ -179,6 +182,8 @@ class Agent:
                                 "Playwright sync Page")
         trace_path, log_path = _path(trace), _path(log)
         checked, run_options, step_log = self._prepare(goal, options, log_path, console)
+        if run_options.learned_stop is None:
+            run_options = dataclasses.replace(run_options, learned_stop=run_options.success is None)
         driver = SyncPlaywrightDriver(page)
         if url is not None:
             driver.goto(url)

@@ -27,7 +27,7 @@ def run_cli(
     headed: bool = False, trace: Path | None = None, log: Path | None = None, screenshots: Path | None = None,
     max_steps: int | None = None, max_seconds: float | None = None, dry_run: bool = False, allowed_origins: tuple[str, ...] | None = None,
     success: str | None = None, fields: str | None = None, seed: int | None = None, check_goal: bool = True,
-    learned_stop: bool = True,
+    learned_stop: bool | None = None,
     site: str | None = None, console: Console | None = None,
 ) -> RunResult:
     """``task``: ``site:examples/webmail/task.json`` (the goal's fields come from the site's parse_goal, success

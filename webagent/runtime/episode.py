@@ -56,8 +56,9 @@ class RunOptions:
     on_step: Callable[[StepRecord], None] | None = None
     check_goal: bool = True  # refuse goals unlike the policy's training goals (see policies/goal_profile.py)
     # end the run when the policy's stop head judges the goal done (a policy without one never stops this way);
-    # off: only a success check, the task's outcome or a limit ends it
-    learned_stop: bool = True
+    # False: only a success check, the task's outcome or a limit ends it; None (Agent.run's default): on only when
+    # the run has no success check of its own, for which the stop head stands in
+    learned_stop: bool | None = None
 
     def __post_init__(self) -> None:
         if self.max_steps is not None and (isinstance(self.max_steps, bool) or not isinstance(self.max_steps, int)
@@ -69,8 +70,8 @@ class RunOptions:
             raise ValueError(f"max_seconds must be a number in (0, {MAX_SECONDS_LIMIT:g}], got {self.max_seconds!r}")
         if isinstance(self.max_repeats, bool) or not isinstance(self.max_repeats, int) or self.max_repeats < 1:
             raise ValueError(f"max_repeats must be a positive integer, got {self.max_repeats!r}")
-        if not isinstance(self.learned_stop, bool):
-            raise ValueError(f"learned_stop must be True or False, got {self.learned_stop!r}")
+        if self.learned_stop is not None and not isinstance(self.learned_stop, bool):
+            raise ValueError(f"learned_stop must be True, False or None, got {self.learned_stop!r}")
         if self.allowed_origins is not None:  # InvalidOriginError unless each is scheme://host[:port]
             if isinstance(self.allowed_origins, str | bytes):
                 raise InvalidOriginError(f"allowed_origins is a list of origins, not str {self.allowed_origins!r}")
@@ -285,7 +286,7 @@ def episode(
                 check_page(grounding, obs)
             except GoalRefused as error:
                 raise refused_by(policy, error) from error
-        decision = policy.decide(obs, learned_stop=options.learned_stop)
+        decision = policy.decide(obs, learned_stop=options.learned_stop is not False)
         action = decision.action
         if decision.stop:  # the goal looks done: acting again could undo it (or send a form twice)
             return finish("policy_done", f"the policy judged the goal done (p(stop) = {decision.stop_p:.2f}), "
