@@ -29,7 +29,8 @@ def quick_page(run, browser: Browser) -> Iterator[BrowserPage]:
     """A page whose calls time out after 1 s (a load gets a few of those), so a stuck page ends a run soon."""
     if not browser.is_connected():
         run(browser.restart())
-    page = run(browser.new_page(timeout_s=1.0))
+    page = run(browser.new_page())  # making the page may take longer than 1 s on a loaded machine
+    page.timeout_s = 1.0
     yield page
     run(page.close())
 
