@@ -92,7 +92,8 @@ async def run_policy(agent: Agent, page: BrowserPage, task: SiteTask, goal: Goal
             "late" if done else "never", "steps": len(result.steps), "reason": result.reason[:160], "refused": refused}
 
 
-async def run_workflow(policy: WorkflowPolicy, browser: Browser, spec: Any, impl: str, seed: int) -> dict[str, Any]:
+async def run_workflow(policy: WorkflowPolicy, browser: Browser, spec: Any, impl: str, seed: int
+                       ) -> tuple[dict[str, Any], Goal]:
     env = await AsyncWebEnv.create(lambda page: SiteTask(spec, page, pages=[impl]), browser=browser,
                                    max_steps=spec.max_steps)
     try:
@@ -100,7 +101,7 @@ async def run_workflow(policy: WorkflowPolicy, browser: Browser, spec: Any, impl
     finally:
         await env.close()
     return {"success": episode.success, "done": episode.success, "steps": len(episode.steps),
-            "reason": episode.reason[:160]}
+            "reason": episode.reason[:160]}, episode.goal
 
 
 # --- the recorded-macro baseline ----------------------------------------------------------------------------------
@@ -293,10 +294,8 @@ async def main() -> None:
                 episodes, started = [], time.perf_counter()
                 for seed in seeds:
                     try:
-                        if method == "workflow":
-                            probe_page, probe, goal = await fresh_task(browser, spec, impl, seed)
-                            await probe_page.close()
-                            result = await run_workflow(workflow, browser, spec, impl, seed)
+                        if method == "workflow":  # the env resets the page itself and keeps the goal it drew
+                            result, goal = await run_workflow(workflow, browser, spec, impl, seed)
                         else:
                             page, task, goal = await fresh_task(browser, spec, impl, seed)
                             try:

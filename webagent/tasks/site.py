@@ -245,8 +245,9 @@ class SiteTask:
         drawn = self._sampled_goal(rng, split) if self.spec.goals is not None else None
         url = self.url(seed, split)
         self.origin = origin_of(url)
-        if self.spec.viewport is not None:  # a control laid out past a narrower window cannot be clicked
-            await self.page.raw.set_viewport_size(self.spec.viewport.model_dump())
+        size = None if self.spec.viewport is None else self.spec.viewport.model_dump()
+        if size is not None and self.page.raw.viewport_size != size:  # past a narrower window no click reaches
+            await self.page.raw.set_viewport_size(size)
         for attempt in range(RESET_NAVIGATION_TRIES):
             try:
                 if self.spec.fresh_context:
