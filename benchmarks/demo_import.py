@@ -26,6 +26,10 @@ from webagent.demos.format import Demo, Unresolved
 from webagent.demos.io import demo_files
 from webagent.demos.miniwob_import import import_miniwob_file
 from webagent.demos.errors import DemoLoadError
+try:  # `python benchmarks/X.py` puts benchmarks/ on sys.path; `python -m benchmarks.X` puts the repo root there
+    from results_io import write_results_markdown
+except ModuleNotFoundError:
+    from benchmarks.results_io import write_results_markdown
 
 COLLECTIONS = ("2017-10-16_second-turk", "clean-demos")
 RESULTS = Path(__file__).parent / "results"
@@ -143,7 +147,7 @@ def main() -> int:
         md += "\nCheck failures:\n\n" + "\n".join(f"- {f}" for f in failures) + "\n"
     if errors:
         md += "\nLoad errors:\n\n" + "\n".join(f"- {e}" for e in errors) + "\n"
-    (RESULTS / "demo_import.md").write_text(md)
+    write_results_markdown(RESULTS / "demo_import.md", md)
     print("\n".join(lines) + summary)
     for f in failures[:40]:
         print("FAIL", f)

@@ -33,6 +33,10 @@ from tests.solvers import SOLVERS  # noqa: E402
 from webagent.browser import Browser  # noqa: E402
 from webagent.core import Click, DOMElement, Goal, Observation, Terminate, Type  # noqa: E402
 from webagent.tasks import EnvPool  # noqa: E402
+try:  # `python benchmarks/X.py` puts benchmarks/ on sys.path; `python -m benchmarks.X` puts the repo root there
+    from results_io import write_results_markdown
+except ModuleNotFoundError:
+    from benchmarks.results_io import write_results_markdown
 
 TASKS = ("click-button", "login-user", "click-checkboxes")
 RESULTS = ROOT / "benchmarks" / "results"
@@ -209,7 +213,8 @@ def main() -> None:
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / "env_throughput.json").write_text(json.dumps(
         {"machine": info, "command": COMMAND, "rows": rows}, indent=2) + "\n")
-    (RESULTS / "env_throughput.md").write_text(
+    write_results_markdown(
+        RESULTS / "env_throughput.md",
         "# Env throughput: ours (Playwright, N pages of one browser) vs official miniwob (Selenium)\n\n"
         f"Same scripted solvers and seeds, no screenshots. Each cell is the median of {args.repeats} interleaved "
         f"batches of {args.episodes} episodes after a warm-up; CPU ms/ep is the CPU time of each side's whole "

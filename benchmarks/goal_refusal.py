@@ -30,6 +30,10 @@ from webagent.runtime import Agent
 from webagent.runtime.errors import GoalNotSupportedError
 from webagent.tasks.factory import make_task
 from webagent.training.evaluate import wilson_interval
+try:  # `python benchmarks/X.py` puts benchmarks/ on sys.path; `python -m benchmarks.X` puts the repo root there
+    from results_io import write_results_markdown
+except ModuleNotFoundError:
+    from benchmarks.results_io import write_results_markdown
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
@@ -252,7 +256,7 @@ def write(result: dict, args: argparse.Namespace) -> None:
         for label in ("test goals", "paraphrases"):
             for item in row.get(label, {}).get("refused_examples", []):
                 lines.append(f"- {name}, {label}: {json.dumps(item['goal'])}: {item['why'][:200]}")
-    (RESULTS / "goal_refusal.md").write_text("\n".join(lines) + "\n")
+    write_results_markdown(RESULTS / "goal_refusal.md", "\n".join(lines) + "\n")
 
 
 if __name__ == "__main__":

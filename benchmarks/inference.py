@@ -43,6 +43,10 @@ from webagent.policies.neural_policy import NeuralPolicy
 from webagent.runtime import Agent, RunResult
 from webagent.runtime.inference import OnnxPolicy
 from webagent.tasks import AsyncWebEnv
+try:  # `python benchmarks/X.py` puts benchmarks/ on sys.path; `python -m benchmarks.X` puts the repo root there
+    from results_io import write_results_markdown
+except ModuleNotFoundError:
+    from benchmarks.results_io import write_results_markdown
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
@@ -302,8 +306,8 @@ def main() -> None:
     result = {"forwards": forwards, "cost_model": fit, "cold_forwards": cold, "onnx_profile": profile, "end_to_end": e2e, "typing": typed, "goals": GOALS, "machine": info, "command": COMMAND,
               "argv": sys.argv[1:]}
     (RESULTS / "inference.json").write_text(json.dumps(result, indent=2) + "\n")
-    (RESULTS / "inference.md").write_text(markdown(forwards, fit, cold, e2e, typed, info) + "\nONNX profile at 200 elements: `"
-                                          + json.dumps(profile) + "`\n")
+    write_results_markdown(RESULTS / "inference.md", markdown(forwards, fit, cold, e2e, typed, info)
+                           + "\nONNX profile at 200 elements: `" + json.dumps(profile) + "`\n")
 
 
 if __name__ == "__main__":

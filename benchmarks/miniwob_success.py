@@ -32,6 +32,10 @@ from webagent.policies.domnet import DOMNET_VERSION, NETWORKS
 from webagent.policies.featurizer_config import UtteranceKeys
 from webagent.training.demo_source import select_demos
 from webagent.training.wge import TrainConfig, train
+try:  # `python benchmarks/X.py` puts benchmarks/ on sys.path; `python -m benchmarks.X` puts the repo root there
+    from results_io import write_results_markdown
+except ModuleNotFoundError:
+    from benchmarks.results_io import write_results_markdown
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = Path(os.environ.get("WEBAGENT_SHARED", ROOT.parent / "shared"))
@@ -173,7 +177,7 @@ def main() -> int:
             row["modes"] = {**measured, mode: row["modes"][mode]}
             results["tasks"] = {**on_disk["tasks"], row["task"]: row}
             atomic_write_text(args.results, json.dumps(results, indent=2))
-            atomic_write_text(args.results.with_suffix(".md"), markdown(results))
+            write_results_markdown(args.results.with_suffix(".md"), markdown(results))
 
     for task in tasks:
         if not (DEMO_DIR / task).is_dir():

@@ -34,6 +34,10 @@ from webagent.training.rollouts import EnvPoolBackend, RolloutBackend, TracingPo
 from webagent.training.step_limits import default_max_steps  # noqa: E402
 from webagent.workflows.induction import induce_lattice  # noqa: E402
 from webagent.workflows.policy import WorkflowPolicy, WorkflowTrace  # noqa: E402
+try:  # `python benchmarks/X.py` puts benchmarks/ on sys.path; `python -m benchmarks.X` puts the repo root there
+    from results_io import write_results_markdown
+except ModuleNotFoundError:
+    from benchmarks.results_io import write_results_markdown
 
 RESULTS = ROOT / "benchmarks" / "results"
 COMMAND = "python benchmarks/scaling.py"
@@ -202,7 +206,8 @@ def main() -> None:
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / "scaling.json").write_text(json.dumps(
         {"machine": info, "command": COMMAND, "rows": rows, "domnet_weights": weights}, indent=2) + "\n")
-    (RESULTS / "scaling.md").write_text(
+    write_results_markdown(
+        RESULTS / "scaling.md",
         "# Scaling: exploration episodes/s, in-process pages vs Ray workers\n\n"
         f"pi_w exploration on miniwob:{args.task} (lattices from 2 scripted demos), {args.episodes} episodes per "
         "cell after a warm-up call, in calls of N seeds as the training loop makes them; the same seeds give the "

@@ -45,6 +45,10 @@ from webagent.training.demo_source import select_demos
 from webagent.training.evaluate import wilson_interval
 from webagent.workflows.induction import induce_lattice
 from webagent.workflows.policy import WorkflowPolicy, WorkflowPolicyConfig
+try:  # `python benchmarks/X.py` puts benchmarks/ on sys.path; `python -m benchmarks.X` puts the repo root there
+    from results_io import write_results_markdown
+except ModuleNotFoundError:
+    from benchmarks.results_io import write_results_markdown
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
@@ -85,7 +89,7 @@ async def run_policy(agent: Agent, page: BrowserPage, task: SiteTask, goal: Goal
         refused = True
     result = await agent.arun(words, page, task=task, check_goal=False, learned_stop=True)
     done = bool(result.success)
-    stop_p = await agent.judges_done(words, page) if done else None  # would it have stopped here by itself?
+    stop_p = await agent.judges_done(words, page, [s.action for s in result.steps]) if done else None  # would it have stopped here by itself?
     stopped_early = result.stop == "policy_done"
     exact = done and stop_p is not None and stop_p > 0.5
     return {"success": exact, "done": done, "stop": "exact" if exact else "early" if stopped_early else
@@ -258,7 +262,7 @@ async def main() -> None:
         for part in args.merge[1:]:
             merged["pages"].update(json.loads(part.read_text())["pages"])
         args.out.write_text(json.dumps(merged, indent=1))
-        args.out.with_suffix(".md").write_text(markdown(merged))
+        write_results_markdown(args.out.with_suffix(".md"), markdown(merged))
         print(markdown(merged))
         return
     spec = load_or_skip(SPEC)
@@ -316,7 +320,7 @@ async def main() -> None:
     finally:
         await browser.close()
     args.out.write_text(json.dumps(data, indent=1))
-    args.out.with_suffix(".md").write_text(markdown(data))
+    write_results_markdown(args.out.with_suffix(".md"), markdown(data))
     print(markdown(data))
 
 

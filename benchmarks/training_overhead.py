@@ -30,6 +30,10 @@ from webagent.demos.miniwob_import import import_miniwob_file
 from webagent.policies.featurize import Featurizer
 from webagent.policies.neural_policy import NeuralPolicy
 from webagent.workflows.buffer import ReplayBuffer
+try:  # `python benchmarks/X.py` puts benchmarks/ on sys.path; `python -m benchmarks.X` puts the repo root there
+    from results_io import write_results_markdown
+except ModuleNotFoundError:
+    from benchmarks.results_io import write_results_markdown
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
@@ -110,7 +114,7 @@ def main() -> None:
     print("\n".join(lines))
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / "training_overhead.json").write_text(json.dumps(result, indent=2) + "\n")
-    (RESULTS / "training_overhead.md").write_text("\n".join(lines))
+    write_results_markdown(RESULTS / "training_overhead.md", "\n".join(lines))
 
 
 if __name__ == "__main__":

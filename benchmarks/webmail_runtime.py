@@ -28,6 +28,10 @@ from webagent.tasks import AsyncWebEnv, rollout
 from webagent.tasks.site import SiteSpec, SiteTask
 from webagent.training.evaluate import wilson_interval
 from webagent.workflows.baseline import UniformRandomPolicy
+try:  # `python benchmarks/X.py` puts benchmarks/ on sys.path; `python -m benchmarks.X` puts the repo root there
+    from results_io import write_results_markdown
+except ModuleNotFoundError:
+    from benchmarks.results_io import write_results_markdown
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
@@ -50,7 +54,7 @@ async def runtime_success(agent: Agent, spec: SiteSpec, seeds: range, browser: B
         seconds.append(time.perf_counter() - started)
         wins.append(bool(result.success))
         if result.success:
-            stop_p = await agent.judges_done(words, page)
+            stop_p = await agent.judges_done(words, page, [s.action for s in result.steps])
             stops["exact" if stop_p is not None and stop_p > 0.5 else "late"] += 1
         else:
             stops["early" if result.stop == "policy_done" else "unfinished"] += 1
@@ -105,7 +109,7 @@ def write(report: dict) -> None:
         lines.append(f"| {r['goals']} | {r['episodes']} | {r['runtime_success']:.3f} [{lo:.2f}, {hi:.2f}] | "
                      f"{r['random_success']:.3f} | {ratio} | {r['median_run_s']:.2f} | "
                      + " / ".join(str(r.get("learned_stop", {}).get(k, 0)) for k in ("exact", "late", "early")) + " |")
-    (RESULTS / "webmail_runtime.md").write_text("\n".join(lines) + "\n")
+    write_results_markdown(RESULTS / "webmail_runtime.md", "\n".join(lines) + "\n")
     print("\n".join(lines))
 
 

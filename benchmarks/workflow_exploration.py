@@ -35,6 +35,10 @@ from webagent.workflows.explore import explore
 from webagent.workflows.induction import InductionConfig, induce_lattice
 from webagent.workflows.policy import WorkflowPolicy
 from webagent.workflows.render import best_workflow
+try:  # `python benchmarks/X.py` puts benchmarks/ on sys.path; `python -m benchmarks.X` puts the repo root there
+    from results_io import write_results_markdown
+except ModuleNotFoundError:
+    from benchmarks.results_io import write_results_markdown
 
 TASKS = ["login-user", "enter-text", "click-checkboxes", "click-checkboxes-soft", "click-checkboxes-large",
          "multi-orderings", "social-media", "social-media-all", "email-inbox", "enter-time",
@@ -131,7 +135,8 @@ def write_results(rows: list[dict], args: argparse.Namespace) -> tuple[str, str]
     table = markdown(rows, args)
     total = sum(split_total.values()) or 1.0
     split_line = ", ".join(f"{k} {v / total:.0%}" for k, v in split_total.items())
-    (RESULTS / f"{args.out}.md").write_text(
+    write_results_markdown(
+        RESULTS / f"{args.out}.md",
         f"# Workflow exploration\n\n`{report['command']}` on {report['machine']['platform']}, "
         f"{report['machine']['cpus']} CPUs, {args.pages} pages.\nDemos: first {args.demos} files (sorted) with "
         f"rawReward >= 1 from 2017-10-16_second-turk (listed in the JSON).\n\n{table}\n\n"

@@ -9,6 +9,7 @@ import pytest
 from tests.solvers import SOLVERS
 from webagent.core import Click, InvalidActionError, Terminate, Type
 from webagent.tasks import AsyncWebEnv, EnvPool, EnvStateError, rollout
+from webagent.tasks.env import TRUNCATED_REWARD
 
 pytestmark = pytest.mark.browser
 
@@ -37,7 +38,7 @@ def test_step_semantics(run, browser):
         body_text = next(e for e in obs.elements if e.id == "area")
         for step in range(2):
             _, reward, terminated, truncated, _ = run(env.step(Click(ref=body_text.ref)))
-        assert (reward, terminated, truncated) == (0.0, False, True)
+        assert (reward, terminated, truncated) == (TRUNCATED_REWARD, False, True)  # what rollout() records
     finally:
         run(env.close())
 

@@ -18,6 +18,7 @@ from webagent.core import ELEMENT_ACTIONS, Goal, Type
 from webagent.export import export_policy
 from webagent.policies.goal_units import MATCH_CHANNELS
 from webagent.policies.manifest import ManifestError, sha256_of
+from webagent.policies.action_coding import CLICK
 from webagent.policies.neural_policy import NeuralPolicy
 from webagent.runtime import (
     Agent,
@@ -51,7 +52,10 @@ def policy_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     torch.manual_seed(0)
     root = tmp_path_factory.mktemp("policies")
     for name, kind in (("structured", "structured"), ("language", "language")):
-        export_policy(NeuralPolicy(), name, models_dir=root / "models", policies_dir=root / "policies", goal_kind=kind)
+        policy = NeuralPolicy()
+        with torch.no_grad():  # an untrained network whose kind of action is a click: the tests below follow links
+            policy.model.action_type.bias[CLICK] += 10.0
+        export_policy(policy, name, models_dir=root / "models", policies_dir=root / "policies", goal_kind=kind)
     return root
 
 

@@ -7,6 +7,7 @@ Layers (imports flow downwards only, ``core`` at the bottom, ``cli`` at the top)
 (the runtime needs only policies' numpy featurisation, tasks, browser and core: never torch, training or export).
 """
 
+from webagent import gym_registration as _gym_registration
 from webagent.core import (
     Action,
     Click,
@@ -21,6 +22,9 @@ from webagent.core import (
 )
 
 __version__ = "0.1.0"
+
+# gymnasium.make("webagent/...") ids, registered without importing gymnasium (see webagent.gym_registration).
+_gym_registration.install()
 
 # The runtime (onnxruntime + Playwright) loads on first use, so ``import webagent`` stays light.
 _RUNTIME_NAMES = ("Agent", "RunResult")

@@ -40,6 +40,10 @@ from webagent.cli import run_cmd as _run_cmd  # noqa: E402
 
 app.command("run")(_run_cmd.run)
 
+from webagent.cli import policies_cmd as _policies_cmd  # noqa: E402
+
+app.command("policies")(_policies_cmd.policies)
+
 from webagent.cli import sites_cmd as _sites_cmd  # noqa: E402
 
 app.add_typer(_sites_cmd.app, name="sites")

@@ -1,7 +1,8 @@
 """``webagent run GOAL``: drive a page with a trained policy (ONNX, no torch).
 
 With no ``--url``/``--task`` it runs on the embedded default: our example webmail app (examples/webmail), served
-locally, with the shipped policy policies/webmail.json.
+locally, with the shipped policy policies/webmail.json; both come with webagent (a wheel carries them in
+webagent/_shipped/), so the default run works from any folder.
 """
 
 from __future__ import annotations
@@ -13,22 +14,32 @@ import typer
 
 from webagent.core.limits import MAX_SECONDS_LIMIT, MAX_STEPS_LIMIT
 
-REPO_ROOT = Path(__file__).resolve().parents[2]
-DEFAULT_SITE = REPO_ROOT / "examples" / "webmail" / "task.json"
 DEFAULT_GOAL = "Forward Bob's message to Alice"
 
 
+def default_site() -> Path:
+    """The embedded webmail app's site spec, from the shipped files (the repository's, or the wheel's copy)."""
+    from webagent.runtime.selection import SHIPPED_ROOT
+
+    return SHIPPED_ROOT / "examples" / "webmail" / "task.json"
+
+
 def default_policy(task: str) -> Path:
-    """policies/<name>.json for a task: ``webmail`` for site:.../webmail/task.json, ``miniwob-NAME`` for miniwob:NAME.
-    Looked up in ./policies, then in the repository's policies/."""
+    """<name>.json for a task: ``webmail`` for site:.../webmail/task.json, ``miniwob-NAME`` for miniwob:NAME.
+    Looked up in the policy search order (``webagent policies`` lists it)."""
+    from webagent.runtime.selection import policy_folders
+
     if task.startswith("miniwob:"):
         name = "miniwob-" + task.removeprefix("miniwob:")
     else:
         name = Path(task.removeprefix("site:")).parent.name
-    for folder in (Path.cwd() / "policies", REPO_ROOT / "policies"):
+    folders = policy_folders()
+    for folder in folders:
         if (folder / f"{name}.json").is_file():
             return folder / f"{name}.json"
-    raise typer.BadParameter(f"no policy given and no policies/{name}.json found: pass --policy", param_hint="--policy")
+    searched = ", ".join(map(str, folders)) or "no policy folder exists"
+    raise typer.BadParameter(f"no policy given and no {name}.json found (searched: {searched}): pass --policy",
+                             param_hint="--policy")
 
 
 def choose_policy(url: str | None, task: str | None, site: str | None) -> Path:
@@ -52,7 +63,9 @@ def choose_policy(url: str | None, task: str | None, site: str | None) -> Path:
 def run(
     goal: str | None = typer.Argument(None, help=f"What to do, e.g. {DEFAULT_GOAL!r} (MiniWoB tasks bring their own)."),
     policy: Path | None = typer.Option(None, help="Policy manifest (policies/NAME.json); default: the installed "
-                                                  "policy whose manifest declares the page or site spec."),
+                                                  "policy whose manifest declares the page or site spec, found in "
+                                                  "./policies, $WEBAGENT_POLICY_PATH, the user folder, then the "
+                                                  "packaged ones (see `webagent policies`)."),
     url: str | None = typer.Option(None, help="Start page (any site); default: the embedded webmail app."),
     task: str | None = typer.Option(None, help="site:SPEC.json or miniwob:NAME instead of a URL."),
     site: str | None = typer.Option(None, help="A site spec (SPEC.json, or SPEC.json#PAGE for one page of a "
@@ -93,7 +106,7 @@ def run(
     if site is not None and (task is not None or success is not None):
         raise typer.BadParameter("a site spec brings its own task and success check", param_hint="--site")
     if site is None and url is None and task is None:
-        task = f"site:{DEFAULT_SITE}"
+        task = f"site:{default_site()}"
         goal = goal or DEFAULT_GOAL
     try:
         policy_path = policy or choose_policy(url, task, site)

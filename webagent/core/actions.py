@@ -9,12 +9,12 @@ runtime checks against the goal.
 
 from __future__ import annotations
 
-from typing import Annotated, Literal, Union, get_args
+from typing import Annotated, Literal, Sequence, Union, get_args
 
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter
 
 from webagent.core.errors import InvalidActionError
-from webagent.core.observation import Observation
+from webagent.core.observation import Observation, PastAction
 
 PressKey = Literal["Enter", "Escape", "Tab", "ArrowDown", "ArrowUp"]
 PRESS_KEYS: tuple[str, ...] = get_args(PressKey)
@@ -87,6 +87,12 @@ ELEMENT_ACTIONS: tuple[type[BaseModel], ...] = get_args(ElementAction)
 
 Action = Annotated[Union[Click, Type, DoubleClick, Hover, Press, Terminate], Field(discriminator="kind")]
 action_adapter: TypeAdapter[Action] = TypeAdapter(Action)
+
+
+def history_of(actions: Sequence[object]) -> tuple[PastAction, ...]:
+    """The ``Observation.history`` after ``actions``: every element action, in order (Terminate, or a recorded
+    step that is no action, acted on nothing a policy could take)."""
+    return tuple(PastAction(kind=a.kind, ref=a.ref) for a in actions if isinstance(a, ELEMENT_ACTIONS))
 
 
 def validate_action(action: Action, obs: Observation) -> None:

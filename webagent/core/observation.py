@@ -1,4 +1,4 @@
-"""What the agent sees at one step: the goal, the page's elements, where it is and when."""
+"""What the agent sees at one step: the goal, the page's elements, where it is, when, and what it has done."""
 
 from __future__ import annotations
 
@@ -10,6 +10,17 @@ from webagent.core.dom import DOMElement
 from webagent.core.goal import Goal
 
 
+class PastAction(BaseModel):
+    """An action taken earlier in the episode, as a policy reads it: its kind (``Click.kind`` etc.) and the ref of
+    the element it acted on. A page alone does not say what was done to reach it: an open editor looks the same
+    before and after the text was typed, and a list with the new todo looks done before and after Enter."""
+
+    model_config = ConfigDict(frozen=True)
+
+    kind: str
+    ref: int
+
+
 class Observation(BaseModel):
     model_config = ConfigDict(frozen=True)
 
@@ -17,6 +28,7 @@ class Observation(BaseModel):
     elements: tuple[DOMElement, ...] = ()
     url: str = ""
     step: int = Field(default=0, ge=0)
+    history: tuple[PastAction, ...] = Field(default=(), description="the episode's actions so far, oldest first")
 
     @cached_property
     def by_ref(self) -> dict[int, DOMElement]:

@@ -10,9 +10,10 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from webagent.core import Click, DoubleClick, Goal, Hover, Observation, Press, Type
+from webagent.core.actions import history_of
 
 SCHEMA_VERSION = 1
 SCHEMA_NAME = "webagent.demo"
@@ -65,6 +66,21 @@ class Demo(BaseModel):
     # outcome, which training takes for a success: so a reward is a finite number or absent.
     reward: float | None = Field(default=None, allow_inf_nan=False)
     provenance: Provenance
+
+    @model_validator(mode="after")
+    def _with_history(self) -> "Demo":
+        """Each state holds the demo's earlier actions (``Observation.history``), as a policy's observations do:
+        recordings and files store the pages only."""
+        actions = [s.action for s in self.steps]
+        if any(s.observation.history for s in self.steps) or not actions:
+            return self
+        steps = tuple(s.model_copy(update={"observation": s.observation.model_copy(update={"history": history_of(actions[:i])})})
+                      for i, s in enumerate(self.steps))
+        object.__setattr__(self, "steps", steps)  # frozen: filled once, while the demo is made
+        if self.final_observation is not None and not self.final_observation.history:
+            object.__setattr__(self, "final_observation",
+                               self.final_observation.model_copy(update={"history": history_of(actions)}))
+        return self
 
     @property
     def success(self) -> bool:

@@ -1,7 +1,8 @@
 """DOMnet, the paper's neural policy pi_n (section 4 and appendix C), in torch.
 
 Reads top to bottom as the paper describes it:
-  1. base element embedding: text, value, tag, classes, checked state, flags, position, colours;
+  1. base element embedding: text, value, tag, classes, checked state, flags, position, colours, and what the
+     episode already did to the element (``acted``);
   2. goal units: structured fields = [key; value] bags, language goals = [word shape; token] bags + a width-3
      convolution for local word context (the optional shape stands in for the paper's GloVe vectors:
      capitalised, sentence-initial, quoted, a dictionary word, on the page); goal-matching embedding of each
@@ -14,16 +15,18 @@ Reads top to bottom as the paper describes it:
      Runtime runs as a slow serial loop (it was the costliest node of the graph);
   5. DOM context: attention over elements queried by their max-pool;
   6. two goal contexts: sentinel attention over goal units (a learned NULL unit) queried by the DOM context;
-  7. element selection: two attention heads queried by [goal ctx 1; goal ctx 2; DOM ctx], mixed by
+     the episode so far: ReLU(Linear(history summary)) (the last action's kind, how many of each);
+  7. element selection: two attention heads queried by [goal ctx 1; goal ctx 2; DOM ctx; episode], mixed by
      softmax(Linear(goal ctxs)), restricted to targets;
-  8. per element: ReLU(Linear(element) + Linear(goal ctxs)) -> the kind of action (``ACTION_KINDS``: click, type,
+  8. per element: ReLU(Linear(element) + Linear(goal ctxs; episode)) -> the kind of action (``ACTION_KINDS``: click, type,
      double click, hover, press of a key; type only into typeable elements), a field distribution (structured
      goals) and a joint start <= end span distribution over utterance tokens (language goals);
   9. stop: log p(continue), log p(stop) = log_softmax(Linear([query; max over elements of
-     ReLU(Linear(element) + Linear(goal ctxs))])). The paper's tasks end with the environment's reward; a real app
-     sends none, so the policy itself says when the goal is done. Whether it is done is mostly whether some element
-     shows it ("buy milk" is on the list, its box is checked) or none does any more; a pooled DOM context barely
-     moves when one row of a hundred elements changes, a max over goal-conditioned elements does;
+     ReLU(Linear(element) + Linear(goal ctxs; episode))])). The paper's tasks end with the environment's reward; a
+     real app sends none, so the policy itself says when the goal is done. Whether it is done is mostly whether
+     some element shows it ("buy milk" is on the list, its box is checked) or none does any more; a pooled DOM
+     context barely moves when one row of a hundred elements changes, a max over goal-conditioned elements does.
+     What the page cannot show (an open editor before or after typing) the episode's history does;
  10. critic V(s) = Linear(query).
 
 Text encoder choice: a mean over hashed word + 3-gram piece embeddings followed by a Linear+ReLU (a bag, like
@@ -47,7 +50,7 @@ from torch import Tensor, nn
 from torch.nn import functional as F
 
 from webagent.policies.action_coding import ACTION_KINDS, TYPE
-from webagent.policies.featurize import FLAG_NAMES, INPUT_NAMES
+from webagent.policies.featurize import ACTED_WIDTH, FLAG_NAMES, HISTORY_WIDTH, INPUT_NAMES
 from webagent.policies.featurizer_config import FeaturizerConfig
 from webagent.policies.goal_units import MATCH_CHANNELS
 from webagent.policies.page_structure import TREE_DEPTHS
@@ -56,7 +59,8 @@ from webagent.policies.page_structure import TREE_DEPTHS
 # 3: a fourth goal-match channel (id / class names) and narrower default widths. (Word-shape keys for utterance
 # tokens, FeaturizerConfig.utterance_keys, are a setting a policy's config records, off by default: no new version.)
 # 4: the action-type head scores every kind of ACTION_KINDS (not just click / type), and a stop head.
-DOMNET_VERSION = 4
+# 5: the episode's history (``acted`` per element, a ``history`` summary per page).
+DOMNET_VERSION = 5
 NEG = -1e9  # masked score before a softmax (finite, so an all-masked row gives no NaN)
 # p(stop) of an untrained stop head (its bias starts there, as a rare class's does in detection): a network that has
 # not learned what "done" looks like goes on acting, and the runtime's other limits end its runs as before.
@@ -88,6 +92,9 @@ class DOMnetConfig(BaseModel):
     hidden_dim: int = Field(default=64, description="final element embedding and attention width")
     head_dim: int = Field(default=64, description="action-kind and typed-value query per element")
     max_span_tokens: int = Field(default=12, description="longest utterance span DOMnet can type")
+    history_dim: int = Field(default=16, description="the episode-so-far vector")
+    read_history: bool = Field(default=True, description="False: the history inputs are read as zeros (an "
+                                                         "ablation: the page alone, as DOMnet 4 saw it)")
 
 
 # Named width presets for `webagent train --network`: the defaults, and DOMnet 2's wider ones (about 1.1 instead
@@ -136,6 +143,8 @@ DYNAMIC_AXES: dict[str, dict[int, str]] = {
     "unit_mask": {0: "batch", 1: _U},
     "match": {0: "batch", 1: _E, 2: _U},
     "goal_is_language": {0: "batch"},
+    "acted": {0: "batch", 1: _E},
+    "history": {0: "batch"},
     "element_logp": {0: "batch", 1: _E},
     "type_logp": {0: "batch", 1: _E},
     "field_logp": {0: "batch", 1: _E, 2: _U},
@@ -208,7 +217,8 @@ class DOMnet(nn.Module):
         self.tag = nn.Embedding(fz.tag_buckets, c.tag_dim)
         self.classes = nn.Embedding(fz.class_buckets, c.class_dim, padding_idx=0)
         self.checked = nn.Embedding(3, c.checked_dim)
-        base_dim = c.text_dim + c.value_dim + c.tag_dim + c.class_dim + c.checked_dim + len(FLAG_NAMES) + 4 + 8
+        base_dim = (c.text_dim + c.value_dim + c.tag_dim + c.class_dim + c.checked_dim + len(FLAG_NAMES) + 4 + 8
+                    + ACTED_WIDTH)
         # 2. goal units and matching
         self.key_bag = PieceBag(self.pieces, c.goal_dim)
         self.unit_bag = PieceBag(self.pieces, c.goal_dim)
@@ -225,18 +235,20 @@ class DOMnet(nn.Module):
         self.dom_query = nn.Linear(c.hidden_dim, c.hidden_dim, bias=False)
         self.goal_sentinel = nn.Parameter(torch.zeros(1, 1, c.goal_dim))
         self.goal_queries = nn.Linear(c.hidden_dim, 2 * c.goal_dim, bias=False)  # two heads, one MatMul
-        query_dim = 2 * c.goal_dim + c.hidden_dim
+        self.episode = nn.Linear(HISTORY_WIDTH, c.history_dim)
+        query_dim = 2 * c.goal_dim + c.hidden_dim + c.history_dim
+        situation_dim = 2 * c.goal_dim + c.history_dim  # goal contexts; episode
         # 7. element selection
         self.select_queries = nn.Linear(query_dim, 2 * c.hidden_dim, bias=False)  # two heads, one MatMul
         self.select_mix = nn.Linear(2 * c.goal_dim, 2)
         # 8. per-element action heads
         self.head = nn.Linear(c.hidden_dim, c.head_dim)
-        self.head_goal = nn.Linear(2 * c.goal_dim, c.head_dim, bias=False)  # once per page, not per element
+        self.head_goal = nn.Linear(situation_dim, c.head_dim, bias=False)  # once per page, not per element
         self.action_type = nn.Linear(c.head_dim, len(ACTION_KINDS))
         self.value_queries = nn.Linear(c.head_dim, 3 * c.goal_dim)  # field, span start, span end
         # 9. stop
         self.stop_element = nn.Linear(c.hidden_dim, c.head_dim)
-        self.stop_goal = nn.Linear(2 * c.goal_dim, c.head_dim, bias=False)
+        self.stop_goal = nn.Linear(situation_dim, c.head_dim, bias=False)
         self.stop = nn.Linear(query_dim + c.head_dim, 2)
         with torch.no_grad():
             self.stop.bias.copy_(torch.tensor([0.0, float(np.log(STOP_PRIOR / (1 - STOP_PRIOR)))]))
@@ -249,13 +261,15 @@ class DOMnet(nn.Module):
         flags: Tensor, geometry: Tensor, colors: Tensor, element_mask: Tensor, target_mask: Tensor,
         typeable_mask: Tensor, spatial_idx: Tensor, spatial_mask: Tensor, tree_spans: Tensor,
         unit_key_pieces: Tensor, unit_value_pieces: Tensor, unit_mask: Tensor, match: Tensor,
-        goal_is_language: Tensor,
+        goal_is_language: Tensor, acted: Tensor, history: Tensor,
     ) -> DOMnetOutput:  # fmt: skip
         c = self.config
         batch, n_elements = tag_ids.shape
         n_units = unit_mask.shape[1]
         element_mask, target_mask, unit_mask = element_mask.bool(), target_mask.bool(), unit_mask.bool()
         target_mask = target_mask & element_mask
+        if not c.read_history:
+            acted, history = acted * 0.0, history * 0.0
 
         # 1. base element embedding
         class_count = (class_ids > 0).sum(-1, keepdim=True).clamp(min=1).float()
@@ -263,6 +277,7 @@ class DOMnet(nn.Module):
             [
                 self.text_bag(text_pieces), self.value_bag(value_pieces), self.tag(tag_ids),
                 self.classes(class_ids).sum(-2) / class_count, self.checked(checked_ids), flags, geometry, colors,
+                acted,
             ],
             dim=-1,
         )  # fmt: skip
@@ -310,7 +325,9 @@ class DOMnet(nn.Module):
         memory_mask = torch.cat([torch.ones(batch, 1, dtype=torch.bool), unit_mask], 1)
         goal_queries = self.goal_queries(dom_ctx).reshape(batch, 2, c.goal_dim)
         goal_both = masked_attention(memory, scores_of(memory, goal_queries), memory_mask).reshape(batch, -1)
-        query = torch.cat([goal_both, dom_ctx], -1)
+        episode = F.relu(self.episode(history))
+        situation = torch.cat([goal_both, episode], -1)
+        query = torch.cat([goal_both, dom_ctx, episode], -1)
 
         # 7. element selection: mixture of two attention heads over targets
         select_queries = self.select_queries(query).reshape(batch, 2, c.hidden_dim)
@@ -320,7 +337,7 @@ class DOMnet(nn.Module):
         element_logp = element_logp.masked_fill(~target_mask, float("-inf"))
 
         # 8. per-element heads: the kind of action, typed field, typed span
-        hidden = F.relu(self.head(elements) + self.head_goal(goal_both).unsqueeze(1))
+        hidden = F.relu(self.head(elements) + self.head_goal(situation).unsqueeze(1))
         is_type = torch.tensor([kind == "type" for kind in ACTION_KINDS])  # a constant of the graph
         type_allowed = ~is_type | typeable_mask.bool().unsqueeze(-1)  # [B, E, K]: typing into typeables only
         type_logp = masked_log_softmax(self.action_type(hidden), type_allowed)
@@ -344,7 +361,7 @@ class DOMnet(nn.Module):
 
         # 9. stop: is the goal done on this page? The page/goal query, and the strongest goal-conditioned evidence
         #    of any element (>= 0 after the ReLU, so masked elements may count as 0)
-        evidence = F.relu(self.stop_element(elements) + self.stop_goal(goal_both).unsqueeze(1))
+        evidence = F.relu(self.stop_element(elements) + self.stop_goal(situation).unsqueeze(1))
         evidence = (evidence * element_mask.unsqueeze(-1)).max(dim=1).values
         stop_logp = torch.log_softmax(self.stop(torch.cat([query, evidence], -1)), -1)
 

@@ -11,7 +11,11 @@ What the network sees per page:
   included: they are read (text, neighbours, goal matching) but masked out as targets (``target_mask``). Pre-order
   makes every subtree a contiguous run of elements, so tree neighbours are given as [start, end) runs;
 - the *goal units* are the goal fields (structured goal: key tokens + value tokens) or the utterance tokens
-  (language goal, when the goal has no fields), optionally keyed by their word shape (UTTERANCE_SHAPES).
+  (language goal, when the goal has no fields), optionally keyed by their word shape (UTTERANCE_SHAPES);
+- the *history*: per element, which kinds of action the episode has already taken on it and whether it was the
+  last target (``acted``); per page, the last action's kind, how many actions were taken and how many of each kind
+  (``history``). Whether a task is done, and what comes next, often shows in what was done rather than in the
+  page: "add X" is done once Enter was pressed, not whenever an input holds X.
 
 Text is tokenised with core's tokenizer and hashed, since no pretrained vectors can be downloaded here: each word
 gives one word bucket plus the buckets of its character 3-grams (fastText style, with ``<`` ``>`` word boundaries).
@@ -30,9 +34,10 @@ from typing import Sequence
 
 import numpy as np
 
+from webagent.core.actions import ELEMENT_ACTIONS
 from webagent.core.dom import DOMElement
 from webagent.core.goal import Goal, token_spans
-from webagent.core.observation import Observation
+from webagent.core.observation import Observation, PastAction
 from webagent.policies.featurizer_config import FeaturizationError, FeaturizerConfig
 from webagent.policies.goal_units import MATCH_CHANNELS, goal_units, goal_view, match_features, utterance_shapes
 from webagent.policies.page_structure import TREE_DEPTHS, preorder_leaf_index, spatial_neighbours, tree_spans
@@ -41,12 +46,23 @@ from webagent.policies.wordnet import candidate_dirs, find_wordnet, open_wordnet
 # Per-element scalar flags, in this order.
 FLAG_NAMES: tuple[str, ...] = ("has_value", "has_text", "focused", "tampered", "is_text")
 
-# Network input names, in the order DOMnet.forward and an exported ONNX graph take them.
-INPUT_NAMES: tuple[str, ...] = (
+# The kinds of action the history tells apart (a Press is one kind whatever its key).
+HISTORY_KINDS: tuple[str, ...] = tuple(cls.model_fields["kind"].default for cls in ELEMENT_ACTIONS)
+# Past actions counted one by one before they share the last bucket ("4 or more").
+HISTORY_COUNT_BUCKETS = 5
+HISTORY_KIND_CAP = 3  # per-kind counts are min(count, cap) / cap
+# history: [last kind one-hot (kinds, none); number of actions one-hot (0 .. buckets-1+); per-kind counts]
+HISTORY_WIDTH = len(HISTORY_KINDS) + 1 + HISTORY_COUNT_BUCKETS + len(HISTORY_KINDS)
+ACTED_WIDTH = len(HISTORY_KINDS) + 1  # acted: [kinds taken on the element; it was the last target]
+
+# Network input names, in the order DOMnet.forward and an exported ONNX graph take them. Networks exported before
+# DOMnet read the history take the first ones only (PAGE_INPUT_NAMES), and are fed just those.
+PAGE_INPUT_NAMES: tuple[str, ...] = (
     "text_pieces", "value_pieces", "tag_ids", "class_ids", "checked_ids", "flags", "geometry", "colors",
     "element_mask", "target_mask", "typeable_mask", "spatial_idx", "spatial_mask", "tree_spans",
     "unit_key_pieces", "unit_value_pieces", "unit_mask", "match", "goal_is_language",
 )
+INPUT_NAMES: tuple[str, ...] = (*PAGE_INPUT_NAMES, "acted", "history")
 # The network outputs ``decode_action`` reads, by whether the goal is language. An exported policy's graph keeps
 # only these for its goal kind: ONNX Runtime runs every node of a graph whatever is fetched, and the other typed
 # value head and the critic are about 14% of a forward at 200 elements.
@@ -189,6 +205,7 @@ class Featurizer:
             "unit_mask": np.ones(len(unit_texts), dtype=bool),
             "match": match,
             "goal_is_language": np.array(goal.kind == "language"),
+            **history_arrays(leaves, obs.history),
         }
         return Features(
             arrays=arrays,
@@ -197,6 +214,27 @@ class Featurizer:
             unit_texts=tuple(unit_texts),
             token_char_spans=tuple(spans),
         )
+
+
+def history_arrays(leaves: Sequence[DOMElement], history: Sequence[PastAction]) -> dict[str, np.ndarray]:
+    """``acted`` [E, ACTED_WIDTH] and ``history`` [HISTORY_WIDTH] of an episode's earlier actions (refs are stable
+    for the life of an element, so an element keeps its marks while it stays on the page)."""
+    kinds = [HISTORY_KINDS.index(a.kind) for a in history if a.kind in HISTORY_KINDS]
+    refs = [a.ref for a in history if a.kind in HISTORY_KINDS]
+    row = {e.ref: i for i, e in enumerate(leaves)}
+    acted = np.zeros((len(leaves), ACTED_WIDTH), dtype=np.float32)
+    for kind, ref in zip(kinds, refs):
+        if ref in row:
+            acted[row[ref], kind] = 1.0
+    if refs and refs[-1] in row:
+        acted[row[refs[-1]], -1] = 1.0
+    n_kinds = len(HISTORY_KINDS)
+    summary = np.zeros(HISTORY_WIDTH, dtype=np.float32)
+    summary[kinds[-1] if kinds else n_kinds] = 1.0
+    summary[n_kinds + 1 + min(len(kinds), HISTORY_COUNT_BUCKETS - 1)] = 1.0
+    counts = np.bincount(np.array(kinds, dtype=np.int64), minlength=n_kinds)[:n_kinds]
+    summary[n_kinds + 1 + HISTORY_COUNT_BUCKETS:] = np.minimum(counts, HISTORY_KIND_CAP) / HISTORY_KIND_CAP
+    return {"acted": acted, "history": summary}
 
 
 # ----------------------------------------------------------------------------------------------------------------

@@ -38,6 +38,9 @@ UTTERANCE_SHAPES: tuple[str, ...] = (
 )
 SENTENCE_ENDS = frozenset(".!?:")
 QUOTE_CHARS = frozenset('"\u201c\u201d')
+# Single quotes around a title read as the double quote: people write 'buy milk' as often as "buy milk", and
+# training goals tend to use one of the two. Between two letters or digits one is an apostrophe ("Bob's").
+SINGLE_QUOTES = frozenset("'\u2018\u2019")
 SIMILAR_MAX_WORDS = 3  # texts and units longer than this are not compared word by word (body text, sentences)
 SIMILAR_MIN_CHARS = 3  # shorter words ("to", "a") have too many unrelated senses
 
@@ -63,7 +66,7 @@ def goal_units(goal: Goal, config: FeaturizerConfig) -> tuple[list[str], list[st
     else:
         utterance = goal.utterance or ""
         spans = token_spans(utterance)
-        keys, texts = [""] * len(spans), [utterance[a:b] for a, b in spans]
+        keys, texts = [""] * len(spans), [unit_token(utterance, a, b) for a, b in spans]
     if len(texts) > config.max_goal_units:
         if config.on_overflow == "error":
             raise FeaturizationError(
@@ -73,12 +76,25 @@ def goal_units(goal: Goal, config: FeaturizerConfig) -> tuple[list[str], list[st
     return keys, texts, spans
 
 
+def unit_token(utterance: str, start: int, end: int) -> str:
+    """The token at ``utterance[start:end]`` as a unit reads it: any quotation mark is '"' (see SINGLE_QUOTES)."""
+    token = utterance[start:end]
+    if token in QUOTE_CHARS:
+        return '"'
+    if token in SINGLE_QUOTES:
+        before = utterance[start - 1] if start else " "
+        after = utterance[end] if end < len(utterance) else " "
+        if not (before.isalnum() and after.isalnum()):
+            return '"'
+    return token
+
+
 def utterance_shapes(utterance: str, spans: Sequence[tuple[int, int]], on_page: Sequence[bool],
                      wordnet: WordNet | None) -> list[list[str]]:
     """The UTTERANCE_SHAPES of each token of ``utterance`` (``spans`` from ``goal_units``)."""
     out, previous, quotes = [], "", 0
     for i, (a, b) in enumerate(spans):
-        token = utterance[a:b]
+        token = unit_token(utterance, a, b)
         initial = i == 0 or previous in SENTENCE_ENDS
         if not token[0].isalnum():
             shape = ["punctuation"]

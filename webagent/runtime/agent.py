@@ -15,6 +15,7 @@ from __future__ import annotations
 import dataclasses
 import os
 from pathlib import Path
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -24,7 +25,7 @@ from rich.console import Console
 
 from webagent.browser import Browser, BrowserPage
 from webagent.browser.sync import SyncBrowserPage, shared_loop
-from webagent.core.actions import Action
+from webagent.core.actions import Action, history_of
 from webagent.core.errors import WebAgentError
 from webagent.core.goal import Goal
 from webagent.core.observation import Observation
@@ -83,13 +84,15 @@ class Agent:
     def act(self, obs: Observation) -> Action:
         return self.policy.decide(obs).action
 
-    async def judges_done(self, goal: GoalLike, page: BrowserPage) -> float | None:
-        """p(stop) of the policy's stop head on the page as it is now (None: the network has none): whether a
-        run would end by itself here. Benchmarks ask it on the page where a task's own check first held."""
+    async def judges_done(self, goal: GoalLike, page: BrowserPage, history: Sequence[Action] = ()) -> float | None:
+        """p(stop) of the policy's stop head on the page as it is now, after the run's actions ``history`` (None:
+        the network has none): whether a run would end by itself here. Benchmarks ask it on the page where a
+        task's own check first held."""
         if not self.policy.has_stop:
             return None
         snapshot = await page.snapshot()
-        obs = Observation(goal=as_goal(goal), elements=snapshot.elements, url=page.url)
+        obs = Observation(goal=as_goal(goal), elements=snapshot.elements, url=page.url, step=len(history),
+                          history=history_of(history))
         return self.policy.decide(obs).stop_p
 
     # --- runs -----------------------------------------------------------------------------------------------

@@ -24,7 +24,7 @@ from typing import Any
 from urllib.parse import urlsplit
 
 from webagent.browser import InvalidOriginError, PageSnapshot, origin_of, parse_origin
-from webagent.core.actions import Action, ElementAction, Press, Terminate, Type
+from webagent.core.actions import Action, ElementAction, Press, Terminate, Type, history_of
 from webagent.core.errors import WebAgentError
 from webagent.core.goal import Goal
 from webagent.core.observation import Observation
@@ -280,7 +280,8 @@ def episode(
             return finish("step_limit", f"{max_steps} steps without success", None if options.success is None else False)
         if time.perf_counter() - started >= max_seconds:
             return finish("time_limit", f"{max_seconds:g} s without success", None if options.success is None else False)
-        obs = Observation(goal=goal, elements=snapshot.elements, url=url, step=len(steps))
+        obs = Observation(goal=goal, elements=snapshot.elements, url=url, step=len(steps),
+                          history=history_of([s.action for s in steps if s.acted]))
         if grounding is not None and not steps:
             try:
                 check_page(grounding, obs)

@@ -21,7 +21,9 @@ from webagent.browser import (
     StaleRefError,
 )
 from webagent.core import Action, Episode, EpisodeStep, Goal, Observation, Terminate, validate_action
+from webagent.core.actions import history_of
 from webagent.core.errors import WebAgentError
+from webagent.core.observation import PastAction
 from webagent.core.policy import EpisodeActor, Policy
 from webagent.tasks.base import SnapshotOutcome, Split, Task, TaskOutcome
 from webagent.tasks.factory import make_task
@@ -36,6 +38,8 @@ RECOVERABLE_ERRORS = (PageCrashedError, BrowserCrashedError, BrowserTimeoutError
 # An action the page made impossible, or a step whose page went away under it (a link that navigated while it
 # was observed): the episode fails, and the run goes on.
 ACTION_FAILED_REWARD = -1.0
+# An episode that hits max_steps without finishing is a failure, in what ``step`` returns and what a rollout records.
+TRUNCATED_REWARD = -1.0
 
 
 class EnvStateError(WebAgentError, RuntimeError):
@@ -76,6 +80,7 @@ class AsyncWebEnv:
         self.task: Task | None = None
         self.obs: Observation | None = None
         self._steps = 0
+        self._history: tuple[PastAction, ...] = ()  # Observation.history of the episode so far
         self._done = True
         self._generation = 0
         self._goal: Goal | None = None
@@ -129,7 +134,8 @@ class AsyncWebEnv:
         assert self.task is not None and self._goal is not None
         if snapshot is None:
             snapshot = await self.page.snapshot()
-        obs = Observation(goal=self._goal, elements=snapshot.elements, url=snapshot.url, step=self._steps)
+        obs = Observation(goal=self._goal, elements=snapshot.elements, url=snapshot.url, step=self._steps,
+                          history=self._history)
         if isinstance(self.task, SnapshotOutcome):
             return obs, self.task.outcome_from_snapshot(snapshot)
         return obs, await self.task.outcome()
@@ -148,7 +154,7 @@ class AsyncWebEnv:
             left = self.task.left_site(snapshot.url, snapshot.leaving)
             if left is not None:
                 return Observation(goal=self._goal, elements=snapshot.elements, url=snapshot.url,
-                                   step=self._steps), left
+                                   step=self._steps, history=self._history), left
         return await self._observe(snapshot)
 
     async def _wait_for_load(self) -> None:
@@ -166,7 +172,7 @@ class AsyncWebEnv:
             assert self.task is not None
             try:
                 goal = self._goal = await self.task.reset(seed, split)
-                self._steps = 0
+                self._steps, self._history = 0, ()
                 taken = self.task.pop_reset_snapshot() if isinstance(self.task, ObservesOnReset) else None
                 obs, _ = await self._observe(taken)
                 break
@@ -198,6 +204,7 @@ class AsyncWebEnv:
         try:
             await self.page.act(action)
             self._steps += 1
+            self._history = (*self._history, *history_of([action]))
             obs, outcome = await self._observe_after_action()
         except RECOVERABLE_ERRORS:
             self._done = True
@@ -210,7 +217,7 @@ class AsyncWebEnv:
         terminated = outcome is not None
         truncated = not terminated and self._steps >= self.max_steps
         self._done = terminated or truncated
-        reward = outcome.reward if outcome is not None else 0.0
+        reward = outcome.reward if outcome is not None else (TRUNCATED_REWARD if truncated else 0.0)
         reason = outcome.reason if outcome is not None else ("max steps reached" if truncated else "")
         return obs, reward, terminated, truncated, {"reason": reason, "outcome": outcome}
 
@@ -232,8 +239,6 @@ class AsyncWebEnv:
 # rollout() records them as the episode's failure instead of raising, so one such step cannot stop a training run.
 ACTION_FAILURES = (StaleRefError, NavigationError)
 
-# An episode that hits max_steps without finishing is recorded as a failure.
-TRUNCATED_REWARD = -1.0
 
 
 async def rollout(env: AsyncWebEnv, actor: EpisodeActor | Policy, seed: int | None = None, split: Split = "train",
