@@ -2,8 +2,7 @@
 its own Chromium and one page), the same pi_w episodes on the same seeds, in one run.
 
 Work per configuration is what the training loop does: calls of N seeds (one episode per page per control step)
-of pi_w wrapped in a TracingPolicy, so the Ray numbers include the policy snapshot per call and the traces sent
-back. Besides wall-clock episodes/s we count the CPU seconds of this process and every process under it
+of pi_w, so the Ray numbers include the policy snapshot per call and the traces sent back with the episodes. Besides wall-clock episodes/s we count the CPU seconds of this process and every process under it
 (Chromium, Playwright's driver and, for a local Ray, the GCS, raylet and worker processes): episodes per CPU
 second is the per-core rate a cluster node reaches once its cores are busy, and does not depend on what else
 this shared machine is doing. The driver's own CPU per episode bounds how many workers one learner can feed.
@@ -30,7 +29,7 @@ sys.path.insert(0, str(ROOT))
 from tests.training_helpers import scripted_demos  # noqa: E402
 from webagent.policies.neural_policy import NeuralPolicy  # noqa: E402
 from webagent.training.ray_backend import RayBackend, RayBackendConfig, SnapshotMaker, import_ray  # noqa: E402
-from webagent.training.rollouts import EnvPoolBackend, RolloutBackend, TracingPolicy  # noqa: E402
+from webagent.training.rollouts import EnvPoolBackend, RolloutBackend  # noqa: E402
 from webagent.training.step_limits import default_max_steps  # noqa: E402
 from webagent.workflows.induction import induce_lattice  # noqa: E402
 from webagent.workflows.policy import WorkflowPolicy, WorkflowTrace  # noqa: E402
@@ -87,16 +86,14 @@ def cpu_delta(before: dict[int, float], after: dict[int, float]) -> float:
 
 async def explore(backend: RolloutBackend, policy: WorkflowPolicy, seeds: list[int], per_call: int) -> dict[str, Any]:
     """pi_w episodes on ``seeds`` in calls of ``per_call`` seeds, as the training loop explores."""
-    traced = TracingPolicy(policy)
-    await backend.run(traced, seeds[:per_call], "train")  # warm-up: pages loaded, snapshot cached in workers
-    traced.clear()
+    await backend.run(policy, seeds[:per_call], "train")  # warm-up: pages loaded, snapshot cached in workers
     me = os.getpid()
     tree_before, driver_before = tree_cpu_seconds(me), time.process_time()
     started = time.perf_counter()
     episodes = []
     for start in range(0, len(seeds), per_call):
-        batch = await backend.run(traced, seeds[start:start + per_call], "train")
-        assert all(isinstance(traced.trace_of(e), WorkflowTrace) for e in batch)  # what pi_w's update needs
+        batch = await backend.run(policy, seeds[start:start + per_call], "train")
+        assert all(isinstance(e.trace, WorkflowTrace) for e in batch)  # what pi_w's update needs
         episodes += batch
     wall = time.perf_counter() - started
     cpu = cpu_delta(tree_before, tree_cpu_seconds(me))

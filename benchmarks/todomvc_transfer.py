@@ -89,7 +89,8 @@ async def run_policy(agent: Agent, page: BrowserPage, task: SiteTask, goal: Goal
         refused = True
     result = await agent.arun(words, page, task=task, check_goal=False, learned_stop=True)
     done = bool(result.success)
-    stop_p = await agent.judges_done(words, page, [s.action for s in result.steps]) if done else None  # would it have stopped here by itself?
+    # would it have stopped here by itself, after the actions it took?
+    stop_p = await agent.judges_done(words, page, [s.action for s in result.steps]) if done else None
     stopped_early = result.stop == "policy_done"
     exact = done and stop_p is not None and stop_p > 0.5
     return {"success": exact, "done": done, "stop": "exact" if exact else "early" if stopped_early else

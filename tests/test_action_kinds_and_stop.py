@@ -37,7 +37,6 @@ from webagent.export import ExportError, check_parity, export_policy
 from webagent.export.onnx_export import onnx_bytes
 from webagent.policies.action_coding import (
     ACTION_KINDS,
-    CONTINUE,
     LEGACY_ACTION_KINDS,
     STOP,
     TYPE,
@@ -48,16 +47,16 @@ from webagent.policies.action_coding import (
     stack_action_indices,
 )
 from webagent.policies.domnet import DOMNET_VERSION, action_log_probs
-from webagent.policies.featurize import DECODE_OUTPUTS, Features, Featurizer, collate
+from webagent.policies.featurize import DECODE_OUTPUTS, Features, Featurizer
 from webagent.policies.manifest import MANIFEST_VERSION, ManifestError, load_manifest, sha256_of
 from webagent.policies.neural_policy import CHECKPOINT_FORMAT, NeuralPolicy, PolicyLoadError
-from webagent.runtime.episode import Act, Evaluate, LockOrigins, Observe, RunOptions, Screenshot, TaskOutcome, \
+from webagent.runtime.episode import Act, AskOutcome, Evaluate, LockOrigins, Observe, RunOptions, Screenshot, \
     episode
 from webagent.runtime.errors import ModelLoadError
 from webagent.runtime.inference import OnnxPolicy
 from webagent.training.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from webagent.training.evaluate import TerminationReport, termination_report
-from webagent.training.wge import bc_loss, demo_examples, replay_loss
+from webagent.training.losses import bc_loss, demo_examples, replay_loss
 
 REPO = Path(__file__).parents[1]
 SHIPPED = ("miniwob-email-inbox-forward-nl",)  # a DOMnet 3 policy, still shipped (webmail is DOMnet 4 now)
@@ -328,7 +327,7 @@ def _drive(gen, page: Observation, success: bool = False) -> tuple:
                 acted.append(request.action)
                 answer = None
             else:
-                assert isinstance(request, TaskOutcome | LockOrigins | Screenshot)
+                assert isinstance(request, AskOutcome | LockOrigins | Screenshot)
                 answer = None
             request = gen.send(answer)
     except StopIteration as stop:

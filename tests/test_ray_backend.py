@@ -21,7 +21,7 @@ from webagent.policies.neural_policy import NeuralPolicy  # noqa: E402
 from webagent.training.checkpoint import load_checkpoint  # noqa: E402
 from webagent.training.ray_backend import PolicyCache, RayBackend, RayBackendConfig, RayBackendError, \
     SnapshotMaker  # noqa: E402
-from webagent.training.rollouts import EnvPoolBackend, TracingPolicy  # noqa: E402
+from webagent.training.rollouts import EnvPoolBackend  # noqa: E402
 from webagent.training.wge import TrainConfig, train  # noqa: E402
 from webagent.workflows.induction import induce_lattice  # noqa: E402
 from webagent.workflows.policy import WorkflowPolicy, WorkflowTrace  # noqa: E402
@@ -91,9 +91,8 @@ def test_worker_killed_mid_episode_is_replaced_and_its_episodes_rerun(local_ray,
     async def in_process() -> tuple[list, list]:
         backend = await EnvPoolBackend.create(TASK, 2, STEP_LIMIT, run_seed=0)
         try:
-            traced = TracingPolicy(workflows)
-            episodes = await backend.run(traced, seeds, "train")
-            return episodes, [traced.trace_of(e) for e in episodes]
+            episodes = await backend.run(workflows, seeds, "train")
+            return episodes, [e.trace for e in episodes]
         finally:
             await backend.close()
 
@@ -102,15 +101,14 @@ def test_worker_killed_mid_episode_is_replaced_and_its_episodes_rerun(local_ray,
         try:
             victim = backend.workers[0]
             browser_pid = (await backend.info())[0]["browser_pid"]
-            traced = TracingPolicy(workflows)
-            running = asyncio.ensure_future(backend.run(traced, seeds, "train"))
+            running = asyncio.ensure_future(backend.run(workflows, seeds, "train"))
             # Kill the worker once it has an episode in flight (it reports episodes as they start).
             while (await asyncio.wrap_future(victim.info.remote().future()))["episodes_started"] < 1:
                 pass
             ray.kill(victim, no_restart=True)
             episodes = await running
-            traces = [traced.trace_of(e) for e in episodes]
-            again = await backend.run(traced, seeds[:2], "train")  # the replacement keeps working
+            traces = [e.trace for e in episodes]  # played in the workers, returned with the episodes
+            again = await backend.run(workflows, seeds[:2], "train")  # the replacement keeps working
             assert [e.seed for e in again] == seeds[:2]
             assert all(info["policy_fetches"] == 1 for info in await backend.info())  # lattices sent once
             return episodes, traces, backend, browser_pid

@@ -12,6 +12,9 @@ import typer
 from rich.console import Console
 
 from webagent.core.text import markup_safe
+from webagent.policies.domnet_config import NETWORKS
+from webagent.policies.featurizer_config import UtteranceKeys
+from webagent.training.config import Mode, TrainConfig
 
 if TYPE_CHECKING:  # imported lazily below: --help stays instant and local runs never import Ray
     from webagent.core.observation import Observation
@@ -22,7 +25,9 @@ if TYPE_CHECKING:  # imported lazily below: --help stays instant and local runs 
 
 console = Console()
 
-MODES = ("wge", "bc_rl", "workflow_only")
+MODES: tuple[str, ...] = get_args(Mode)
+# The options' defaults are TrainConfig's: one definition for the CLI and the Python API.
+DEFAULTS = {name: field.default for name, field in TrainConfig.model_fields.items()}
 # What a finished run leaves in its folder, whatever becomes of its export.
 RUN_FILES = ("checkpoint.pt", "best.pt", "policy.pt", "metrics.jsonl", "curve.png", "summary.json")
 BACKENDS = ("local", "ray")
@@ -65,25 +70,26 @@ def train_command(
                                               "(sorted by name; default: all). The paper used 10."),
     minutes: Optional[float] = typer.Option(10.0, "--minutes", help="Training wall-clock budget."),
     episodes: Optional[int] = typer.Option(None, "--episodes", help="Training episode budget."),
-    workers: int = typer.Option(4, "--workers", help="Parallel browser pages (--backend ray: Ray workers)."),
-    seed: int = typer.Option(0, "--seed"),
-    mode: str = typer.Option("wge", "--mode", help="wge | bc_rl | workflow_only"),
+    workers: int = typer.Option(DEFAULTS["pages"], "--workers",
+                                help="Parallel browser pages (--backend ray: Ray workers)."),
+    seed: int = typer.Option(DEFAULTS["seed"], "--seed"),
+    mode: str = typer.Option(DEFAULTS["mode"], "--mode", help=" | ".join(MODES)),
     out: Optional[Path] = typer.Option(None, "--out", help="Run folder (default: runs/<task>-<mode>)."),
     resume: bool = typer.Option(False, "--resume", help="Continue from the run folder's last checkpoint (an "
                                                         "error, changing nothing, when it has none)."),
-    test_episodes: int = typer.Option(200, "--test-episodes", help="Final test episodes (test-mode seeds)."),
+    test_episodes: int = typer.Option(DEFAULTS["test_episodes"], "--test-episodes",
+                                      help="Final test episodes (test-mode seeds)."),
     name: Optional[str] = typer.Option(None, "--name", help="Exported policy name (default: the task's name)."),
-    neural_goal: str = typer.Option("as_given", "--neural-goal",
+    neural_goal: str = typer.Option(DEFAULTS["neural_goal"], "--neural-goal",
                                     help="as_given | language: DOMnet learns from the utterance alone (pi_w still "
                                          "uses fields); the policy then takes goals in words"),
     network: str = typer.Option("narrow", "--network",
-                                help="narrow | wide: DOMnet's layer widths. wide (DOMnet 2's) runs a "
-                                     "200-element forward in ~1.1 instead of ~0.8 ms"),
-    utterance_keys: str = typer.Option("none", "--utterance-keys",
+                                help=" | ".join(NETWORKS) + ": DOMnet's layer widths (wide: DOMnet 2's, "
+                                     "slower per forward)"),
+    utterance_keys: str = typer.Option(DEFAULTS["utterance_keys"], "--utterance-keys",
                                        help="none | shape: language goals only. shape tells DOMnet each word's "
-                                            "shape (capitalised, a dictionary word, quoted, on the page): it "
-                                            "helped on varied human phrasings (email-inbox-nl-turk) and hurt on "
-                                            "one unseen phrasing (email-inbox-forward-nl); see the README"),
+                                            "shape (capitalised, a dictionary word, quoted, on the page); "
+                                            "docs/word-shapes.md says when it helps"),
     backend: str = BACKEND_OPTION,
     address: Optional[str] = ADDRESS_OPTION,
     pages_per_worker: int = PAGES_PER_WORKER_OPTION,
@@ -91,11 +97,9 @@ def train_command(
 ) -> None:
     """Train a policy from demonstrations with workflow-guided exploration (or a baseline)."""
     from webagent.core.errors import WebAgentError
-    from webagent.policies.domnet import NETWORKS
-    from webagent.policies.featurizer_config import UtteranceKeys
     from webagent.training.checkpoint import require_checkpoint
     from webagent.training.demo_source import select_demos
-    from webagent.training.wge import TrainConfig, train
+    from webagent.training.wge import train
 
     if mode not in MODES:
         raise typer.BadParameter(f"--mode must be one of {', '.join(MODES)}, not {mode!r}")
@@ -183,9 +187,10 @@ def eval_command(
     policy: Path = typer.Argument(..., help="An exported policy (policies/NAME.json, run through ONNX), a trained "
                                             "network (policy.pt / best.pt) or a run folder."),
     task: Optional[str] = typer.Option(None, "--task", help="Task spec (default: the run folder's task)."),
-    episodes: int = typer.Option(500, "--episodes"),
-    seed0: int = typer.Option(2_000_000, "--seed0", help="First seed (test-mode seeds)."),
-    workers: int = typer.Option(4, "--workers", help="Parallel browser pages (--backend ray: Ray workers)."),
+    episodes: int = typer.Option(DEFAULTS["test_episodes"], "--episodes"),
+    seed0: int = typer.Option(DEFAULTS["test_seed0"], "--seed0", help="First seed (test-mode seeds)."),
+    workers: int = typer.Option(DEFAULTS["pages"], "--workers",
+                                help="Parallel browser pages (--backend ray: Ray workers)."),
     as_json: bool = typer.Option(False, "--json"),
     backend: str = BACKEND_OPTION,
     address: Optional[str] = ADDRESS_OPTION,
@@ -203,21 +208,37 @@ def eval_command(
     if task is None:
         raise typer.BadParameter("pass --task (only a run folder knows its task)")
     ray_config = _ray_config(backend, workers, pages_per_worker, cpus_per_worker, address)
+    if policy.suffix == ".json" and ray_config is not None:
+        raise typer.BadParameter("an exported policy is evaluated through the runtime's own loop on local pages; "
+                                 "--backend ray evaluates a trained network (policy.pt, best.pt or a run folder)")
     try:
-        if policy.suffix == ".json":  # an exported policy: evaluate exactly what `webagent run` would execute
-            from webagent.runtime import Agent
-
-            trained = Agent.load(policy)
+        if policy.suffix == ".json":  # an exported policy: evaluate exactly what `webagent run` executes
+            result = _evaluate_runs(policy, task, episodes, seed0, workers)
+        elif ray_config is None:
+            result = evaluate(NeuralPolicy.load(weights, greedy=True), task, episodes, seed0, pages=workers)
         else:
-            trained = NeuralPolicy.load(weights, greedy=True)
-        if ray_config is None:
-            result = evaluate(trained, task, episodes, seed0, pages=workers)
-        else:
-            result = asyncio.run(_evaluate_on_ray(trained, task, episodes, seed0, ray_config))
+            result = asyncio.run(_evaluate_on_ray(NeuralPolicy.load(weights, greedy=True), task, episodes, seed0,
+                                                  ray_config))
     except WebAgentError as error:
         console.print(f"[red]error:[/red] {markup_safe(error)}", highlight=False)
         raise typer.Exit(1) from None
     typer.echo(result.model_dump_json() if as_json else str(result))
+
+
+def _evaluate_runs(manifest: Path, task: str, episodes: int, seed0: int, pages: int) -> EvalResult:
+    """Runs of ``webagent run --task`` on the test seeds, measured as training measures episodes."""
+    import time
+
+    from webagent.runtime import Agent
+    from webagent.runtime.evaluation import run_seeds
+    from webagent.training.evaluate import EvalResult
+
+    agent = Agent.load(manifest)
+    started = time.perf_counter()
+    runs = asyncio.run(run_seeds(agent, task, range(seed0, seed0 + episodes), "test", pages))
+    wins = [run.success for run in runs]
+    return EvalResult.from_outcomes(wins, [1.0 if win else -1.0 for win in wins], task, "test", seed0,
+                                    time.perf_counter() - started)
 
 
 async def _evaluate_on_ray(policy: NeuralPolicy, task: str, episodes: int, seed0: int,

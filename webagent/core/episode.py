@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -35,6 +35,9 @@ class Episode(BaseModel):
     split: Split = "train"
     reason: str = ""
     seconds: float = Field(default=0.0, ge=0.0)
+    trace: Any = Field(default=None, exclude=True, repr=False,
+                       description="what the actor recorded while it played (pi_w: the workflow edges it chose), "
+                                   "for its policy's update; travels with the episode, is not saved")
 
     @property
     def success(self) -> bool:

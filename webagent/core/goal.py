@@ -9,17 +9,19 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-_TOKEN = re.compile(r"\w+|[^\w\s]")
+# The one tokenizer of goal utterances (word runs and single punctuation marks), the paper's code's; workflow
+# constraints (After, utterance_tokens) read utterances with it too, so their tokens are the policy's.
+TOKEN_PATTERN = re.compile(r"\w+|[^\w\s]")
 
 
 def tokenize(text: str) -> list[str]:
     """Lower-cased word/punctuation tokens, the tokenizer the paper's code used (``\\w+|[^\\w\\s]``)."""
-    return _TOKEN.findall(text.lower())
+    return TOKEN_PATTERN.findall(text.lower())
 
 
 def token_spans(text: str) -> list[tuple[int, int]]:
     """Character spans of the tokens ``tokenize`` finds, so a span of tokens maps back to the original (cased) text."""
-    return [m.span() for m in _TOKEN.finditer(text)]
+    return [m.span() for m in TOKEN_PATTERN.finditer(text)]
 
 
 class Goal(BaseModel):

@@ -66,3 +66,15 @@ class Observation(BaseModel):
             stack.append((i, True))
             stack.extend((c, False) for c in reversed(children.get(self.elements[i].ref, [])))
         return tuple(order), tuple(end)
+
+    def descendants(self, ref: int) -> list[DOMElement]:
+        """The elements below ``ref`` (its whole subtree, itself excluded), in document order, so the last one a
+        point lies in is the innermost. Empty when ``ref`` is not an element or sits on a parent cycle."""
+        if ref not in self.by_ref:
+            return []
+        index = max(i for i, e in enumerate(self.elements) if e.ref == ref)  # the element by_ref holds
+        order, end = self.document_order
+        if end[index] < 0:
+            return []
+        # pre-order lists a subtree contiguously: the element, then everything below it up to its subtree_end
+        return [self.elements[i] for i in order[order.index(index) + 1 : end[index]]]

@@ -32,7 +32,6 @@ from webagent.demos.errors import (
     display_path,
 )
 from webagent.demos.format import SCHEMA_NAME, SCHEMA_VERSION, Demo
-from webagent.tasks.server import list_miniwob_tasks
 
 DEMO_SUFFIXES = (".json", ".json.gz")
 MINIWOB_PREFIX = "miniwob:"
@@ -117,6 +116,10 @@ def demo_from_json(data: Any, path: str | Path) -> Demo:
     if not demo.steps:
         raise EmptyDemoError(path, "the demo has no actions")
     if demo.task and demo.task.startswith(MINIWOB_PREFIX):
+        # Imported here, not at the top: webagent.tasks loads the browser layer (Playwright), and reading a
+        # demo file that names no MiniWoB task must not need it.
+        from webagent.tasks.server import list_miniwob_tasks
+
         name = demo.task.removeprefix(MINIWOB_PREFIX)
         if name not in list_miniwob_tasks():
             raise UnknownTaskError(path, f"unknown MiniWoB++ task {name!r} in 'task'")

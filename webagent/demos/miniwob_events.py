@@ -208,6 +208,98 @@ class _KeyDown:
     typed: bool = False
 
 
+class _ChunkReader:
+    """The state machine of ``chunk_events``: ``handlers[kind](position, before, after)`` for each of the log's
+    pairs in order; ``chunks`` holds (position of the event that placed it, chunk). Snapshots are converted only
+    for the events that start an action: converting is the costly part."""
+
+    def __init__(self, raw_states: Sequence[dict[str, Any]]) -> None:
+        self.pairs = pair_events(raw_states)
+        self._index_of = {id(state): i for i, state in enumerate(raw_states)}
+        self.chunks: list[tuple[int, Chunk]] = []
+        self.mousedown: tuple[int, Chunk] | None = None
+        self.mouseup_seen = False
+        self.held: dict[int, _KeyDown] = {}
+        self.last_down: _KeyDown | None = None
+        self.modifiers: set[str] = set()
+        # An explicit table, not getattr: the event type is the recording's (untrusted) text. Other kinds are ignored.
+        self.handlers = {"mousedown": self._mousedown, "mouseup": self._mouseup, "click": self._click,
+                         "keydown": self._keydown, "keypress": self._keypress, "keyup": self._keyup,
+                         "dblclick": self._dblclick}
+
+    def _snapshot_of(self, state: dict[str, Any]) -> Snapshot:
+        return _snapshot(state, self._index_of[id(state)])
+
+    def _mousedown(self, position: int, before: dict[str, Any], _after: dict[str, Any]) -> None:
+        if self.mousedown is not None and self.mouseup_seen:
+            self.chunks.append(self.mousedown)  # the click event never came (e.g. a drag): count it as a click
+        snap = self._snapshot_of(before)
+        self.mousedown, self.mouseup_seen = (position, Chunk("click", snap, snap.target)), False
+
+    def _mouseup(self, _position: int, _before: dict[str, Any], _after: dict[str, Any]) -> None:
+        self.mouseup_seen = self.mousedown is not None
+
+    def _click(self, _position: int, _before: dict[str, Any], _after: dict[str, Any]) -> None:
+        if self.mousedown is not None and self.mouseup_seen:
+            self.chunks.append(self.mousedown)
+            self.mousedown, self.mouseup_seen = None, False
+        # else: a synthetic click forwarded by a <label>; the real click was already counted
+
+    def _dblclick(self, _position: int, _before: dict[str, Any], _after: dict[str, Any]) -> None:
+        """A dblclick is logged after the two clicks it is made of: they become one double click at the first's
+        place (one click when the log holds only one before it)."""
+        chunks = self.chunks
+        if not chunks or chunks[-1][1].kind != "click":
+            return
+        position, first = chunks.pop()
+        if chunks and chunks[-1][1].kind == "click" and chunks[-1][1].target == first.target:
+            position, first = chunks.pop()
+        chunks.append((position, replace(first, kind="dblclick")))
+
+    def _keydown(self, position: int, before: dict[str, Any], _after: dict[str, Any]) -> None:
+        code = _code(before["action"], "keyCode")
+        if code in MODIFIER_KEYS:
+            self.modifiers.add(MODIFIER_KEYS[code])
+        elif code not in self.held:  # auto-repeat sends more keydowns for a held key
+            mods = tuple(m for m in (CTRL, ALT, SHIFT) if m in self.modifiers)
+            self.last_down = self.held[code] = _KeyDown(position, self._snapshot_of(before), (*mods, _key_name(code)))
+
+    def _keypress(self, position: int, before: dict[str, Any], _after: dict[str, Any]) -> None:
+        action = before["action"]
+        char_code = _code(action, "charCode") or _code(action, "keyCode")
+        down = self.last_down or _KeyDown(position, self._snapshot_of(before), ())
+        down.typed = True
+        target = down.snapshot.target
+        if char_code >= 32:
+            # the browser inserts the character after the keypress handlers: the next record shows it
+            value = _raw_value(self.pairs[position + 1][0]["dom"], target) if position + 1 < len(self.pairs) else None
+            self.chunks.append((position, Chunk("type", down.snapshot, target, text=chr(char_code), value_after=value)))
+        else:  # Enter and other control characters are keys, not text
+            self.chunks.append((down.position, Chunk("hotkey", down.snapshot, target, keys=(_key_name(char_code),))))
+
+    def _keyup(self, _position: int, before: dict[str, Any], after: dict[str, Any]) -> None:
+        code = _code(before["action"], "keyCode")
+        if code in MODIFIER_KEYS:
+            self.modifiers.discard(MODIFIER_KEYS[code])
+            return
+        down = self.held.pop(code, None)
+        if down is self.last_down:
+            self.last_down = None
+        if down is None or down.typed:
+            return  # typed text is already a chunk; a keyup without keydown carries no action
+        hotkey = Chunk("hotkey", down.snapshot, down.snapshot.target, keys=down.keys)
+        chunk = _resolve_hotkey(hotkey, self._snapshot_of(after))
+        if chunk is not None:
+            self.chunks.append((down.position, chunk))
+
+    def finish(self) -> list[Chunk]:
+        if self.mousedown is not None:
+            # the log ends on a press: the task finished on mousedown (e.g. focus-text), so it was the action
+            self.chunks.append(self.mousedown)
+        self.chunks.sort(key=lambda pc: pc[0])  # stable: equal positions keep their order
+        return [chunk for _, chunk in self.chunks]
+
+
 def chunk_events(raw_states: Sequence[dict[str, Any]]) -> list[Chunk]:
     """Read the event log into click / dblclick / type / hotkey chunks (before collapsing), in the order they began.
 
@@ -216,84 +308,12 @@ def chunk_events(raw_states: Sequence[dict[str, Any]]) -> list[Chunk]:
     keydown. A key that produced a keypress typed text; one released without any is a hotkey, placed at its
     keydown (a hotkey resolved at release but placed there would otherwise jump ahead of text typed meanwhile).
     """
-    chunks: list[tuple[int, Chunk]] = []
-    mousedown: tuple[int, Chunk] | None = None
-    mouseup_seen = False
-    held: dict[int, _KeyDown] = {}
-    last_down: _KeyDown | None = None
-    modifiers: set[str] = set()
-
-    pairs = pair_events(raw_states)
-    index_of = {id(state): i for i, state in enumerate(raw_states)}
-
-    def snapshot_of(state: dict[str, Any]) -> Snapshot:
-        return _snapshot(state, index_of[id(state)])
-
-    for position, (before, after) in enumerate(pairs):
-        action = before["action"]
-        kind = action["type"]
-        # snapshots are converted only for the events that start an action: converting is the costly part
-        if kind == "mousedown":
-            if mousedown is not None and mouseup_seen:
-                chunks.append(mousedown)  # the click event never came (e.g. a drag): count it as a click
-            snap = snapshot_of(before)
-            mousedown, mouseup_seen = (position, Chunk("click", snap, snap.target)), False
-        elif kind == "mouseup":
-            mouseup_seen = mousedown is not None
-        elif kind == "click":
-            if mousedown is not None and mouseup_seen:
-                chunks.append(mousedown)
-                mousedown, mouseup_seen = None, False
-            # else: a synthetic click forwarded by a <label>; the real click was already counted
-        elif kind == "keydown":
-            code = _code(action, "keyCode")
-            if code in MODIFIER_KEYS:
-                modifiers.add(MODIFIER_KEYS[code])
-            elif code not in held:  # auto-repeat sends more keydowns for a held key
-                mods = tuple(m for m in (CTRL, ALT, SHIFT) if m in modifiers)
-                last_down = held[code] = _KeyDown(position, snapshot_of(before), (*mods, _key_name(code)))
-        elif kind == "keypress":
-            char_code = _code(action, "charCode") or _code(action, "keyCode")
-            down = last_down or _KeyDown(position, snapshot_of(before), ())
-            down.typed = True
-            target = down.snapshot.target
-            if char_code >= 32:
-                # the browser inserts the character after the keypress handlers: the next record shows it
-                value = _raw_value(pairs[position + 1][0]["dom"], target) if position + 1 < len(pairs) else None
-                chunks.append((position, Chunk("type", down.snapshot, target, text=chr(char_code), value_after=value)))
-            else:  # Enter and other control characters are keys, not text
-                chunks.append((down.position, Chunk("hotkey", down.snapshot, target, keys=(_key_name(char_code),))))
-        elif kind == "keyup":
-            code = _code(action, "keyCode")
-            if code in MODIFIER_KEYS:
-                modifiers.discard(MODIFIER_KEYS[code])
-                continue
-            down = held.pop(code, None)
-            if down is last_down:
-                last_down = None
-            if down is None or down.typed:
-                continue  # typed text is already a chunk; a keyup without keydown carries no action
-            chunk = _resolve_hotkey(Chunk("hotkey", down.snapshot, down.snapshot.target, keys=down.keys), snapshot_of(after))
-            if chunk is not None:
-                chunks.append((down.position, chunk))
-        elif kind == "dblclick":
-            _merge_double_click(chunks)
-    if mousedown is not None:
-        # the log ends on a press: the task finished on mousedown (e.g. focus-text), so it was the action
-        chunks.append(mousedown)
-    chunks.sort(key=lambda pc: pc[0])  # stable: equal positions keep their order
-    return [chunk for _, chunk in chunks]
-
-
-def _merge_double_click(chunks: list[tuple[int, Chunk]]) -> None:
-    """A dblclick is logged after the two clicks it is made of: they become one double click at the first's place
-    (one click when the log holds only one before it)."""
-    if not chunks or chunks[-1][1].kind != "click":
-        return
-    position, first = chunks.pop()
-    if chunks and chunks[-1][1].kind == "click" and chunks[-1][1].target == first.target:
-        position, first = chunks.pop()
-    chunks.append((position, replace(first, kind="dblclick")))
+    reader = _ChunkReader(raw_states)
+    for position, (before, after) in enumerate(reader.pairs):
+        handler = reader.handlers.get(before["action"]["type"])
+        if handler is not None:
+            handler(position, before, after)
+    return reader.finish()
 
 
 def _resolve_hotkey(chunk: Chunk, after: Snapshot) -> Chunk | None:

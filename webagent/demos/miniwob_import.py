@@ -46,7 +46,6 @@ from webagent.demos.miniwob_events import (
     key_label,
     parse_events,
 )
-from webagent.tasks.fields import field_extractor
 
 RECORDER = f"miniwob-plusplus-recorder (imported by webagent {__version__})"
 _REQUIRED_KEYS = ("utterance", "states")
@@ -54,6 +53,8 @@ _REQUIRED_KEYS = ("utterance", "states")
 
 def is_known_task(name: str) -> bool:
     """A MiniWoB++ task we can build a goal for (one with a field extractor in the miniwob package)."""
+    from webagent.tasks.fields import field_extractor  # the tasks layer loads Playwright: only when asked
+
     return field_extractor(name) is not None
 
 
@@ -79,6 +80,8 @@ def goal_for(raw: dict[str, Any], task: str, path: Path) -> Goal:
             raise DemoSchemaError(path, f"'fields'.{bad} should be a string, found {type(recorded[bad]).__name__}")
         fields = {str(k): str(v) for k, v in recorded.items()}
     else:
+        from webagent.tasks.fields import field_extractor
+
         extractor = field_extractor(task)
         if extractor is None:
             raise UnknownTaskError(path, f"unknown MiniWoB++ task {task!r}")

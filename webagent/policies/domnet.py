@@ -18,9 +18,9 @@ Reads top to bottom as the paper describes it:
      the episode so far: ReLU(Linear(history summary)) (the last action's kind, how many of each);
   7. element selection: two attention heads queried by [goal ctx 1; goal ctx 2; DOM ctx; episode], mixed by
      softmax(Linear(goal ctxs)), restricted to targets;
-  8. per element: ReLU(Linear(element) + Linear(goal ctxs; episode)) -> the kind of action (``ACTION_KINDS``: click, type,
-     double click, hover, press of a key; type only into typeable elements), a field distribution (structured
-     goals) and a joint start <= end span distribution over utterance tokens (language goals);
+  8. per element: ReLU(Linear(element) + Linear(goal ctxs; episode)) -> the kind of action (``ACTION_KINDS``: click,
+     type, double click, hover, press of a key; type only into typeable elements), a field distribution
+     (structured goals) and a joint start <= end span distribution over utterance tokens (language goals);
   9. stop: log p(continue), log p(stop) = log_softmax(Linear([query; max over elements of
      ReLU(Linear(element) + Linear(goal ctxs; episode))])). The paper's tasks end with the environment's reward; a
      real app sends none, so the policy itself says when the goal is done. Whether it is done is mostly whether
@@ -45,11 +45,11 @@ from typing import NamedTuple
 
 import numpy as np
 import torch
-from pydantic import BaseModel, ConfigDict, Field
 from torch import Tensor, nn
 from torch.nn import functional as F
 
 from webagent.policies.action_coding import ACTION_KINDS, TYPE
+from webagent.policies.domnet_config import NETWORKS, DOMnetConfig  # noqa: F401 - NETWORKS: part of this module's API
 from webagent.policies.featurize import ACTED_WIDTH, FLAG_NAMES, HISTORY_WIDTH, INPUT_NAMES
 from webagent.policies.featurizer_config import FeaturizerConfig
 from webagent.policies.goal_units import MATCH_CHANNELS
@@ -66,44 +66,6 @@ NEG = -1e9  # masked score before a softmax (finite, so an all-masked row gives 
 # not learned what "done" looks like goes on acting, and the runtime's other limits end its runs as before.
 STOP_PRIOR = 0.01
 ONNX_OPSET = 18
-
-
-class DOMnetConfig(BaseModel):
-    """Layer widths.
-
-    The reference code uses text 64, tag 16 and tree 4 x 64. The defaults are narrower where the width sets the
-    per-element cost (piece/text 48, tree 32, hidden 64, head 64; DOMnet 2 had 64, 64, 128 and 96): the exported
-    graph of a 200-element page runs in about 0.8 ms instead of 1.1 ms on one core (benchmarks/inference.py).
-    Checkpoints store their widths, so a network of other widths loads as it was trained.
-    """
-
-    model_config = ConfigDict(frozen=True)
-
-    piece_dim: int = Field(default=48, description="hashed word / 3-gram embedding")
-    text_dim: int = 48
-    value_dim: int = 32
-    tag_dim: int = 16
-    class_dim: int = 16
-    checked_dim: int = 8
-    goal_dim: int = 64
-    match_dim: int = 64
-    match_index_slots: int = Field(default=20, description="learned per-field-index match vectors, as the reference")
-    tree_dim: int = 32
-    hidden_dim: int = Field(default=64, description="final element embedding and attention width")
-    head_dim: int = Field(default=64, description="action-kind and typed-value query per element")
-    max_span_tokens: int = Field(default=12, description="longest utterance span DOMnet can type")
-    history_dim: int = Field(default=16, description="the episode-so-far vector")
-    read_history: bool = Field(default=True, description="False: the history inputs are read as zeros (an "
-                                                         "ablation: the page alone, as DOMnet 4 saw it)")
-
-
-# Named width presets for `webagent train --network`: the defaults, and DOMnet 2's wider ones (about 1.1 instead
-# of 0.8 ms per 200-element forward; on email-inbox-forward-nl two seeds of each gave 0.90 / 0.93 narrow and
-# 0.986 / 0.808 wide, so no width wins there beyond seed-to-seed variance).
-NETWORKS: dict[str, DOMnetConfig] = {
-    "narrow": DOMnetConfig(),
-    "wide": DOMnetConfig(piece_dim=64, text_dim=64, tree_dim=64, hidden_dim=128, head_dim=96),
-}
 
 
 class DOMnetOutput(NamedTuple):

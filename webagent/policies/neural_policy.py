@@ -179,6 +179,21 @@ class NeuralPolicy:
     def log_prob(self, obs: Observation, action: Action) -> Tensor:
         return self.log_probs([obs], [action])[0]
 
+    def encode_steps(self, observations: Sequence[Observation], actions: Sequence[object]
+                     ) -> list[tuple[Features, ActionIndex | None]]:
+        """Each state's features and the action taken there in network coordinates: None past the last action
+        (a final state) and for an action DOMnet cannot express (Terminate, a demo's Unresolved step, typed text
+        not from the goal), which training then leaves out."""
+        out: list[tuple[Features, ActionIndex | None]] = []
+        for k, obs in enumerate(observations):
+            page = self.features_of(obs)
+            try:
+                index = encode_action(actions[k], page) if k < len(actions) else None  # type: ignore[arg-type]
+            except ActionNotRepresentableError:
+                index = None
+            out.append((page, index))
+        return out
+
     def episode_log_probs(self, episodes: Sequence[Episode], with_stop: bool = False) -> EpisodeLogProbs:
         """Per-episode summed log-likelihood of the taken actions, all steps in one batched forward.
         Steps DOMnet cannot express (Terminate, typed text not from the goal) are skipped and counted.
@@ -190,25 +205,29 @@ class NeuralPolicy:
         skipped = 0
         for i, episode in enumerate(episodes):
             states = stop_labels([s.observation for s in episode.steps], episode.final_observation, episode.success)
-            actions = [step.action for step in episode.steps]
-            for k, (obs, label) in enumerate(states):
-                page = self.features_of(obs)
-                index = None
-                if k < len(actions):  # the final state has no action
-                    try:
-                        index = encode_action(actions[k], page)
-                        owner.append(i)
-                    except ActionNotRepresentableError:
-                        skipped += 1
+            encoded = self.encode_steps([obs for obs, _ in states], episode.actions)
+            for (page, index), (_, label) in zip(encoded, states, strict=True):
+                if index is not None:
+                    owner.append(i)
                 if index is not None or with_stop:
                     features.append(page)
                     indices.append(index)
                     labels.append(label if with_stop else None)
+            skipped += sum(index is None for _, index in encoded[: len(episode.steps)])
         if not features:
             return EpisodeLogProbs(torch.zeros(len(episodes)), [0] * len(episodes), skipped, torch.zeros(0))
         scores = self.score_states(features, indices, labels)
         totals = torch.zeros(len(episodes)).index_add(0, torch.tensor(owner, dtype=torch.long), scores.actions)
         return EpisodeLogProbs(totals, [owner.count(i) for i in range(len(episodes))], skipped, scores.stop)
+
+    def unfinished_stop_log_probs(self, episodes: Sequence[Episode]) -> Tensor:
+        """[S] log p(CONTINUE | s) of the stop head on every state of each failed episode (its final page
+        included): environments end an episode once its task is done, so none of a failed episode's states was
+        done. These are the pages where a policy that stops early would stop."""
+        pages = [self.features_of(obs) for episode in episodes if not episode.success for obs in episode.states()]
+        if not pages:
+            return torch.zeros(0)
+        return self.score_states(pages, [None] * len(pages), [CONTINUE] * len(pages)).stop
 
     def stop_probabilities(self, observations: Sequence[Observation]) -> np.ndarray:
         """[N] p(the goal is done) of the stop head on each observation (no gradient; batched)."""

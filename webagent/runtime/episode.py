@@ -1,6 +1,6 @@
 """One run of an exported policy on a page, written once as a generator of page requests ("sans-IO").
 
-The loop yields what it needs from the page (``Observe``, ``Act``, ``Evaluate``, ``Screenshot``, ``TaskOutcome``)
+The loop yields what it needs from the page (``Observe``, ``Act``, ``Evaluate``, ``Screenshot``, ``AskOutcome``)
 and receives the answer; ``drivers.py`` answers them synchronously (a user's Playwright sync Page) or
 asynchronously (our BrowserPage, a Playwright async Page). So the safety rules below hold on every path:
 
@@ -28,11 +28,10 @@ from webagent.core.actions import Action, ElementAction, Press, Terminate, Type,
 from webagent.core.errors import WebAgentError
 from webagent.core.goal import Goal
 from webagent.core.observation import Observation
-from webagent.policies.featurizer_config import FeaturizationError
-from webagent.policies.goal_profile import GoalRefused, Grounding, check_page, check_text, check_words
-from webagent.policies.goal_units import goal_units
-from webagent.runtime.errors import GoalNotSupportedError, GoalRefusedError, UnsafeActionError
-from webagent.runtime.inference import OnnxPolicy
+from webagent.policies.goal_profile import GoalRefused, Grounding, check_page
+from webagent.runtime.errors import GoalNotSupportedError
+from webagent.runtime.goals import as_goal, check_goal, check_typed_text, ground_goal, refused_by
+from webagent.runtime.inference import Decision, OnnxPolicy
 from webagent.core.limits import MAX_SECONDS_LIMIT, MAX_STEPS_LIMIT
 from webagent.runtime.result import RunResult, StepRecord, StepTimings, StopReason
 
@@ -103,8 +102,9 @@ class Screenshot:
 
 
 @dataclass(frozen=True)
-class TaskOutcome:
-    """Ask the driver's task (site or MiniWoB task) for its outcome; answered (reward, reason) or None."""
+class AskOutcome:
+    """Ask the driver's task (site or MiniWoB task) for its outcome; answered (success, reason) or None. A request,
+    not the outcome itself (that is webagent.tasks.TaskOutcome, which the driver reads to answer it)."""
 
     snapshot: PageSnapshot
 
@@ -117,7 +117,7 @@ class LockOrigins:
     allowed: frozenset[str]
 
 
-Request = Observe | Act | Evaluate | Screenshot | TaskOutcome | LockOrigins
+Request = Observe | Act | Evaluate | Screenshot | AskOutcome | LockOrigins
 
 
 @dataclass
@@ -125,79 +125,6 @@ class ActFailed:
     """What a driver answers to ``Act`` when the page refused the action (instead of raising into the loop)."""
 
     error: WebAgentError
-
-
-# --- goals ----------------------------------------------------------------------------------------------------
-
-
-def as_goal(goal: str | dict[str, str] | Goal) -> Goal:
-    """A Goal from what a caller gave; GoalNotSupportedError for an empty goal or one with control characters."""
-    try:
-        if isinstance(goal, Goal):
-            utterance, fields = goal.utterance, goal.fields
-        elif isinstance(goal, dict):
-            utterance, fields = None, {str(k): str(v) for k, v in goal.items()}
-        elif isinstance(goal, str):
-            utterance, fields = goal, {}
-        else:
-            raise GoalNotSupportedError(f"a goal is a string, a dict of fields or a Goal, not {type(goal).__name__}")
-        if utterance is not None and (utterance.strip() or not fields):
-            utterance = check_text(utterance)
-        for key, value in fields.items():
-            check_text(key, "goal's field name")
-            check_text(value, f"goal's field {key!r}")
-        return goal if isinstance(goal, Goal) else Goal(utterance=utterance, fields=fields)
-    except GoalRefused as error:
-        raise GoalNotSupportedError(f"unusable goal {goal!r}: {error}; give an instruction or at least one field"
-                                    ) from error
-    except ValueError as error:
-        raise GoalNotSupportedError(f"empty goal {goal!r}: give an instruction or at least one field") from error
-
-
-def ground_goal(goal: Goal, policy: OnnxPolicy) -> Grounding | None:
-    """How ``goal`` fits the policy's training goals (None when the manifest has no goal profile);
-    GoalRefusedError when it does not."""
-    profile = policy.manifest.goal_profile
-    if profile is None:
-        return None
-    view = Goal(utterance=goal.utterance) if policy.manifest.goal_kind == "language" and goal.utterance else goal
-    try:
-        return check_words(view, profile)
-    except GoalRefused as error:
-        raise refused_by(policy, error) from error
-
-
-def refused_by(policy: OnnxPolicy, error: GoalRefused) -> GoalRefusedError:
-    return GoalRefusedError(f"policy {policy.manifest.name!r} refuses the goal: {error}")
-
-
-def check_goal(goal: Goal, policy: OnnxPolicy, can_parse: bool, ground: bool = True) -> Goal:
-    """The goal in the form the policy takes; GoalNotSupportedError when it cannot take it, GoalRefusedError when
-    it is unlike the goals the policy was trained on (nothing acted yet)."""
-    kind = policy.manifest.goal_kind
-    if kind == "language" and goal.kind == "structured":
-        if not goal.utterance:
-            raise GoalNotSupportedError(f"policy {policy.manifest.name!r} takes a language goal; {goal} has no utterance")
-        goal = Goal(utterance=goal.utterance)
-    if kind == "structured" and goal.kind == "language" and not can_parse:
-        raise GoalNotSupportedError(
-            f"policy {policy.manifest.name!r} was trained on structured goals (fields); {str(goal)!r} is only an "
-            "utterance and no field parser was given (pass fields= a JS expression or a callable, or a dict goal)"
-        )
-    try:
-        goal_units(goal, policy.featurizer.config)
-    except FeaturizationError as error:
-        raise GoalNotSupportedError(f"policy {policy.manifest.name!r}: {error}") from error
-    if ground and (kind == "language" or goal.kind == "structured"):  # a structured goal waits for its fields
-        ground_goal(goal, policy)
-    return goal
-
-
-def check_typed_text(action: Action, goal: Goal) -> None:
-    """Typed text must come from the goal (a field value or a piece of the utterance); decoding guarantees it,
-    and this check keeps a future decoder from typing anything else into a real page."""
-    if isinstance(action, Type) and action.text not in goal.fields.values() and action.text not in (goal.utterance or ""):
-        raise UnsafeActionError(f"{action}: the text is not part of the goal {str(goal)!r}; refusing to type it")
 
 
 # --- safety helpers -------------------------------------------------------------------------------------------
@@ -266,66 +193,127 @@ def episode(
         snapshot: PageSnapshot = yield Observe()
         observe_s = time.perf_counter() - t0
         url = snapshot.url  # the browser's, whatever the page's scripts say
-        # Before anything trusts the page (its outcome included): is it still where the run may be?
-        if snapshot.refused:
-            return finish("left_origin", f"{snapshot.refused[0]}, outside {sorted(allowed)}{_allow_hint(url)}", False)
-        if origin_of(url) not in allowed:
-            return finish("left_origin", f"the page went to {url}, outside {sorted(allowed)}{_allow_hint(url)}",
-                          False)
-        outcome = yield from _outcome(snapshot, goal, options.success)
-        if outcome is not None:
-            success, reason = outcome
-            return finish("success" if success else "failure", reason, success)
-        if len(steps) >= max_steps:
-            return finish("step_limit", f"{max_steps} steps without success", None if options.success is None else False)
-        if time.perf_counter() - started >= max_seconds:
-            return finish("time_limit", f"{max_seconds:g} s without success", None if options.success is None else False)
+        ending = yield from _page_ending(snapshot, allowed, goal, options.success)
+        if ending is None:
+            ending = _limit_ending(len(steps), max_steps, max_seconds, started, options)
+        if ending is not None:
+            return finish(*ending)
         obs = Observation(goal=goal, elements=snapshot.elements, url=url, step=len(steps),
                           history=history_of([s.action for s in steps if s.acted]))
         if grounding is not None and not steps:
-            try:
-                check_page(grounding, obs)
-            except GoalRefused as error:
-                raise refused_by(policy, error) from error
+            _check_first_page(grounding, obs, policy)
         decision = policy.decide(obs, learned_stop=options.learned_stop is not False)
-        action = decision.action
-        if decision.stop:  # the goal looks done: acting again could undo it (or send a form twice)
-            return finish("policy_done", f"the policy judged the goal done (p(stop) = {decision.stop_p:.2f}), "
-                                         f"instead of {action}", None if options.success is None else False)
-        if isinstance(action, Terminate):
-            return finish("policy_ended", "the policy ended the episode (no target on the page)")
-        check_typed_text(action, goal)
-        key = (fingerprint(snapshot), str(action))
-        seen[key] += 1
-        if seen[key] >= options.max_repeats:
-            return finish("no_progress", f"{action} chosen again on an unchanged page")
-        tag, text = target_of(action, obs)
-        # the action as a person would describe it (refs change from page to page): kind, target, typed text / key
-        signature = (type(action).__name__, tag, text,
-                     action.text if isinstance(action, Type) else action.key if isinstance(action, Press) else "")
-        repeated = repeated_block(signatures, signature)
-        if repeated:
-            return finish("repeated_sequence", f"{action} would repeat the last {repeated} actions, which were "
-                                               "already done once")
-        signatures.append(signature)
-        shot = None
-        if options.screenshots is not None and not options.dry_run:
-            shot = options.screenshots / f"step-{len(steps):03d}.png"
-            yield Screenshot(shot)
-        t1 = time.perf_counter()
-        failed = None if options.dry_run else (yield Act(action))
-        timings = StepTimings(observe_ms=observe_s * 1e3, featurize_ms=decision.featurize_s * 1e3,
-                              infer_ms=decision.infer_s * 1e3, act_ms=(time.perf_counter() - t1) * 1e3)
-        record = StepRecord(index=len(steps), action=action, target_tag=tag, target_text=text, url=url,
-                            acted=not options.dry_run and failed is None, timings=timings,
-                            screenshot=None if shot is None else str(shot))
+        ending = _decision_ending(decision, goal, options)
+        if ending is not None:
+            return finish(*ending)
+        target = target_of(decision.action, obs)
+        ending = _repeat_ending(decision.action, snapshot, target, seen, signatures, options.max_repeats)
+        if ending is not None:
+            return finish(*ending)
+        record, failed = yield from _step(decision, obs, target, observe_s, options)
         steps.append(record)
         if options.on_step is not None:
             options.on_step(record)
         if options.dry_run:
             return finish("dry_run", "dry run: the action above was chosen, nothing was done")
         if isinstance(failed, ActFailed):
-            return finish("action_failed", str(failed.error), None if options.success is None else False)
+            return finish("action_failed", str(failed.error), _unmet(options))
+
+
+# --- the loop's steps -----------------------------------------------------------------------------------------
+
+# How a run ends: its stop reason, why, and whether it succeeded (None: nothing said so either way).
+Ending = tuple[StopReason, str, bool | None]
+
+
+def _unmet(options: RunOptions) -> bool | None:
+    """The success of a run that ended without its success check passing: False where it had one."""
+    return None if options.success is None else False
+
+
+def _page_ending(snapshot: PageSnapshot, allowed: set[str], goal: Goal, success_js: str | None
+                 ) -> Generator[Request, Any, Ending | None]:
+    """Whether the observed page ends the run: it left the allowed origins, or the task is over."""
+    url = snapshot.url
+    # Before anything trusts the page (its outcome included): is it still where the run may be?
+    if snapshot.refused:
+        return "left_origin", f"{snapshot.refused[0]}, outside {sorted(allowed)}{_allow_hint(url)}", False
+    if origin_of(url) not in allowed:
+        return "left_origin", f"the page went to {url}, outside {sorted(allowed)}{_allow_hint(url)}", False
+    outcome = yield from _outcome(snapshot, goal, success_js)
+    if outcome is not None:
+        success, reason = outcome
+        return "success" if success else "failure", reason, success
+    return None
+
+
+def _limit_ending(done: int, max_steps: int, max_seconds: float, started: float, options: RunOptions
+                  ) -> Ending | None:
+    if done >= max_steps:
+        return "step_limit", f"{max_steps} steps without success", _unmet(options)
+    if time.perf_counter() - started >= max_seconds:
+        return "time_limit", f"{max_seconds:g} s without success", _unmet(options)
+    return None
+
+
+def _check_first_page(grounding: Grounding, obs: Observation, policy: OnnxPolicy) -> None:
+    """Refuse a goal whose page slots are not on the first page (GoalRefusedError), before anything acts."""
+    try:
+        check_page(grounding, obs)
+    except GoalRefused as error:
+        raise refused_by(policy, error) from error
+
+
+def _decision_ending(decision: Decision, goal: Goal, options: RunOptions) -> Ending | None:
+    """Whether the policy's decision ends the run; UnsafeActionError for typed text that is not the goal's."""
+    action = decision.action
+    if decision.stop:  # the goal looks done: acting again could undo it (or send a form twice)
+        return "policy_done", (f"the policy judged the goal done (p(stop) = {decision.stop_p:.2f}), "
+                               f"instead of {action}"), _unmet(options)
+    if isinstance(action, Terminate):
+        return "policy_ended", "the policy ended the episode (no target on the page)", None
+    check_typed_text(action, goal)
+    return None
+
+
+def _repeat_ending(action: ElementAction, snapshot: PageSnapshot, target: tuple[str, str],
+                   seen: Counter[tuple[int, str]], signatures: list[tuple[str, ...]], max_repeats: int
+                   ) -> Ending | None:
+    """Whether ``action`` would make no progress: chosen again on an unchanged page, or finishing a block of
+    actions a second time. Counts it in ``seen`` and, where it goes ahead, in ``signatures``."""
+    key = (fingerprint(snapshot), str(action))
+    seen[key] += 1
+    if seen[key] >= max_repeats:
+        return "no_progress", f"{action} chosen again on an unchanged page", None
+    tag, text = target
+    # the action as a person would describe it (refs change from page to page): kind, target, typed text / key
+    signature = (type(action).__name__, tag, text,
+                 action.text if isinstance(action, Type) else action.key if isinstance(action, Press) else "")
+    repeated = repeated_block(signatures, signature)
+    if repeated:
+        return "repeated_sequence", (f"{action} would repeat the last {repeated} actions, which were "
+                                     "already done once"), None
+    signatures.append(signature)
+    return None
+
+
+def _step(decision: Decision, obs: Observation, target: tuple[str, str], observe_s: float, options: RunOptions
+          ) -> Generator[Request, Any, tuple[StepRecord, ActFailed | None]]:
+    """Take the decided action (a screenshot first, if asked for; nothing on a dry run): its record, and the
+    driver's ActFailed where the page refused it."""
+    action, (tag, text), index = decision.action, target, obs.step
+    shot = None
+    if options.screenshots is not None and not options.dry_run:
+        shot = options.screenshots / f"step-{index:03d}.png"
+        yield Screenshot(shot)
+    t1 = time.perf_counter()
+    failed = None if options.dry_run else (yield Act(action))
+    timings = StepTimings(observe_ms=observe_s * 1e3, featurize_ms=decision.featurize_s * 1e3,
+                          infer_ms=decision.infer_s * 1e3, act_ms=(time.perf_counter() - t1) * 1e3)
+    record = StepRecord(index=index, action=action, target_tag=tag, target_text=text, url=obs.url,
+                        acted=not options.dry_run and failed is None, timings=timings,
+                        screenshot=None if shot is None else str(shot))
+    return record, failed
 
 
 def _allow_hint(url: str) -> str:
@@ -356,4 +344,4 @@ def _outcome(snapshot: PageSnapshot, goal: Goal, success_js: str | None
         arg = {"utterance": goal.utterance, "fields": goal.fields}
         if (yield Evaluate(f"(goal) => Boolean({success_js})", arg)):
             return True, f"success check passed: {success_js}"
-    return (yield TaskOutcome(snapshot))
+    return (yield AskOutcome(snapshot))

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-from typing import Literal, Protocol, runtime_checkable
+from typing import Protocol, runtime_checkable
 
 from pydantic import BaseModel, ConfigDict
 
 from webagent.browser import BrowserPage, PageSnapshot
 from webagent.core import Goal
-
-Split = Literal["train", "test"]
+from webagent.core.episode import Split  # defined in core (an Episode records its split); importable from here too
 
 
 class TaskOutcome(BaseModel):

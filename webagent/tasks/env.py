@@ -23,6 +23,7 @@ from webagent.browser import (
 from webagent.core import Action, Episode, EpisodeStep, Goal, Observation, Terminate, validate_action
 from webagent.core.actions import history_of
 from webagent.core.errors import WebAgentError
+from webagent.core.limits import DEFAULT_MAX_STEPS
 from webagent.core.observation import PastAction
 from webagent.core.policy import EpisodeActor, Policy
 from webagent.tasks.base import SnapshotOutcome, Split, Task, TaskOutcome
@@ -87,7 +88,8 @@ class AsyncWebEnv:
 
     @classmethod
     async def create(cls, spec_or_task_factory: str | TaskFactory, browser: Browser | None = None,
-                     max_steps: int = 10, viewport: dict[str, int] | None = None, **task_kwargs: Any) -> AsyncWebEnv:
+                     max_steps: int = DEFAULT_MAX_STEPS, viewport: dict[str, int] | None = None,
+                     **task_kwargs: Any) -> AsyncWebEnv:
         """``spec_or_task_factory``: ``"miniwob:click-button"``, a URL (``task_kwargs`` go to PageTask), or a
         callable ``page -> Task``. Without ``browser`` the env launches (and later closes) its own."""
         if isinstance(spec_or_task_factory, str):
@@ -274,4 +276,4 @@ async def rollout(env: AsyncWebEnv, actor: EpisodeActor | Policy, seed: int | No
         obs = next_obs
     return Episode(task=env.name, goal=steps[0].observation.goal if steps else obs.goal, steps=tuple(steps),
                    final_observation=final_obs, reward=reward, seed=seed, split=split, reason=reason,
-                   seconds=time.perf_counter() - started)
+                   seconds=time.perf_counter() - started, trace=getattr(actor, "trace", None))

@@ -14,6 +14,7 @@ import numpy as np
 from webagent.browser import Browser
 from webagent.browser.sync import shared_loop
 from webagent.core import Action, InvalidActionError, Observation
+from webagent.core.limits import DEFAULT_MAX_STEPS
 from webagent.tasks.env import ACTION_FAILED_REWARD, ACTION_FAILURES, AsyncWebEnv, EnvStateError, TaskFactory
 
 try:  # subclass gymnasium.Env only when it is installed, so the core path never needs it
@@ -62,7 +63,7 @@ class WebEnv(_Base):  # type: ignore[misc, valid-type]
 
     metadata: dict[str, Any] = {"render_modes": []}
 
-    def __init__(self, spec: str | TaskFactory, max_steps: int = 10, browser: Browser | None = None,
+    def __init__(self, spec: str | TaskFactory, max_steps: int = DEFAULT_MAX_STEPS, browser: Browser | None = None,
                  **task_kwargs: Any) -> None:
         self._runner = shared_loop()
         self.env: AsyncWebEnv = self._runner.run(

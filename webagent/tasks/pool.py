@@ -10,6 +10,7 @@ import numpy as np
 
 from webagent.browser import Browser
 from webagent.core import Episode
+from webagent.core.limits import DEFAULT_MAX_STEPS
 from webagent.core.policy import Policy
 from webagent.tasks.base import Split
 from webagent.tasks.env import RECOVERABLE_ERRORS, AsyncWebEnv, TaskFactory, rollout
@@ -37,7 +38,7 @@ class EnvPool:
 
     @classmethod
     async def create(cls, spec: str | TaskFactory, n_pages: int, browser: Browser | None = None,
-                     max_steps: int = 10) -> EnvPool:
+                     max_steps: int = DEFAULT_MAX_STEPS) -> EnvPool:
         if n_pages < 1:
             raise ValueError(f"n_pages must be >= 1, got {n_pages}")
         owns = browser is None

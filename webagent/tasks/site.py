@@ -35,6 +35,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from webagent.browser import BrowserPage, NavigationError, origin_of
 from webagent.core import Goal
 from webagent.core.errors import WebAgentError
+from webagent.core.limits import DEFAULT_MAX_STEPS
 from webagent.tasks.base import Split, TaskOutcome
 from webagent.tasks.provision import NpmSource, provisioned, site_cache_dir
 from webagent.tasks.server import StaticServer
@@ -110,7 +111,7 @@ class SiteSpec(BaseModel):
                                                            "episode (apps that keep their state in localStorage)")
     viewport: Viewport | None = Field(default=None, description="page size the site is laid out for (default: "
                                                                   "the browser's); set on the page at each reset")
-    max_steps: int = Field(default=10, ge=1)
+    max_steps: int = Field(default=DEFAULT_MAX_STEPS, ge=1)
     max_time_s: float = Field(default=30.0, gt=0)
 
     @field_validator("pages", mode="before")

@@ -121,11 +121,17 @@ class EvalResult(BaseModel):
     @classmethod
     def from_episodes(cls, episodes: list[Episode], task: str, split: str, seed0: int, seconds: float,
                       termination: TerminationReport | None = None) -> EvalResult:
-        n = len(episodes)
-        successes = sum(e.success for e in episodes)
+        return cls.from_outcomes([e.success for e in episodes], [e.reward for e in episodes], task, split, seed0,
+                                 seconds, termination)
+
+    @classmethod
+    def from_outcomes(cls, wins: Sequence[bool], rewards: Sequence[float], task: str, split: str, seed0: int,
+                      seconds: float, termination: TerminationReport | None = None) -> EvalResult:
+        """From each episode's success and reward (runs of the runtime report a success, not a reward)."""
+        n, successes = len(wins), sum(wins)
         low, high = wilson_interval(successes, n)
         return cls(task=task, split=split, episodes=n, successes=successes, success_rate=successes / n if n else 0.0,
-                   ci_low=low, ci_high=high, mean_reward=sum(e.reward for e in episodes) / n if n else 0.0,
+                   ci_low=low, ci_high=high, mean_reward=sum(rewards) / n if n else 0.0,
                    episodes_per_second=n / seconds if seconds > 0 else 0.0, seed0=seed0, termination=termination)
 
     def __str__(self) -> str:

@@ -7,10 +7,10 @@ One ``RayBackend.run(policy, seeds, split)``, read top to bottom:
      store under a version key (lattices: one per policy; weights: a hash of the parameters);
   2. the seeds are cut into chunks of ``pages_per_worker`` and handed to whichever worker is free;
   3. a worker (``RolloutWorker``, a Ray actor owning one Chromium with its pages: an ``EnvPoolBackend``) rebuilds the
-     policy, fetching the large part only when its version changed, plays the chunk and returns
-     ``(episode, trace)`` pairs: pi_w's update needs the trace of the actor, which stays in the worker;
+     policy, fetching the large part only when its version changed, plays the chunk and returns its episodes, each
+     with its actor's trace (``Episode.trace``: pi_w's update needs it, and the actor stays in the worker);
   4. a chunk whose worker died (process killed, node lost, browser beyond recovery) is discarded and queued again
-     for another worker, and the dead worker is replaced; the traces are handed to the driver's ``TracingPolicy``.
+     for another worker, and the dead worker is replaced.
 
 Episodes keep the per-episode random generators of ``EnvPoolBackend`` (derived from run seed, split and episode
 seed), so which worker plays a seed changes nothing: a Ray run repeats an in-process run with the same seed.
@@ -36,7 +36,6 @@ from webagent.core.goal import Goal
 from webagent.core.policy import EpisodeActor, Policy
 from webagent.tasks.base import Split
 from webagent.tasks.env import RECOVERABLE_ERRORS
-from webagent.core.policy import TracingPolicy
 from webagent.training.rollouts import EnvPoolBackend
 
 
@@ -228,7 +227,7 @@ class RolloutWorker:
                 "episodes_started": self.episodes_started, "episodes_done": self.episodes_done,
                 "policy_fetches": self._cache.fetches}
 
-    async def run(self, snapshot: PolicySnapshot, seeds: list[int], split: Split) -> list[tuple[Episode, Any]]:
+    async def run(self, snapshot: PolicySnapshot, seeds: list[int], split: Split) -> list[Episode]:
         """One episode per seed, in seed order, each with its actor's trace (None for actors without one)."""
         await self.start()
         assert self._backend is not None
@@ -236,10 +235,10 @@ class RolloutWorker:
         async def fetch(reference: Any) -> Any:
             return await reference if hasattr(reference, "__await__") else reference
 
-        tracing = TracingPolicy(_CountingPolicy(await self._cache.policy(snapshot, fetch), self))
-        episodes = await self._backend.run(tracing, seeds, split)
+        policy = _CountingPolicy(await self._cache.policy(snapshot, fetch), self)
+        episodes = await self._backend.run(policy, seeds, split)
         self.episodes_done += len(episodes)
-        return [(episode, getattr(tracing.actor_of(episode), "trace", None)) for episode in episodes]
+        return episodes
 
     async def close(self) -> None:
         if self._backend is not None:
@@ -322,11 +321,10 @@ class RayBackend:
         return fresh
 
     async def run(self, policy: Policy, seeds: list[int], split: Split) -> list[Episode]:
-        tracing = policy if isinstance(policy, TracingPolicy) else None
-        snapshot = self._snapshots.snapshot(tracing.policy if tracing is not None else policy)
+        snapshot = self._snapshots.snapshot(policy)
         size = self.config.pages_per_worker
         queue = deque((start, seeds[start:start + size]) for start in range(0, len(seeds), size))
-        done: dict[int, list[tuple[Episode, Any]]] = {}
+        done: dict[int, list[Episode]] = {}
         idle = list(self.workers)
         in_flight: dict[asyncio.Future[Any], tuple[Any, tuple[int, list[int]]]] = {}
         while queue or in_flight:
@@ -348,12 +346,7 @@ class RayBackend:
                 else:
                     raise error.as_instanceof_cause() if isinstance(error, self._ray.exceptions.RayTaskError) \
                         else error
-        pairs = [pair for start in sorted(done) for pair in done[start]]
-        if tracing is not None:
-            for episode, trace in pairs:
-                if trace is not None:
-                    tracing.attach_trace(episode, trace)
-        return [episode for episode, _ in pairs]
+        return [episode for start in sorted(done) for episode in done[start]]
 
     async def info(self) -> list[dict[str, Any]]:
         """Per worker: node, pid, Chromium pid, episodes started/done, large policy parts fetched."""

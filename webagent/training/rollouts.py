@@ -15,7 +15,7 @@ import numpy as np
 import torch
 
 from webagent.core.episode import Episode
-from webagent.core.policy import Policy, TracingPolicy  # noqa: F401 - TracingPolicy: re-exported for backends
+from webagent.core.policy import Policy
 from webagent.tasks.base import Split
 from webagent.tasks.pool import EnvPool
 

@@ -38,7 +38,6 @@ that asks for another one.
 from __future__ import annotations
 
 import json
-import re
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any, ClassVar, Union
@@ -47,12 +46,9 @@ import numpy as np
 
 from webagent.core.actions import PRESS_KEYS, Click, DoubleClick, ElementAction, Hover, Press, Type
 from webagent.core.dom import DOMElement
-from webagent.core.goal import Goal
+from webagent.core.goal import TOKEN_PATTERN, Goal
 from webagent.core.observation import Observation
 from webagent.workflows.scene import Scene, class_words, normalize_text, scene_of
-
-_UTTERANCE_TOKEN = re.compile(r"\w+|[^\w\s]")
-
 
 def _quote(text: str) -> str:
     return json.dumps(text, ensure_ascii=False)
@@ -96,7 +92,7 @@ class After:
 
     def resolve(self, goal: Goal) -> str | None:
         utterance = goal.utterance or ""
-        tokens = list(_UTTERANCE_TOKEN.finditer(utterance))
+        tokens = list(TOKEN_PATTERN.finditer(utterance))
         for k, token in enumerate(tokens):
             if token.group().lower() == self.anchor:
                 last = k + self.length
@@ -125,7 +121,9 @@ StringExpr = Union[Lit, Field, After]
 
 def utterance_tokens(goal: Goal) -> list[str]:
     """Lower-cased utterance tokens as After() sees them."""
-    return [m.group().lower() for m in _UTTERANCE_TOKEN.finditer(goal.utterance or "")]
+    # Tokens of the utterance as written, then lower-cased (not core.goal.tokenize, which lower-cases first: a
+    # few letters lower-case to two characters, "İ" to "i" + a combining dot, which the pattern splits).
+    return [m.group().lower() for m in TOKEN_PATTERN.finditer(goal.utterance or "")]
 
 
 # ---------------------------------------------------------------- element sets

@@ -1,14 +1,15 @@
-"""Workflow-guided exploration: run pi_w on parallel pages, update it after every episode, keep the successes.
+"""Workflow-guided exploration: pi_w plays, learns from every episode, and fills the replay buffer.
 
-``explore`` drives an ``EnvPool`` in batches of seeds; each finished episode immediately updates pi_w (REINFORCE
-with the episode return) and, if it earned the reward, goes into the replay buffer. It records how fast that
-went and where the wall-clock went: resetting pages, observing (DOM snapshots), the policy, and acting.
+``explore_step`` is the exploration step of the paper's figure 1, the one thing training (``training/wge.py``),
+this module's ``explore`` (what the exploration benchmark measures) and every rollout backend run. ``explore``
+repeats it on an ``EnvPool`` and records how fast that went and where the wall-clock went: resetting pages,
+observing (DOM snapshots), the policy, and acting.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Awaitable, Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -18,9 +19,26 @@ from webagent.core.actions import Action
 from webagent.core.episode import Episode
 from webagent.core.goal import Goal
 from webagent.core.observation import Observation
-from webagent.core.policy import Policy, TracingPolicy
+from webagent.core.policy import Policy
 from webagent.workflows.buffer import ReplayBuffer
-from webagent.workflows.policy import WorkflowPolicy
+from webagent.workflows.policy import WorkflowPolicy, WorkflowTrace
+
+# ``backend.run``: one episode of the policy per seed, in the order of the seeds (split "train" or "test").
+RunEpisodes = Callable[[Policy, list[int], str], Awaitable[list[Episode]]]
+
+
+async def explore_step(run: RunEpisodes, policy: Policy, buffer: ReplayBuffer | None, seeds: list[int],
+                       learn: bool = True, split: str = "train") -> list[Episode]:
+    """One exploration step: ``policy`` (pi_w) plays one episode per seed; each episode updates pi_w by REINFORCE
+    with its return (when ``learn``), in seed order, so the updates do not depend on which page finished first,
+    and goes into ``buffer``, which keeps those that earned the reward."""
+    episodes = await run(policy, seeds, split)
+    for episode in episodes:
+        if learn and isinstance(policy, WorkflowPolicy) and isinstance(episode.trace, WorkflowTrace):
+            policy.update(episode.trace, episode.reward)
+        if buffer is not None:
+            buffer.add(episode)
+    return episodes
 
 
 @dataclass
@@ -41,7 +59,7 @@ class ExploreStats:
     episodes: int = 0
     successes: int = 0
     wall_seconds: float = 0.0
-    rewards: list[float] = field(default_factory=list)  # in completion order
+    rewards: list[float] = field(default_factory=list)  # in seed order
     buffer_target: int | None = None
     episodes_to_target: int | None = None  # episodes until the buffer first held buffer_target episodes
     seconds_to_target: float | None = None
@@ -64,6 +82,10 @@ class ExploreStats:
 class _TimedActor:
     def __init__(self, actor: Any, split: TimeSplit) -> None:
         self.actor, self.split = actor, split
+
+    @property
+    def trace(self) -> Any:  # the timed actor's, so its episode carries it (Episode.trace)
+        return getattr(self.actor, "trace", None)
 
     def act(self, obs: Observation) -> Action:
         started = time.perf_counter()
@@ -108,45 +130,33 @@ def _time_page_calls(pool: Any, split: TimeSplit) -> None:
 async def explore(pool: Any, policy: Policy, n_episodes: int, buffer: ReplayBuffer | None = None, seed: int = 0,
                   buffer_target: int | None = None, stop_at_target: bool = False, learn: bool = True,
                   split: str = "train") -> ExploreStats:
-    """Run ``n_episodes`` exploration episodes of ``policy`` on ``pool`` (an ``EnvPool``).
+    """``explore_step`` on ``pool`` (an ``EnvPool``), one episode per page each step, until ``n_episodes``.
 
-    A WorkflowPolicy is updated after each episode when ``learn``; any policy's successes fill ``buffer``.
-    With ``buffer_target``, record when the buffer first holds that many episodes (and stop there if
-    ``stop_at_target``). Seeds are ``seed, seed + 1, ...``.
+    Seeds are ``seed, seed + 1, ...``, each episode with its own generator (from ``seed`` and its own seed), so a
+    run repeats whatever the pages' timing. With ``buffer_target``, record when the buffer first holds that many
+    episodes (and stop there if ``stop_at_target``).
     """
     stats = ExploreStats(buffer_target=buffer_target)
-    tracing = TracingPolicy(policy)  # remembers each episode's actor: pi_w's update needs its trace
-    timed = _TimedPolicy(tracing, stats.time)
-    rng = np.random.default_rng(seed)
     started = time.perf_counter()
-    page_seconds = 0.0
 
-    def on_episode(episode: Episode) -> None:
-        nonlocal page_seconds
-        trace = tracing.trace_of(episode)
-        if learn and isinstance(policy, WorkflowPolicy) and trace is not None:
-            policy.update(trace, episode.reward)
-        stats.episodes += 1
-        stats.successes += episode.success
-        stats.rewards.append(episode.reward)
-        page_seconds += episode.seconds
-        if buffer is not None:
-            buffer.add(episode)
+    async def run(played: Policy, seeds: list[int], split: str) -> list[Episode]:
+        _time_page_calls(pool, stats.time)
+        return await pool.run(_TimedPolicy(played, stats.time), seeds, split=split,
+                              episode_rng=lambda episode_seed: np.random.default_rng([seed, episode_seed]))
+
+    page_seconds, next_seed = 0.0, seed
+    while stats.episodes < n_episodes and not (stop_at_target and stats.episodes_to_target is not None):
+        seeds = list(range(next_seed, next_seed + min(len(pool.envs), n_episodes - stats.episodes)))
+        next_seed += len(seeds)
+        for episode in await explore_step(run, policy, buffer, seeds, learn=learn, split=split):
+            stats.episodes += 1
+            stats.successes += episode.success
+            stats.rewards.append(episode.reward)
+            page_seconds += episode.seconds
         if buffer_target is not None and stats.episodes_to_target is None and buffer is not None \
                 and len(buffer) >= buffer_target:
             stats.episodes_to_target = stats.episodes
             stats.seconds_to_target = time.perf_counter() - started
-
-    batch = 4 * len(pool.envs)
-    next_seed = seed
-    while stats.episodes < n_episodes:
-        if stop_at_target and stats.episodes_to_target is not None:
-            break
-        _time_page_calls(pool, stats.time)
-        seeds = list(range(next_seed, next_seed + min(batch, n_episodes - stats.episodes)))
-        next_seed += len(seeds)
-        await pool.run(timed, seeds, split=split, rng=rng, on_episode=on_episode)
-        tracing.clear()  # actors of crashed-and-retried episodes
     stats.wall_seconds = time.perf_counter() - started
     t = stats.time
     t.other = max(0.0, page_seconds - t.observe - t.act - t.policy)

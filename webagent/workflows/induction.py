@@ -1,9 +1,9 @@
 """Workflow induction: from one demonstration, every workflow step consistent with each demonstrated action.
 
-Read top to bottom: ``string_pool`` and ``base_sets`` list the literals and element sets drawn from the
-demonstration state; ``candidate_steps`` keeps those whose action set contains the demonstrated action (one
-level of Near/SameRow/SameCol, as in the authors' code, and our InGroup, with an optional Class filter) and prunes to the
-``max_candidates`` smallest action sets; ``induce_lattice`` adds the shortcut edges.
+``webagent.workflows.candidates`` lists the steps consistent with one demonstrated action on one state (the
+literals and element sets drawn from it, pruned to the ``max_candidates`` smallest action sets); this module
+turns each demonstrated action into the actions the agent can take (``equivalent_actions``) and builds the
+lattice: a vertex per demo step, the candidates as edges, and the shortcut and skip edges ``induce_lattice`` adds.
 
 A demonstrated DoubleClick, Hover or Press gives steps of its own kind over the same element sets a Click (or, for
 a Press on a field, a Type) on that element would get; a Press keeps its key.
@@ -12,276 +12,22 @@ a Press on a field, a Type) on that element would get; a Press keeps its key.
 from __future__ import annotations
 
 import math
-import re
-from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
-
-import numpy as np
+from collections.abc import Sequence
 
 from webagent.core.actions import Click, DoubleClick, ElementAction, Hover, Press, Type
-from webagent.core.goal import Goal
 from webagent.core.observation import Observation
 from webagent.demos.format import Demo, Unresolved
-from webagent.workflows.constraints import (
-    After,
-    And,
-    AnyField,
-    ClickStep,
-    DoubleClickStep,
-    ElementSet,
-    Field,
-    HoverStep,
-    InGroup,
-    Like,
-    Lit,
-    Near,
-    OneElementStep,
-    PressStep,
-    SameCol,
-    SameRow,
-    StringExpr,
-    Tag,
-    Text,
-    TypeStep,
-    WorkflowStep,
-    goal_reads,
-    utterance_tokens,
+from webagent.workflows.candidates import (  # noqa: F401 - defined here before the split: still importable from here
+    base_sets,
+    calendar_date,
+    candidate_steps,
+    goal_value_for_typed,
+    string_pool,
+    time_of_day,
+    typed_strings,
 )
+from webagent.workflows.induction_config import InductionConfig
 from webagent.workflows.lattice import Edge, EdgeKind, WorkflowLattice, dom_diff
-from webagent.workflows.scene import Scene, class_words, normalize_text, scene_of, text_tokens
-
-
-@dataclass(frozen=True)
-class InductionConfig:
-    max_candidates: int = 50  # per lattice edge group, smallest action sets first (authors' value)
-    max_ngram: int = 3  # literals: 1..3-grams of element text
-    max_shortcut_span: int = 5  # shortcut edges i -> j for j <= i + 5
-    max_leaf_expansion: int = 8  # a click on a non-leaf becomes a click on any of at most 8 leaves under it
-    max_utterance_span: int = 6  # After(anchor, n) for typed text of up to 6 utterance tokens (e-mail addresses)
-    diff_tampered: bool = True  # count the 'tampered' flag as a DOM change (authors' diff)
-    best_logit: float = 1.0  # initial logit bonus of the candidates with the smallest action set (authors: 1, others 0)
-    # Our addition: every candidate also starts at -size_prior * log|z(s_demo)|, i.e. pi(z) ∝ p(a_demo | z)^size_prior,
-    # the chance that the step reproduces the demonstrated action. With the authors' flat 0 for every non-minimal
-    # candidate, the ~45 broad steps (Type(SameCol(Tag("div")),Field(*))) hold most of the mass at every vertex
-    # and most exploration episodes pick one wrong step somewhere. 0 restores the authors' initialisation.
-    # Measured (first 100 pi_w episodes, 10 demos): login-user 44/63/76 and click-checkboxes 59/64/72 successes
-    # at size_prior 1/2/3; click-checkboxes-soft (right step: any checkbox, a broad one) fell 8/4/2 at 0/1/3 until
-    # WorkflowPolicyConfig.executable_only stopped its empty literal steps from ending episodes (52 at 2).
-    size_prior: float = 2.0
-    skip_logit: float = 1.0
-    # Never skip the demo's last action: a recording's final snapshot is taken as the episode ends, so the page's
-    # answer to the final submit (the reward) is not in the DOM and "nothing changed" is no evidence of a no-op.
-    keep_last_action: bool = True
-    # Our addition: InGroup(es), the tree relation ("the button in the same tweet as @emile"), beside the paper's
-    # Near/SameRow/SameCol. False gives the paper's (and the authors' code's) candidate set.
-    group_relation: bool = True
-
-
-# The step kind each one-element action induces.
-_STEP_OF: dict[type, type[OneElementStep]] = {Click: ClickStep, DoubleClick: DoubleClickStep, Hover: HoverStep,
-                                              Press: PressStep}
-
-
-# ---------------------------------------------------------------- strings and element sets of one state
-
-
-def _utterance_spans(goal: Goal, text: str, max_len: int) -> list[After]:
-    """After(anchor, n) constraints that resolve to ``text`` on ``goal`` (anchor = the token before the span)."""
-    tokens = utterance_tokens(goal)
-    wanted = normalize_text(text)
-    out: list[After] = []
-    for length in range(1, max_len + 1):
-        for start in range(1, len(tokens) - length + 1):
-            if normalize_text("".join(tokens[start : start + length])) != wanted:
-                continue
-            candidate = After(tokens[start - 1], length)
-            value = candidate.resolve(goal)
-            if value is not None and normalize_text(value) == wanted and candidate not in out:
-                out.append(candidate)
-    return out
-
-
-def string_pool(scene: Scene, config: InductionConfig) -> list[StringExpr]:
-    """Goal fields, then 1..3-grams of page text; for language goals, utterance spans that occur on the page."""
-    goal = scene.goal
-    pool: list[StringExpr] = [Field(k) for k, v in goal.fields.items() if normalize_text(v)]
-    literals: dict[str, None] = {}
-    for element in scene.elements:
-        tokens = text_tokens(element.text)
-        for n in range(1, config.max_ngram + 1):
-            for k in range(len(tokens) - n + 1):
-                literals[" ".join(tokens[k : k + n])] = None
-    # A page literal that spells a goal value ("lIGSrIb" when the goal says "Select lIGSrIb") is that goal value, not
-    # a fixed part of the page: Field(k) already expresses it and the literal would only match the demo's goal.
-    goal_values = {normalize_text(v) for v in goal.fields.values()}
-    pool += [Lit(s) for s in literals if normalize_text(s) not in goal_values]
-    if goal.kind == "language":
-        page_text = "\n".join(scene.norm_text)
-        for n in range(1, config.max_ngram + 1):
-            tokens = utterance_tokens(goal)
-            for k in range(1, len(tokens) - n + 1):
-                span = normalize_text("".join(tokens[k : k + n]))
-                if span and span in page_text:
-                    pool += [a for a in _utterance_spans(goal, span, n) if a.length == n and a not in pool]
-    return pool
-
-
-def base_sets(scene: Scene, config: InductionConfig) -> list[ElementSet]:
-    tags = list(dict.fromkeys(e.tag for e in scene.elements if not e.is_text))
-    out: list[ElementSet] = [Tag(t) for t in tags]
-    for string in string_pool(scene, config):
-        out += [Text(string), Like(string)]
-    return out
-
-
-_TIME_12H = re.compile(r"^\s*(\d{1,2}):(\d{2})\s*([AaPp])\.?\s*[Mm]?\.?\s*$")
-_TIME_24H = re.compile(r"^\s*(\d{1,2}):(\d{2})(?::\d{2}(?:\.\d+)?)?\s*$")
-
-
-def time_of_day(text: str) -> tuple[int, int] | None:
-    """(hour 0-23, minute) of "10:38PM", "10:38 pm" or "22:38" (what an <input type=time> holds); else None."""
-    if m := _TIME_12H.match(text):
-        hour, minute, half = int(m[1]), int(m[2]), m[3].lower()
-        if not 1 <= hour <= 12 or minute > 59:
-            return None
-        return (hour % 12 + (12 if half == "p" else 0), minute)
-    if m := _TIME_24H.match(text):
-        hour, minute = int(m[1]), int(m[2])
-        return (hour, minute) if hour <= 23 and minute <= 59 else None
-    return None
-
-
-_DATE_ISO = re.compile(r"^\s*(\d{4})-(\d{2})-(\d{2})\s*$")
-_DATE_US = re.compile(r"^\s*(\d{1,2})/(\d{1,2})/(\d{4})\s*$")
-
-
-def calendar_date(text: str) -> tuple[int, int, int] | None:
-    """(year, month, day) of "2019-02-08" (what an <input type=date> holds) or "02/08/2019" (the US order that
-    MiniWoB's goals and Chromium's en-US date input use); else None."""
-    if m := _DATE_ISO.match(text):
-        year, month, day = int(m[1]), int(m[2]), int(m[3])
-    elif m := _DATE_US.match(text):
-        year, month, day = int(m[3]), int(m[1]), int(m[2])
-    else:
-        return None
-    return (year, month, day) if 1 <= month <= 12 and 1 <= day <= 31 else None
-
-
-# Inputs whose value is stored in the browser's own format, and how to read both that and a goal's phrasing.
-_FORMATTED_VALUE_READERS = {"input_time": time_of_day, "input_date": calendar_date}
-
-
-def goal_value_for_typed(goal: Goal, text: str, tag: str) -> str | None:
-    """The goal field value a demo's Type meant when the input stores it in its own format.
-
-    The importer records what a time or date input held ("22:38", "2019-02-08": the browser's value, not the
-    keystrokes), while the goal says "10:38PM" or "02/08/2019". Typing the goal's text into the input sets the
-    same value (the browser layer types key by key and the input parses it), so the demo's Type is
-    ``Type(.., Field(k))``.
-    """
-    read = _FORMATTED_VALUE_READERS.get(tag)
-    if text in goal.fields.values() or read is None:
-        return None
-    wanted = read(text)
-    if wanted is None:
-        return None
-    return next((v for v in goal.fields.values() if read(v) == wanted), None)
-
-
-def typed_strings(goal: Goal, text: str, config: InductionConfig) -> list[Lit | Field | After | AnyField]:
-    """Every string constraint that types exactly ``text`` under ``goal``."""
-    out: list[Lit | Field | After | AnyField] = [Field(k) for k, v in goal.fields.items() if v == text]
-    if text in goal.fields.values():
-        out.append(AnyField())
-    if goal.kind == "language":  # structured goals type field values, as in the paper
-        out += [a for a in _utterance_spans(goal, text, config.max_utterance_span) if a.resolve(goal) == text]
-    if not out:  # as in the authors' code, typing reads the goal; a literal only when nothing in the goal fits
-        out.append(Lit(text))
-    return out
-
-
-# ---------------------------------------------------------------- candidates for one demonstrated action
-
-
-def _consistent_sets(scene: Scene, target_mask: np.ndarray, config: InductionConfig) -> list[ElementSet]:
-    """Element sets (depth <= 2, plus a Class filter on spatial ones) that contain one of the target elements."""
-    target_classes = sorted({c for k in np.flatnonzero(target_mask) for c in scene.elements[k].classes})
-    target_words = frozenset().union(*(scene.class_words[k] for k in np.flatnonzero(target_mask)))
-    # goal fields whose words a target's classes carry: Class(Field(...)) names the button the goal asks for
-    named_fields = [Field(name) for name, value in scene.goal.fields.items()
-                    if (words := frozenset(class_words(value))) and words <= target_words]
-    relations: tuple[type[Near | SameRow | SameCol | InGroup], ...] = (Near, SameRow, SameCol)
-    if config.group_relation:
-        relations += (InGroup,)
-    out: list[ElementSet] = []
-    for base in base_sets(scene, config):
-        mask = base.mask(scene)
-        if not mask.any():
-            continue
-        if (mask & target_mask).any():
-            out.append(base)
-        for make in relations:
-            spatial = make(base)
-            if not (spatial.mask(scene) & target_mask).any():  # the mask is memoised on the scene
-                continue
-            out.append(spatial)
-            if target_classes:
-                out.append(And(spatial, tuple(target_classes)))
-            out += [And(spatial, field) for field in named_fields]
-    return out
-
-
-def _rank(step: WorkflowStep, size: int) -> tuple[int, int, int, int]:
-    """Smallest action set first; among equals prefer steps that read the goal more (they transfer:
-    ``Class(Field("button"))`` over the demo's ``Class("like")``), then shallow ones."""
-    return (size, -goal_reads(step), step.elements.depth, len(str(step)))
-
-
-def _one_element_candidates(scene: Scene, actions: Sequence[ElementAction],
-                            config: InductionConfig) -> dict[WorkflowStep, int]:
-    """Steps of each action's kind (a Press with its key) whose set holds one of that kind's target elements."""
-    groups: dict[tuple[type[OneElementStep], tuple[str, ...]], list[int]] = {}
-    for a in actions:
-        if type(a) in _STEP_OF:
-            extra = (a.key,) if isinstance(a, Press) else ()
-            groups.setdefault((_STEP_OF[type(a)], extra), []).append(a.ref)
-    found: dict[WorkflowStep, int] = {}
-    for (make, extra), refs in groups.items():
-        target = scene.empty_mask()
-        target[[scene.index_of[ref] for ref in refs if ref in scene.index_of]] = True
-        target &= getattr(scene, make.targets)
-        if not target.any():
-            continue
-        for elements in _consistent_sets(scene, target, config):
-            step = make(elements, *extra)
-            found[step] = step.size(scene)
-    return found
-
-
-def candidate_steps(obs: Observation, actions: Sequence[ElementAction],
-                    config: InductionConfig) -> list[tuple[WorkflowStep, int]]:
-    """(step, |step(obs)|) for every workflow step whose action set on ``obs`` contains one of ``actions``."""
-    scene = scene_of(obs)
-    found = _one_element_candidates(scene, actions, config)
-    for a in actions:
-        k = scene.index_of.get(a.ref) if isinstance(a, Type) else None
-        if k is None or not scene.typeable[k]:
-            continue
-        meant = goal_value_for_typed(scene.goal, a.text, scene.elements[k].tag)
-        a = a if meant is None else Type(ref=a.ref, text=meant)
-        target = scene.empty_mask()
-        target[k] = True
-        strings = typed_strings(scene.goal, a.text, config)
-        for elements in _consistent_sets(scene, target, config):
-            for string in strings:
-                step = TypeStep(elements, string)
-                if step.contains(scene, a):
-                    found[step] = step.size(scene)
-    ranked = sorted(found.items(), key=lambda item: _rank(*item))
-    return ranked[: config.max_candidates]
-
-
-# ---------------------------------------------------------------- the lattice
 
 
 def equivalent_actions(obs: Observation, action: ElementAction | Unresolved,
@@ -309,7 +55,7 @@ def equivalent_actions(obs: Observation, action: ElementAction | Unresolved,
         make = type(action) if isinstance(action, (Click, DoubleClick)) else None
     if make is None:
         return []
-    leaves = [e for e in _descendants(obs, action.ref) if e.is_leaf and not e.is_text]
+    leaves = [e for e in obs.descendants(action.ref) if e.is_leaf and not e.is_text]
     if not 1 <= len(leaves) <= config.max_leaf_expansion:
         return []
     return [make(ref=e.ref) for e in leaves]
@@ -327,14 +73,6 @@ def opens_select(obs: Observation, action: ElementAction | Unresolved) -> bool:
     clicked = isinstance(action, Click) or (isinstance(action, Unresolved) and "click" in action.reason)
     element = obs.element(action.ref) if clicked and action.ref is not None else None
     return element is not None and element.tag == "select"
-
-
-def _descendants(obs: Observation, ref: int) -> Iterable:
-    frontier = [ref]
-    while frontier:
-        children = [e for e in obs.elements if e.parent in frontier]
-        yield from children
-        frontier = [e.ref for e in children]
 
 
 def _action_from_diff(before: Observation, after: Observation, ref: int) -> ElementAction | None:

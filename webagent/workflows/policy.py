@@ -45,7 +45,7 @@ class WorkflowPolicyConfig:
     greedy: bool = False
 
 
-@dataclass
+@dataclass(eq=False)
 class TraceStep:
     """One choice at a vertex: ``likelihood[k]`` is p(a | edge k) for the action taken (one-hot for skips/stops)."""
 
@@ -53,6 +53,14 @@ class TraceStep:
     chosen: int
     likelihood: np.ndarray
     allowed: np.ndarray | None = None  # edges pi was restricted to (executable_only); None = all
+
+    def __eq__(self, other: object) -> bool:  # by value (the dataclass default compares arrays ambiguously)
+        if not isinstance(other, TraceStep):
+            return NotImplemented
+        same_allowed = (self.allowed is None) == (other.allowed is None) and (
+            self.allowed is None or np.array_equal(self.allowed, other.allowed))
+        return (self.vertex, self.chosen) == (other.vertex, other.chosen) and same_allowed \
+            and np.array_equal(self.likelihood, other.likelihood)
 
 
 @dataclass
