@@ -108,3 +108,20 @@ def test_action_union_schema_names_every_kind() -> None:
     schema = json.dumps(action_adapter.json_schema())
     for kind in ("click", "type", "terminate"):
         assert f'"{kind}"' in schema
+
+
+def test_descendants_are_the_whole_subtree_in_document_order() -> None:
+    # Listed out of document order on purpose (a hand-built observation need not be pre-order): 1 > (2 > 4, 3).
+    goal = Goal(utterance="x")
+    obs = Observation(goal=goal, elements=(
+        DOMElement(ref=4, parent=2, tag="span"),
+        DOMElement(ref=1, tag="div", is_leaf=False),
+        DOMElement(ref=2, parent=1, tag="div", is_leaf=False),
+        DOMElement(ref=3, parent=1, tag="span"),
+        DOMElement(ref=5, parent=6, tag="span"),  # 5 and 6: a parent cycle, under no root
+        DOMElement(ref=6, parent=5, tag="span"),
+    ))
+    assert [e.ref for e in obs.descendants(1)] == [2, 4, 3]
+    assert [e.ref for e in obs.descendants(2)] == [4]
+    assert obs.descendants(3) == []
+    assert obs.descendants(99) == [] and obs.descendants(5) == []

@@ -8,6 +8,8 @@ from typing import Any, Optional
 
 import typer
 
+from webagent.core.limits import DEFAULT_MAX_STEPS
+
 # Files a training run folder holds, in order of preference (the checkpoint with the best validation first).
 RUN_POLICY_FILES = ("best.pt", "policy.pt")
 
@@ -48,7 +50,7 @@ def export(
     policies_dir: Path = typer.Option(Path("policies"), "--policies-dir"),
     goal_kind: Optional[str] = typer.Option(None, "--goal-kind", help="structured or language (default: what the "
                                             "run trained for, else structured)."),
-    max_steps: int = typer.Option(10, "--max-steps", help="Action limit per run stored in the manifest."),
+    max_steps: int = typer.Option(DEFAULT_MAX_STEPS, "--max-steps", help="Action limit per run stored in the manifest."),
     max_seconds: float = typer.Option(120.0, "--max-seconds", help="Wall-clock limit per run stored in the "
                                                                     "manifest."),
     allow_origin: list[str] = typer.Option([], "--allow-origin", help="Origins a run may visit besides its start page's."),

@@ -19,7 +19,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from webagent.core.errors import WebAgentError
-from webagent.core.limits import MAX_SECONDS_LIMIT, MAX_STEPS_LIMIT
+from webagent.core.limits import DEFAULT_MAX_STEPS, MAX_SECONDS_LIMIT, MAX_STEPS_LIMIT
 from webagent.core.files import atomic_write_text
 from webagent.policies.action_coding import ACTION_KINDS, LEGACY_ACTION_KINDS
 from webagent.policies.featurize import INPUT_NAMES, PAGE_INPUT_NAMES
@@ -88,7 +88,8 @@ class ActionLimits(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     # strict: JSON's ``true`` is not a step count (lax validation would read it as 1)
-    max_steps: int = Field(default=10, ge=1, le=MAX_STEPS_LIMIT, strict=True, description="actions per run")
+    max_steps: int = Field(default=DEFAULT_MAX_STEPS, ge=1, le=MAX_STEPS_LIMIT, strict=True,
+                           description="actions per run")
     max_seconds: float = Field(default=120.0, gt=0, le=MAX_SECONDS_LIMIT, description="wall-clock limit of one run")
     allowed_origins: tuple[str, ...] = Field(
         default=(), description="origins besides the start page's that a run may visit; empty = same origin only"

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-DEFAULT_MAX_STEPS = 10
+from webagent.core.limits import DEFAULT_MAX_STEPS
+
 MINIWOB_STEP_LIMITS: dict[str, int] = {
     "click-checkboxes": 7, "click-checkboxes-soft": 7, "click-tab-2-hard": 7, "click-checkboxes-large": 18,
     "book-flight": 15, "book-flight-nodelay": 15, "choose-date": 15, "choose-date-nodelay": 15,
