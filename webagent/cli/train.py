@@ -6,7 +6,7 @@ import asyncio
 import json
 import re
 from pathlib import Path
-from typing import TYPE_CHECKING, Optional, get_args
+from typing import TYPE_CHECKING, Any, Optional, get_args
 
 import typer
 from rich.console import Console
@@ -90,6 +90,9 @@ def train_command(
                                        help="none | shape: language goals only. shape tells DOMnet each word's "
                                             "shape (capitalised, a dictionary word, quoted, on the page); "
                                             "docs/word-shapes.md says when it helps"),
+    stop_negatives: bool = typer.Option(DEFAULTS["stop_negatives"], "--stop-negatives/--no-stop-negatives",
+                                        help="The stop head also learns 'not done yet' on every page of failed "
+                                             "training episodes."),
     backend: str = BACKEND_OPTION,
     address: Optional[str] = ADDRESS_OPTION,
     pages_per_worker: int = PAGES_PER_WORKER_OPTION,
@@ -97,17 +100,9 @@ def train_command(
 ) -> None:
     """Train a policy from demonstrations with workflow-guided exploration (or a baseline)."""
     from webagent.core.errors import WebAgentError
-    from webagent.training.checkpoint import require_checkpoint
     from webagent.training.demo_source import select_demos
-    from webagent.training.wge import train
 
-    if mode not in MODES:
-        raise typer.BadParameter(f"--mode must be one of {', '.join(MODES)}, not {mode!r}")
-    if network not in NETWORKS:
-        raise typer.BadParameter(f"--network must be one of {', '.join(NETWORKS)}, not {network!r}")
-    if utterance_keys not in get_args(UtteranceKeys):
-        raise typer.BadParameter(f"--utterance-keys must be one of {', '.join(get_args(UtteranceKeys))}, "
-                                 f"not {utterance_keys!r}")
+    _check_choices(mode, network, utterance_keys)
     if demos is None:
         raise typer.BadParameter("--demos DIR is required: every mode learns from demonstrations")
     try:
@@ -115,35 +110,15 @@ def train_command(
         spec = task or selection.task
         if spec is None:
             raise typer.BadParameter("the demos do not name their task: pass --task")
-        for line in selection.skipped:
-            console.print(f"  skipped {markup_safe(line)}", highlight=False)
-        if selection.left_out:
-            console.print(f"  [yellow]{selection.left_out} more demo files left out by --demos-limit "
-                          f"{demos_limit}[/yellow] (goals of kinds no demo shows will be explored blindly)",
-                          highlight=False)
+        _report_selection(selection, demos_limit)
         console.print(f"training {mode} on {markup_safe(spec)} from {len(selection.demos)} demos", highlight=False)
         ray_config = _ray_config(backend, workers, pages_per_worker, cpus_per_worker, address)
         pages = ray_config.pages if ray_config is not None else workers  # one episode per page per step
         config = TrainConfig(task=spec, mode=mode, seed=seed, pages=pages, max_minutes=minutes,  # type: ignore[arg-type]
                              max_episodes=episodes, test_episodes=test_episodes,
                              neural_goal=neural_goal, network=NETWORKS[network],  # type: ignore[arg-type]
-                             utterance_keys=utterance_keys)  # type: ignore[arg-type]
-        run_dir = out or Path("runs") / f"{_slug(spec)}-{mode}"
-        if resume:
-            require_checkpoint(run_dir)  # before Ray or a browser starts, and before anything is touched
-        rollouts = None
-        if ray_config is not None:
-            from webagent.training.ray_backend import RayBackend
-
-            rollouts = RayBackend.start(spec, config.step_limit, config.seed, ray_config)
-            console.print(f"rollouts on {ray_config.workers} Ray workers x {ray_config.pages_per_worker} pages",
-                          highlight=False)
-        try:
-            # exported below, once the run's results are safe and reported
-            result = train(config, selection.demos, run_dir, resume=resume, export_name=None, backend=rollouts)
-        finally:
-            if rollouts is not None:  # the loop closes it; this covers a run that failed before its loop started
-                asyncio.run(rollouts.close())
+                             utterance_keys=utterance_keys, stop_negatives=stop_negatives)  # type: ignore[arg-type]
+        result = _train(config, selection.demos, out or Path("runs") / f"{_slug(spec)}-{mode}", resume, ray_config)
     except WebAgentError as error:
         console.print(f"[red]error:[/red] {markup_safe(error)}", highlight=False)
         raise typer.Exit(1) from None
@@ -154,6 +129,44 @@ def train_command(
     exported = export_run(result, name or _slug(spec), {"demos": selection.files}, demo_pages)
     if exported is not None:
         console.print(f"exported policy: {markup_safe(exported)}", highlight=False)
+
+
+def _check_choices(mode: str, network: str, utterance_keys: str) -> None:
+    for option, value, choices in (("--mode", mode, MODES), ("--network", network, tuple(NETWORKS)),
+                                   ("--utterance-keys", utterance_keys, get_args(UtteranceKeys))):
+        if value not in choices:
+            raise typer.BadParameter(f"{option} must be one of {', '.join(choices)}, not {value!r}")
+
+
+def _report_selection(selection: Any, demos_limit: Optional[int]) -> None:
+    for line in selection.skipped:
+        console.print(f"  skipped {markup_safe(line)}", highlight=False)
+    if selection.left_out:
+        console.print(f"  [yellow]{selection.left_out} more demo files left out by --demos-limit "
+                      f"{demos_limit}[/yellow] (goals of kinds no demo shows will be explored blindly)",
+                      highlight=False)
+
+
+def _train(config: TrainConfig, demos: list, run_dir: Path, resume: bool,
+           ray_config: RayBackendConfig | None) -> TrainResult:
+    """The training run, on Ray workers when asked; exported afterwards, once its results are safe and reported."""
+    from webagent.training.checkpoint import require_checkpoint
+    from webagent.training.wge import train
+
+    if resume:
+        require_checkpoint(run_dir)  # before Ray or a browser starts, and before anything is touched
+    rollouts = None
+    if ray_config is not None:
+        from webagent.training.ray_backend import RayBackend
+
+        rollouts = RayBackend.start(config.task, config.step_limit, config.seed, ray_config)
+        console.print(f"rollouts on {ray_config.workers} Ray workers x {ray_config.pages_per_worker} pages",
+                      highlight=False)
+    try:
+        return train(config, demos, run_dir, resume=resume, export_name=None, backend=rollouts)
+    finally:
+        if rollouts is not None:  # the loop closes it; this covers a run that failed before its loop started
+            asyncio.run(rollouts.close())
 
 
 def export_run(result: TrainResult, name: str, provenance: dict, demo_pages: list[Observation]) -> Path | None:

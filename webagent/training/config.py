@@ -55,9 +55,10 @@ class TrainConfig(BaseModel):
     critic_weight: float = 1.0
     stop_weight: float = Field(default=1.0, ge=0.0, description="weight of the stop head's cross-entropy in the "
                                "replay and BC losses (0: the stop head does not train)")
-    stop_negatives: bool = Field(default=True, description="the stop loss also reads every state of failed "
+    stop_negatives: bool = Field(default=False, description="the stop loss also reads every state of failed "
                                  "training episodes (pi_w's and DOMnet's own) as not done yet: an environment ends "
-                                 "an episode once its task is done, so none of them was")
+                                 "an episode once its task is done, so none of them was (docs/real-apps.md: why "
+                                 "it is off by default)")
     utterance_keys: UtteranceKeys = Field(default="none", description="FeaturizerConfig.utterance_keys: "
                                                      "'shape' keys utterance tokens by word shape")
     word_dropout: float = Field(default=0.0, ge=0.0, lt=1.0, description="in DOMnet updates, the chance that an "
