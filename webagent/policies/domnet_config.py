@@ -30,6 +30,9 @@ class DOMnetConfig(BaseModel):
     history_dim: int = Field(default=16, description="the episode-so-far vector")
     read_history: bool = Field(default=True, description="False: the history inputs are read as zeros (an "
                                                          "ablation: the page alone, as DOMnet 4 saw it)")
+    read_instruction: bool = Field(default=False, description="the kind and stop heads also read the mean of "
+                                   "all goal units, whatever the page-queried goal attention settles on (the verb "
+                                   "of 'Delete X' as well as X)")
 
 
 # Named width presets for `webagent train --network`: the defaults, and DOMnet 2's wider ones (docs/training-modes.md

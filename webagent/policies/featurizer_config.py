@@ -49,7 +49,6 @@ class FeaturizerConfig(BaseModel):
     utterance_keys: UtteranceKeys = Field(
         default="none",
         description="the key of an utterance token's unit: 'none' = empty; 'shape' = its UTTERANCE_SHAPES (case, "
-                    "sentence-initial, quoted, known word, on the page). Shapes took email-inbox-nl-turk's many "
-                    "unseen human phrasings from 0.90 to 0.95 and email-inbox-forward-nl's single unseen phrasing "
-                    "from 0.90 to 0.61, so a training run chooses (TrainConfig.utterance_keys)",
+                    "sentence-initial, quoted, known word, on the page). They help on some tasks and hurt on others "
+                    "(docs/word-shapes.md), so a training run chooses (TrainConfig.utterance_keys)",
     )

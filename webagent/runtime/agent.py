@@ -168,21 +168,21 @@ class Agent:
 
     def run(
         self, goal: GoalLike, page: SyncPage | SyncBrowserPage | None = None, *, url: str | None = None,
-        site: SiteLike | None = None, trace: str | os.PathLike[str] | None = None,
+        task: Task | None = None, site: SiteLike | None = None, trace: str | os.PathLike[str] | None = None,
         log: str | os.PathLike[str] | None = None, console: Console | None = None, headed: bool = False,
         **options: Any,
     ) -> RunResult:
         """Blocking run on a Playwright sync Page, a webagent SyncBrowserPage, or (page None) a browser of its own
-        opened at ``url``. Same options as ``arun``."""
+        opened at ``url``. The same arguments and options as ``arun``."""
         if isinstance(page, AsyncPage | BrowserPage):
             raise RunSetupError("run: this is an async page; use `await agent.arun(...)` instead")
         if not isinstance(page, SyncPage):
             inner = page.page if isinstance(page, SyncBrowserPage) else None
-            return shared_loop().run(self.arun(goal, inner, url=url, site=site, trace=trace, log=log,
+            return shared_loop().run(self.arun(goal, inner, url=url, task=task, site=site, trace=trace, log=log,
                                                console=console, headed=headed, **options))
-        if site is not None:  # the set-up drives the page through Playwright's async API
-            raise RunSetupError("run: site= needs a SyncBrowserPage or a browser of the agent's own, not a "
-                                "Playwright sync Page")
+        if site is not None or task is not None:  # set-up and outcomes drive the page through the async API
+            raise RunSetupError("run: site= and task= need a SyncBrowserPage or a browser of the agent's own, not "
+                                "a Playwright sync Page")
         trace_path, log_path = _path(trace), _path(log)
         checked, run_options, step_log = self._prepare(goal, options, log_path, console)
         if run_options.learned_stop is None:

@@ -25,7 +25,7 @@ class TrainConfig(BaseModel):
     neural_goal: Literal["as_given", "language"] = Field(
         default="as_given", description="'language': DOMnet sees only the utterance (pi_w still uses the fields), "
                                         "as in the paper's email-inbox-nl; the exported policy takes language goals")
-    network: DOMnetConfig = Field(default_factory=DOMnetConfig, description="DOMnet's layer widths "
+    network: DOMnetConfig = Field(default_factory=DOMnetConfig, description="DOMnet's layer widths and inputs "
                                   "(webagent.policies.domnet.NETWORKS has the named presets)")
     seed: int = 0
     pages: int = Field(default=4, ge=1, description="parallel pages (authors: 6 browsers; 4 suit a 2-core machine)")

@@ -18,10 +18,8 @@ class InductionConfig:
     # Our addition: every candidate also starts at -size_prior * log|z(s_demo)|, i.e. pi(z) ∝ p(a_demo | z)^size_prior,
     # the chance that the step reproduces the demonstrated action. With the authors' flat 0 for every non-minimal
     # candidate, the ~45 broad steps (Type(SameCol(Tag("div")),Field(*))) hold most of the mass at every vertex
-    # and most exploration episodes pick one wrong step somewhere. 0 restores the authors' initialisation.
-    # Measured (first 100 pi_w episodes, 10 demos): login-user 44/63/76 and click-checkboxes 59/64/72 successes
-    # at size_prior 1/2/3; click-checkboxes-soft (right step: any checkbox, a broad one) fell 8/4/2 at 0/1/3 until
-    # WorkflowPolicyConfig.executable_only stopped its empty literal steps from ending episodes (52 at 2).
+    # and most exploration episodes pick one wrong step somewhere. 0 restores the authors' initialisation
+    # (docs/method.md has the measurements behind 2).
     size_prior: float = 2.0
     skip_logit: float = 1.0
     # Never skip the demo's last action: a recording's final snapshot is taken as the episode ends, so the page's
