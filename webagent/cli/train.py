@@ -90,6 +90,9 @@ def train_command(
                                        help="none | shape: language goals only. shape tells DOMnet each word's "
                                             "shape (capitalised, a dictionary word, quoted, on the page); "
                                             "docs/word-shapes.md says when it helps"),
+    read_instruction: bool = typer.Option(False, "--read-instruction/--no-read-instruction",
+                                          help="DOMnet's action-kind and stop heads also read the whole "
+                                               "instruction, not only the goal words the page matches."),
     stop_negatives: bool = typer.Option(DEFAULTS["stop_negatives"], "--stop-negatives/--no-stop-negatives",
                                         help="The stop head also learns 'not done yet' on every page of failed "
                                              "training episodes."),
@@ -116,7 +119,8 @@ def train_command(
         pages = ray_config.pages if ray_config is not None else workers  # one episode per page per step
         config = TrainConfig(task=spec, mode=mode, seed=seed, pages=pages, max_minutes=minutes,  # type: ignore[arg-type]
                              max_episodes=episodes, test_episodes=test_episodes,
-                             neural_goal=neural_goal, network=NETWORKS[network],  # type: ignore[arg-type]
+                             neural_goal=neural_goal,  # type: ignore[arg-type]
+                             network=NETWORKS[network].model_copy(update={"read_instruction": read_instruction}),
                              utterance_keys=utterance_keys, stop_negatives=stop_negatives)  # type: ignore[arg-type]
         result = _train(config, selection.demos, out or Path("runs") / f"{_slug(spec)}-{mode}", resume, ray_config)
     except WebAgentError as error:
