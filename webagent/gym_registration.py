@@ -63,11 +63,16 @@ def register_envs() -> list[str]:
 
 def register_spec(spec: str, name: str, **kwargs: Any) -> str:
     """Register ``webagent/<name>`` for one task spec (``kwargs`` are WebEnv's defaults for it); return the id.
-    A relative site path is resolved when the env is made, against the working directory then, as everywhere."""
+    A relative site path is resolved when the env is made, against the working directory then, as everywhere.
+
+    A site spec's env is registered as nondeterministic: the same seed sets up the same goal and list, but an app
+    we did not write may render it differently from one reset to the next (when its scripts and fonts finish), so
+    two observations of one seed need not be equal. MiniWoB++ pages, which we serve and seed, are deterministic."""
     from gymnasium.envs.registration import register
 
     env_id = f"{NAMESPACE}/{name}"
-    register(id=env_id, entry_point=ENTRY_POINT, kwargs={"spec": spec, **kwargs})
+    register(id=env_id, entry_point=ENTRY_POINT, kwargs={"spec": spec, **kwargs},
+             nondeterministic=not spec.startswith("miniwob:"))
     return env_id
 
 
