@@ -11,7 +11,7 @@ from rich.markup import escape
 from rich.table import Table
 
 console = Console(soft_wrap=True)
-SHOWN_SITES = 4  # a TodoMVC policy declares a hundred pages: the table shows a few, --json all of them
+SHOWN_SITES = 4  # a policy for a family of apps can declare a hundred pages: the table shows a few, --json all
 
 
 def policies(
@@ -28,7 +28,7 @@ def policies(
 
     3. the user folder: $XDG_DATA_HOME/webagent/policies, by default ~/.local/share/webagent/policies
 
-    4. the policies packaged with webagent (webmail, todomvc, miniwob-email-inbox-forward-nl)
+    4. the policies packaged with webagent
 
     A later manifest of an earlier name is listed as shadowed and never used.
 

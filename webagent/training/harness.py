@@ -91,8 +91,7 @@ class Run:
                    counters, np.random.default_rng([config.seed, RNG_STREAM]), MetricsLog(out / "metrics.jsonl"),
                    bc_rows, ReplayBuffer(max_per_group=UNFINISHED_PER_GROUP, min_reward=-math.inf))
 
-    @property
-    def greedy(self) -> Policy:
+    def greedy_policy(self) -> Policy:
         """What validation and the final test play: greedy DOMnet (sharing the trained weights), or greedy pi_w."""
         if self.neural is None:
             return self.workflows.greedy()

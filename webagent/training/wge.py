@@ -135,7 +135,7 @@ async def train_async(
     run = Run.prepare(config, demos, out)
     _restore(run, resume)
     run.backend = backend or await EnvPoolBackend.create(config.task, config.pages, config.step_limit, config.seed)
-    validation, run.started = run.greedy, time.perf_counter() - run.counters.seconds
+    validation, run.started = run.greedy_policy(), time.perf_counter() - run.counters.seconds
     mode_step = MODE_STEPS[config.mode]
     try:
         with Progress(f"{config.mode} {config.task}", enabled=show_progress) as progress:
@@ -176,7 +176,7 @@ def _log_step(run: Run, record: dict[str, Any], explored: list[Episode], started
                     validation=n.last_validation, episodes_per_s=n.episodes / max(run.elapsed(), 1e-9), phase=n.phase)
 
 
-def _stop_scorer(run: Run, policy: Policy) -> Callable[[Sequence[Observation]], np.ndarray] | None:
+def _stop_scorer(policy: Policy) -> Callable[[Sequence[Observation]], np.ndarray] | None:
     # The environment's success check ends every episode; evaluation also measures where the stop head would have.
     return policy.stop_probabilities if isinstance(policy, NeuralPolicy) else None
 
@@ -188,7 +188,7 @@ async def _validate(run: Run, policy: Policy, progress: Progress,
     c, n = run.config, run.counters
     assert run.backend is not None
     result = await evaluate_on(run.backend, policy, c.task, c.eval_episodes, c.validation_seed0,
-                               stop_scorer=_stop_scorer(run, policy))
+                               stop_scorer=_stop_scorer(policy))
     n.eval_episodes += result.episodes
     n.last_validation = result.success_rate
     improved = result.success_rate > n.best_validation
@@ -256,7 +256,7 @@ async def _test(run: Run, policy: Policy, progress: Progress) -> EvalResult | No
         return None
     assert run.backend is not None
     test = await evaluate_on(run.backend, policy, run.config.task, run.config.test_episodes, run.config.test_seed0,
-                             stop_scorer=_stop_scorer(run, policy))
+                             stop_scorer=_stop_scorer(policy))
     progress.log(f"test: {test}")
     return test
 
