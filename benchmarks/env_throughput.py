@@ -30,7 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from tests.solvers import SOLVERS  # noqa: E402
-from webagent.browser import Browser  # noqa: E402
+from webagent.browser import AsyncBrowser  # noqa: E402
 from webagent.core import Click, DOMElement, Goal, Observation, Terminate, Type  # noqa: E402
 from webagent.tasks import EnvPool  # noqa: E402
 try:  # `python benchmarks/X.py` puts benchmarks/ on sys.path; `python -m benchmarks.X` puts the repo root there
@@ -148,7 +148,7 @@ def _median(batches: list[Measured], field: str) -> float:
     return statistics.median(getattr(b, field) for b in batches)
 
 
-async def measure_task(task: str, seeds: list[int], pages: list[int], repeats: int, browser: Browser) -> dict:
+async def measure_task(task: str, seeds: list[int], pages: list[int], repeats: int, browser: AsyncBrowser) -> dict:
     """Interleaved batches of the official env and our pools (one per page count), medians over ``repeats``."""
     official_batch, official_close = official_env(task)
     pools = {n: await EnvPool.create(f"miniwob:{task}", n_pages=n, browser=browser) for n in pages}
@@ -178,7 +178,7 @@ async def measure_task(task: str, seeds: list[int], pages: list[int], repeats: i
 
 
 async def run_all(tasks: list[str], seeds: list[int], pages: list[int], repeats: int) -> tuple[list[dict], str]:
-    browser = await Browser.launch()
+    browser = await AsyncBrowser.launch()
     try:
         rows = [await measure_task(t, seeds, pages, repeats, browser) for t in tasks]
         return rows, browser.version

@@ -24,9 +24,9 @@ import platform
 import time
 from pathlib import Path
 
-from webagent.browser import Browser
+from webagent.browser import AsyncBrowser
 from webagent.core import Goal
-from webagent.runtime import Agent
+from webagent.runtime import AsyncAgent
 from webagent.runtime.errors import GoalNotSupportedError
 from webagent.tasks.factory import make_task
 from webagent.training.evaluate import wilson_interval
@@ -102,14 +102,14 @@ PARAPHRASES = {
 }
 
 
-async def refused(agent: Agent, goal: Goal | str, spec: str, seed: int, browser: Browser) -> tuple[bool, str, int]:
+async def refused(agent: AsyncAgent, goal: Goal | str, spec: str, seed: int, browser: AsyncBrowser) -> tuple[bool, str, int]:
     """(refused, why or the outcome, actions taken) for one goal on a fresh page of the policy's app."""
     page = await browser.new_page()
     try:
         task = make_task(spec, page)
         await task.reset(seed, "test")
         try:
-            result = await agent.arun(goal, page, task=task)
+            result = await agent.run(goal, page, task=task)
         except GoalNotSupportedError as error:
             return True, str(error), 0
         return False, f"{result.stop}: {result.reason}", len(result.steps)
@@ -132,7 +132,7 @@ def held_out() -> tuple[dict[str, list[str]], dict[str, list[str]]]:
     return out, phrasings
 
 
-async def in_scope(agent: Agent, spec: str, seeds: range, browser: Browser, check: bool,
+async def in_scope(agent: AsyncAgent, spec: str, seeds: range, browser: AsyncBrowser, check: bool,
                    paraphrases: dict[str, list[str]] | None) -> tuple[list[bool], list[bool], list[dict]]:
     """(done, refused, examples) over test seeds: the drawn goal's words (or a paraphrase of it)."""
     done, refusals, examples = [], [], []
@@ -155,7 +155,7 @@ async def in_scope(agent: Agent, spec: str, seeds: range, browser: Browser, chec
             else:
                 goal = Goal(utterance=drawn.utterance)
             try:
-                result = await agent.arun(goal, page, task=task, check_goal=check)
+                result = await agent.run(goal, page, task=task, check_goal=check)
                 done.append(bool(result.success))
                 refusals.append(False)
             except GoalNotSupportedError as error:
@@ -177,13 +177,13 @@ async def main(args: argparse.Namespace) -> dict:
     sets = {"written": (OUT_OF_SCOPE, PARAPHRASES)}
     if HELD_OUT.is_file():
         sets["held_out"] = held_out()
-    browser = await Browser.launch()
+    browser = await AsyncBrowser.launch()
     rows: dict[str, dict] = {}
     try:
         for name, (manifest, spec) in POLICIES.items():
             if args.policy and name not in args.policy:
                 continue
-            agent = Agent.load(manifest)
+            agent = AsyncAgent.load(manifest)
             started = time.perf_counter()
             for set_name, (out_of_scope, paraphrases) in sets.items():
                 row: dict = {"policy": name, "set": set_name, "groups": {}}

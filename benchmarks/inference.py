@@ -7,7 +7,7 @@ decoding reads, as shipped policies do; for torch the full forward, which cannot
 alternating blocks of 10 calls so machine load hits both alike; a straight-line fit over the three sizes splits
 each engine's time into a fixed cost and a cost per element. Part 1b times the same forwards on a 52-element page
 after the process sat idle 10 ms, as it does in a run while the browser acts and observes. Part 2 runs the exported policy with
-``Agent.arun`` on real MiniWoB episodes and reports the runtime's own per-step timings. Part 3 times typing a
+``AsyncAgent.run`` on real MiniWoB episodes and reports the runtime's own per-step timings. Part 3 times typing a
 28-character message: our act (locate, then every key event sent at once) against Playwright's focus +
 ``keyboard.type`` (one key at a time), alternating on the same page.
 
@@ -33,14 +33,14 @@ import numpy as np
 import onnxruntime
 import torch
 
-from webagent.browser import Browser
+from webagent.browser import AsyncBrowser
 from webagent.core import Observation, Type
 from webagent.export import export_policy
 from webagent.export.example import synthetic_page
 from webagent.policies.domnet import to_tensors
 from webagent.policies.featurize import DECODE_OUTPUTS, Features, collate
 from webagent.policies.neural_policy import NeuralPolicy
-from webagent.runtime import Agent, RunResult
+from webagent.runtime import AsyncAgent, RunResult
 from webagent.runtime.inference import OnnxPolicy
 from webagent.tasks import AsyncWebEnv
 try:  # `python benchmarks/X.py` puts benchmarks/ on sys.path; `python -m benchmarks.X` puts the repo root there
@@ -180,14 +180,14 @@ def profile_onnx(onnx: OnnxPolicy, model_path: Path, n_elements: int, reps: int,
             "kernel_us_per_run": total, "top_ops_us": {op: round(us, 1) for op, us in top}}
 
 
-async def end_to_end(agent: Agent, episodes: int) -> dict:
+async def end_to_end(agent: AsyncAgent, episodes: int) -> dict:
     per_task: dict[str, list[RunResult]] = {}
     for task in E2E_TASKS:
         async with await AsyncWebEnv.create(f"miniwob:{task}") as env:
             runs = []
             for seed in range(episodes):
                 obs, _ = await env.reset(seed=seed)
-                runs.append(await agent.arun(obs.goal, env.page, task=env.task, max_steps=6, max_repeats=3))
+                runs.append(await agent.run(obs.goal, env.page, task=env.task, max_steps=6, max_repeats=3))
             per_task[task] = runs
     out = {}
     for task, runs in per_task.items():
@@ -208,8 +208,8 @@ TYPING_PAGE = "<input id='ours'><input id='playwright'>"
 
 
 async def typing(reps: int) -> dict:
-    """Median ms to type TYPED into an input: ours (BrowserPage.act) vs Playwright's keyboard.type."""
-    async with await Browser.launch() as browser:
+    """Median ms to type TYPED into an input: ours (AsyncBrowserPage.act) vs Playwright's keyboard.type."""
+    async with await AsyncBrowser.launch() as browser:
         page = await browser.new_page()
         await page.raw.set_content(TYPING_PAGE)
         ours_s, theirs_s = [], []
@@ -253,7 +253,7 @@ def markdown(forwards: list[dict], fit: dict, cold: dict, e2e: dict, typed: dict
               f"After {cold['pause_ms']:.0f} ms idle ({cold['elements']} elements, as in a run): ONNX "
               f"{cold['onnx_ms']['median']:.3f} ms, torch {cold['torch_ms']['median']:.3f} ms "
               f"({cold['speedup_median']:.1f}x)."]
-    lines += ["", "# End-to-end step on MiniWoB pages (Agent.arun, medians in ms)", "",
+    lines += ["", "# End-to-end step on MiniWoB pages (AsyncAgent.run, medians in ms)", "",
               "| task | steps | observe | featurize | infer | act | total |", "|---|---:|---:|---:|---:|---:|---:|"]
     for task, t in e2e.items():
         lines.append(f"| {task} | {t['steps']} | {t['observe_ms']:.2f} | {t['featurize_ms']:.2f} | {t['infer_ms']:.2f} | "
@@ -284,7 +284,7 @@ def main() -> None:
         fit = cost_model(forwards)
         cold = time_cold_forwards(onnx, policy.model, max(args.reps // 4, 20))
         profile = profile_onnx(onnx, onnx.manifest.model_path(manifest), 200, args.reps, Path(tmp))
-        e2e = asyncio.run(end_to_end(Agent(onnx), args.episodes))
+        e2e = asyncio.run(end_to_end(AsyncAgent(onnx), args.episodes))
         typed = asyncio.run(typing(args.typing_reps))
     info = machine_info()
     for f in forwards:

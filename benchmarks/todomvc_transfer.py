@@ -5,7 +5,7 @@ listed there with the reason), test-split goals (phrasings and titles training n
 the goal kinds, and each episode starts from a fresh browser context with the todos the goal needs entered through
 the UI. Three methods run on the same seeds:
 
-- ``policy``: the exported policy through the torch-free runtime (ONNX + Playwright, ``Agent.arun``) with only the
+- ``policy``: the exported policy through the torch-free runtime (ONNX + Playwright, ``AsyncAgent.run``) with only the
   goal's words. It must also stop by itself: an episode counts as a success only when the spec's success
   predicate holds on the page where the policy's stop head said "done" (``stop exact``). The run is ended by
   the predicate as soon as it holds (so it cannot undo the task), and the stop head is then asked about that page;
@@ -32,10 +32,10 @@ from collections import Counter, defaultdict
 from pathlib import Path
 from typing import Any
 
-from webagent.browser import Browser, BrowserPage
+from webagent.browser import AsyncBrowser, AsyncBrowserPage
 from webagent.core import Click, DoubleClick, Goal, Hover, Observation, Press, Type
 from webagent.demos import Demo
-from webagent.runtime import Agent
+from webagent.runtime import AsyncAgent
 from webagent.runtime.episode import check_goal
 from webagent.runtime.errors import GoalRefusedError
 from webagent.tasks import AsyncWebEnv, rollout
@@ -73,21 +73,21 @@ def balanced_seeds(spec: Any, impl: str, n: int) -> list[int]:
     return seeds
 
 
-async def fresh_task(browser: Browser, spec: Any, impl: str, seed: int) -> tuple[BrowserPage, SiteTask, Goal]:
+async def fresh_task(browser: AsyncBrowser, spec: Any, impl: str, seed: int) -> tuple[AsyncBrowserPage, SiteTask, Goal]:
     page = await browser.new_page()
     task = SiteTask(spec, page, pages=[impl])
     goal = await task.reset(seed, "test")
     return page, task, goal
 
 
-async def run_policy(agent: Agent, page: BrowserPage, task: SiteTask, goal: Goal) -> dict[str, Any]:
+async def run_policy(agent: AsyncAgent, page: AsyncBrowserPage, task: SiteTask, goal: Goal) -> dict[str, Any]:
     words = Goal(utterance=goal.utterance)  # what a user types: no fields
     try:  # the goal check on its own (measured, not applied: this table is about acting)
         check_goal(words, agent.policy, can_parse=False)
         refused = False
     except GoalRefusedError:
         refused = True
-    result = await agent.arun(words, page, task=task, check_goal=False, learned_stop=True)
+    result = await agent.run(words, page, task=task, check_goal=False, learned_stop=True)
     done = bool(result.success)
     # would it have stopped here by itself, after the actions it took?
     stop_p = await agent.judges_done(words, page, [s.action for s in result.steps]) if done else None
@@ -97,7 +97,7 @@ async def run_policy(agent: Agent, page: BrowserPage, task: SiteTask, goal: Goal
             "late" if done else "never", "steps": len(result.steps), "reason": result.reason[:160], "refused": refused}
 
 
-async def run_workflow(policy: WorkflowPolicy, browser: Browser, spec: Any, impl: str, seed: int
+async def run_workflow(policy: WorkflowPolicy, browser: AsyncBrowser, spec: Any, impl: str, seed: int
                        ) -> tuple[dict[str, Any], Goal]:
     env = await AsyncWebEnv.create(lambda page: SiteTask(spec, page, pages=[impl]), browser=browser,
                                    max_steps=spec.max_steps)
@@ -161,7 +161,7 @@ def substitute(text: str, demo: Demo, goal: Goal) -> str:
     return text
 
 
-async def run_macro(demo: Demo, page: BrowserPage, task: SiteTask, goal: Goal) -> dict[str, Any]:
+async def run_macro(demo: Demo, page: AsyncBrowserPage, task: SiteTask, goal: Goal) -> dict[str, Any]:
     raw = page.raw
     for i, step in enumerate(demo.steps):
         action = step.action
@@ -273,7 +273,7 @@ async def main() -> None:
     data.update({"command": "python benchmarks/todomvc_transfer.py " + " ".join(__import__("sys").argv[1:]),
                  "machine": f"{platform.machine()}, {__import__('os').cpu_count()} cores", "trained": trained,
                  "methods": methods, "excluded": dict(spec.excluded_pages)})
-    agent = Agent.load(args.policy)
+    agent = AsyncAgent.load(args.policy)
     demos = select_demos(args.demos).demos
     workflow = WorkflowPolicy([induce_lattice(d) for d in demos], WorkflowPolicyConfig(greedy=True))
     scores = args.scores or None
@@ -287,7 +287,7 @@ async def main() -> None:
     for demo in sorted(demos, key=lambda d: d.task or ""):
         macros.setdefault(demo.goal.fields["kind"], demo)  # the first demo of each kind (by implementation name)
     pages = args.pages.split(",") if args.pages else spec.page_names()
-    browser = await Browser.launch(headless=True)
+    browser = await AsyncBrowser.launch(headless=True)
     try:
         for impl in pages:
             row = data["pages"].setdefault(impl, {})

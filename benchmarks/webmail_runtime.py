@@ -1,7 +1,7 @@
 """The shipped webmail policy through the torch-free runtime, on seeded inboxes with unseen names.
 
 For each seed the example app draws a test-split inbox (sender and recipient names held out from training) and a
-forward goal; the runtime (ONNX + Playwright, ``Agent.arun``) gets only the goal's words, as ``webagent run`` does.
+forward goal; the runtime (ONNX + Playwright, ``AsyncAgent.run``) gets only the goal's words, as ``webagent run`` does.
 A uniform random policy over the same Click/Type actions runs on the same seeds as the baseline.
 
     python benchmarks/webmail_runtime.py --episodes 200
@@ -21,9 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
-from webagent.browser import Browser
+from webagent.browser import AsyncBrowser
 from webagent.core import Goal
-from webagent.runtime import Agent
+from webagent.runtime import AsyncAgent
 from webagent.tasks import AsyncWebEnv, rollout
 from webagent.tasks.site import SiteSpec, SiteTask
 from webagent.training.evaluate import wilson_interval
@@ -38,7 +38,7 @@ RESULTS = ROOT / "benchmarks" / "results"
 SPECS = {"forward": ROOT / "examples" / "webmail" / "forward.json", "any": ROOT / "examples" / "webmail" / "task.json"}
 
 
-async def runtime_success(agent: Agent, spec: SiteSpec, seeds: range, browser: Browser
+async def runtime_success(agent: AsyncAgent, spec: SiteSpec, seeds: range, browser: AsyncBrowser
                           ) -> tuple[list[bool], list[float], Counter[str]]:
     """Success of each run (the site's check ends it), its time, and how the learned stop did: ``exact`` when
     the stop head says "done" on the page where the check first held, ``late`` when it would act on, ``early``
@@ -50,7 +50,7 @@ async def runtime_success(agent: Agent, spec: SiteSpec, seeds: range, browser: B
         drawn = await task.reset(seed, "test")
         words = Goal(utterance=drawn.utterance)  # what a user types: no fields
         started = time.perf_counter()
-        result = await agent.arun(words, page, task=task, learned_stop=True)
+        result = await agent.run(words, page, task=task, learned_stop=True)
         seconds.append(time.perf_counter() - started)
         wins.append(bool(result.success))
         if result.success:
@@ -62,7 +62,7 @@ async def runtime_success(agent: Agent, spec: SiteSpec, seeds: range, browser: B
     return wins, seconds, stops
 
 
-async def random_success(spec_path: Path, seeds: range, browser: Browser, max_steps: int) -> list[bool]:
+async def random_success(spec_path: Path, seeds: range, browser: AsyncBrowser, max_steps: int) -> list[bool]:
     env = await AsyncWebEnv.create(f"site:{spec_path}", browser=browser, max_steps=max_steps)
     try:
         policy = UniformRandomPolicy()
@@ -72,9 +72,9 @@ async def random_success(spec_path: Path, seeds: range, browser: Browser, max_st
 
 
 async def main(args: argparse.Namespace) -> dict:
-    agent = Agent.load(args.policy)
+    agent = AsyncAgent.load(args.policy)
     rows = []
-    browser = await Browser.launch()
+    browser = await AsyncBrowser.launch()
     try:
         for goal_kind in args.goals:
             spec = SiteSpec.load(SPECS[goal_kind])

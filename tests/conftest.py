@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from webagent.browser import Browser, BrowserNotFoundError, BrowserPage, find_browser
+from webagent.browser import AsyncBrowser, BrowserNotFoundError, AsyncBrowserPage, find_browser
 from webagent.browser.sync import shared_loop
 
 PAGES_DIR = Path(__file__).parent / "pages"
@@ -35,16 +35,16 @@ def run() -> Iterator:
 
 
 @pytest.fixture(scope="session")
-def browser(run) -> Iterator[Browser]:
+def browser(run) -> Iterator[AsyncBrowser]:
     if not _chromium_available():
         pytest.skip("no Chromium installed")
-    instance = run(Browser.launch())
+    instance = run(AsyncBrowser.launch())
     yield instance
     run(instance.close())
 
 
 @pytest.fixture
-def page(run, browser: Browser) -> Iterator[BrowserPage]:
+def page(run, browser: AsyncBrowser) -> Iterator[AsyncBrowserPage]:
     """A fresh isolated page on the shared browser (restarted first if an earlier test killed it)."""
     if not browser.is_connected():
         run(browser.restart())

@@ -1,5 +1,5 @@
 """DoubleClick, Hover and Press act with real input like Click and Type, and every action reaches elements inside
-open shadow roots and same-origin frames, on real pages in a real Chromium (async BrowserPage, the sync facade
+open shadow roots and same-origin frames, on real pages in a real Chromium (AsyncBrowserPage, its blocking mirror BrowserPage
 over it, and the runtime's driver of a user's Playwright sync Page)."""
 
 from __future__ import annotations
@@ -7,7 +7,7 @@ from __future__ import annotations
 import pytest
 from pydantic import ValidationError
 
-from webagent.browser.sync import SyncBrowserPage, shared_loop
+from webagent.browser.sync import BrowserPage, shared_loop
 from webagent.core import Click, DoubleClick, Hover, Press, Type
 
 pytestmark = pytest.mark.browser
@@ -147,7 +147,7 @@ def test_same_origin_frames_are_observed_with_page_boxes_and_acted_in(run, page,
 
 
 def test_the_sync_facade_acts_alike(run, page, local_url):
-    sync = SyncBrowserPage(page, shared_loop())
+    sync = BrowserPage(page, shared_loop())
     sync.goto(local_url("actions_todo.html"))
     ids = _ids(sync.observe())
     sync.act(Hover(ref=ids["row-milk"].ref))
@@ -164,7 +164,7 @@ def test_the_driver_of_a_user_sync_page_acts_alike(local_url):
     from playwright.sync_api import sync_playwright
 
     from webagent.browser import LAUNCH_ARGS, BrowserNotFoundError, find_browser
-    from webagent.runtime.drivers import SyncPlaywrightDriver
+    from webagent.runtime.drivers import Driver
     from webagent.runtime.episode import Act, ActFailed, Observe
 
     try:
@@ -174,7 +174,7 @@ def test_the_driver_of_a_user_sync_page_acts_alike(local_url):
     with sync_playwright() as p:  # (this thread runs no event loop: the shared one has a thread of its own)
         browser = p.chromium.launch(executable_path=executable, args=list(LAUNCH_ARGS))
         try:
-            driver = SyncPlaywrightDriver(browser.new_page())
+            driver = Driver(browser.new_page())
 
             def act(action) -> None:
                 failed = driver.handle(Act(action))

@@ -8,7 +8,7 @@ import signal
 import pytest
 
 from webagent.browser import (
-    Browser,
+    AsyncBrowser,
     BrowserCrashedError,
     DetachedElementError,
     NavigationError,
@@ -59,7 +59,7 @@ def test_page_that_navigated_away(run, page, local_url):
 
 
 def test_killed_browser_gives_typed_error_and_env_recovers(run):
-    browser = run(Browser.launch())
+    browser = run(AsyncBrowser.launch())
     env = run(AsyncWebEnv.create("miniwob:click-button", browser=browser))
     try:
         obs, _ = run(env.reset(seed=0))

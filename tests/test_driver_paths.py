@@ -1,4 +1,4 @@
-"""The runtime's two page paths act alike on a real page: the async driver on a BrowserPage and the sync driver on
+"""The runtime's two page paths act alike on a real page: the async driver on a AsyncBrowserPage and the sync driver on
 a user's Playwright sync Page send the same input events and answer a refused action, or one on a page that was
 closed under them, with the same error."""
 
@@ -8,7 +8,7 @@ import pytest
 
 from webagent.browser import LAUNCH_ARGS, BrowserNotFoundError, find_browser
 from webagent.core import Click, Press, Type
-from webagent.runtime.drivers import AsyncDriver, SyncPlaywrightDriver
+from webagent.runtime.drivers import AsyncDriver, Driver
 from webagent.runtime.episode import Act, ActFailed, Evaluate, Observe
 
 pytestmark = pytest.mark.browser
@@ -50,7 +50,7 @@ def test_the_sync_and_async_drivers_send_the_same_events(run, page, local_url):
         browser = p.chromium.launch(executable_path=executable, args=list(LAUNCH_ARGS))
         try:
             user_page = browser.new_page()
-            sync_driver = SyncPlaywrightDriver(user_page)
+            sync_driver = Driver(user_page)
             sync_driver.goto(local_url("keys.html"))
             sync_answers = _answers(sync_driver.handle, user_page.close)
             sync_driver.close()

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from webagent.browser import BrowserPage
-from webagent.runtime import Agent
+from webagent.browser import AsyncBrowserPage
+from webagent.runtime import AsyncAgent
 from webagent.tasks.server import StaticServer
 
 REPO = Path(__file__).resolve().parents[1]
@@ -20,10 +20,10 @@ def webmail() -> StaticServer:
     return StaticServer(REPO / "examples" / "webmail")
 
 
-def test_a_run_without_a_success_check_stops_after_the_task(run, page: BrowserPage, webmail: StaticServer) -> None:
-    agent = Agent.load(REPO / "policies" / "webmail.json")
+def test_a_run_without_a_success_check_stops_after_the_task(run, page: AsyncBrowserPage, webmail: StaticServer) -> None:
+    agent = AsyncAgent.load(REPO / "policies" / "webmail.json")
     assert agent.manifest.model.stop_head
-    result = run(agent.arun("Forward Bob's message to Alice", page, url=webmail.base_url + "index.html"))
+    result = run(agent.run("Forward Bob's message to Alice", page, url=webmail.base_url + "index.html"))
     assert result.stop == "policy_done" and result.success is None
     assert [s.action.kind for s in result.steps] == ["click", "click", "type", "click"]
     sent = run(page.evaluate("() => webmail.sent"))
@@ -31,8 +31,8 @@ def test_a_run_without_a_success_check_stops_after_the_task(run, page: BrowserPa
     assert sent[0]["from_original"] == "Bob"
 
 
-def test_the_learned_stop_can_be_turned_off(run, page: BrowserPage, webmail: StaticServer) -> None:
-    agent = Agent.load(REPO / "policies" / "webmail.json")
-    result = run(agent.arun("Forward Bob's message to Alice", page, url=webmail.base_url + "index.html",
+def test_the_learned_stop_can_be_turned_off(run, page: AsyncBrowserPage, webmail: StaticServer) -> None:
+    agent = AsyncAgent.load(REPO / "policies" / "webmail.json")
+    result = run(agent.run("Forward Bob's message to Alice", page, url=webmail.base_url + "index.html",
                             learned_stop=False, max_steps=6))
     assert result.stop != "policy_done" and len(result.steps) > 4

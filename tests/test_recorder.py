@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from webagent.browser import BrowserPage
+from webagent.browser import AsyncBrowserPage
 from webagent.core import Click, Goal, Press, Type
 from webagent.demos import Demo, RecorderError, load_demo, save_demo
 from webagent.demos.recorder import RECORDER_NAME, NothingRecordedError, Recorder, RecorderConfig, record
@@ -18,7 +18,7 @@ pytestmark = pytest.mark.browser
 FORM_SUCCESS = "document.title === 'signed up'"
 
 
-async def centre(page: BrowserPage, selector: str) -> tuple[float, float]:
+async def centre(page: AsyncBrowserPage, selector: str) -> tuple[float, float]:
     box = await page.raw.locator(selector).first.bounding_box(timeout=5000)
     assert box is not None, f"{selector} is not visible"
     return box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
@@ -33,7 +33,7 @@ class User:
     """A person at the page: real mouse clicks at element centres and real key presses. Before each action it
     takes its own observation (``before``), to compare with what the recorder captured."""
 
-    def __init__(self, page: BrowserPage) -> None:
+    def __init__(self, page: AsyncBrowserPage) -> None:
         self.page = page
         self.before: list[list[tuple]] = []
 

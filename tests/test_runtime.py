@@ -13,7 +13,7 @@ import onnx
 import pytest
 import torch
 
-from webagent.browser import BrowserPage
+from webagent.browser import AsyncBrowserPage
 from webagent.core import ELEMENT_ACTIONS, Goal, Type
 from webagent.export import export_policy
 from webagent.policies.goal_units import MATCH_CHANNELS
@@ -21,7 +21,7 @@ from webagent.policies.manifest import ManifestError, sha256_of
 from webagent.policies.action_coding import CLICK
 from webagent.policies.neural_policy import NeuralPolicy
 from webagent.runtime import (
-    Agent,
+    AsyncAgent,
     GoalNotSupportedError,
     ModelIntegrityError,
     ModelLoadError,
@@ -60,8 +60,8 @@ def policy_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def agent(policy_dir: Path) -> Agent:
-    return Agent.load(policy_dir / "policies" / "structured.json")
+def agent(policy_dir: Path) -> AsyncAgent:
+    return AsyncAgent.load(policy_dir / "policies" / "structured.json")
 
 
 @pytest.fixture(scope="module")
@@ -86,22 +86,22 @@ def test_load_errors_are_typed_and_name_the_file(policy_dir: Path, tmp_path: Pat
 
     manifest.write_text(json.dumps({**data, "model": {**data["model"], "sha256": "0" * 64}}))
     with pytest.raises(ModelIntegrityError, match="structured.onnx: sha256 .* does not match"):
-        Agent.load(manifest)
+        AsyncAgent.load(manifest)
 
     manifest.write_text(json.dumps(data))
     model.write_bytes(model.read_bytes()[: 4096])  # truncated: corrupt, and its sha256 now matches nothing
     with pytest.raises(ModelIntegrityError):
-        Agent.load(manifest)
+        AsyncAgent.load(manifest)
     data["model"]["sha256"] = sha256_of(model)  # a manifest that vouches for the corrupt file
     manifest.write_text(json.dumps(data))
     with pytest.raises(ModelLoadError, match="ONNX Runtime cannot load it"):
-        Agent.load(manifest)
+        AsyncAgent.load(manifest)
 
     # a structured policy's graph (no span head) under a manifest that says it takes language goals
     relabelled, _ = _copy_policy(policy_dir, tmp_path / "relabelled")
     relabelled.write_text(json.dumps({**json.loads(relabelled.read_text()), "goal_kind": "language"}))
     with pytest.raises(ModelLoadError, match=r"structured.onnx: the graph lacks \['span_logp'\], which a policy for language"):
-        Agent.load(relabelled)
+        AsyncAgent.load(relabelled)
 
     # a graph from a newer webagent, whose goal matching has a channel this one does not compute
     newer, newer_model = _copy_policy(policy_dir, tmp_path / "newer")
@@ -111,20 +111,20 @@ def test_load_errors_are_typed_and_name_the_file(policy_dir: Path, tmp_path: Pat
     newer.write_text(json.dumps({**data, "model": {**data["model"], "sha256": sha256_of(newer_model)}}))
     with pytest.raises(ModelLoadError, match=f"the graph takes 9 goal-match channels and this webagent computes "
                                              f"{len(MATCH_CHANNELS)} .* exported by a newer webagent"):
-        Agent.load(newer)
+        AsyncAgent.load(newer)
 
     model.unlink()
     with pytest.raises(ModelMissingError, match="does not exist"):
-        Agent.load(manifest)
+        AsyncAgent.load(manifest)
     with pytest.raises(ManifestError, match="no such policy manifest"):
-        Agent.load(tmp_path / "nothing.json")
+        AsyncAgent.load(tmp_path / "nothing.json")
 
 
 @pytest.mark.browser
 def test_a_graph_from_an_older_webagent_reads_the_match_channels_it_knows(run, browser) -> None:
     """The shipped MiniWoB policy is a DOMnet 2 graph: three goal-match channels, no WordNet. Channels are only
     ever appended, so it gets the first three of ours and still solves its task."""
-    agent = Agent.load(REPO / "policies" / "miniwob-email-inbox-forward-nl.json")
+    agent = AsyncAgent.load(REPO / "policies" / "miniwob-email-inbox-forward-nl.json")
     assert agent.policy.match_width == 3 < len(MATCH_CHANNELS)
     assert agent.policy.featurizer.config.synonyms == "none"
 
@@ -133,19 +133,19 @@ def test_a_graph_from_an_older_webagent_reads_the_match_channels_it_knows(run, b
             outcomes = []
             for seed in range(3):
                 obs, _ = await env.reset(seed=seed)
-                outcomes.append((await agent.arun(obs.goal, env.page, task=env.task, max_steps=8)).success)
+                outcomes.append((await agent.run(obs.goal, env.page, task=env.task, max_steps=8)).success)
             return outcomes
 
     assert run(solve()) == [True, True, True]  # greedy and seeded: the same outcome every run
 
 
 @pytest.mark.browser
-def test_unusable_goals_and_policies_act_on_nothing(run, page: BrowserPage, agent: Agent, policy_dir: Path,
+def test_unusable_goals_and_policies_act_on_nothing(run, page: AsyncBrowserPage, agent: AsyncAgent, policy_dir: Path,
                                                     site: StaticServer, tmp_path: Path) -> None:
     run(page.goto(site.base_url + "form.html"))
     before = run(page.evaluate(STATE_JS))
     too_long = " ".join(["word"] * 100)  # 100 utterance tokens > max_goal_units=64
-    language = Agent.load(policy_dir / "policies" / "language.json")
+    language = AsyncAgent.load(policy_dir / "policies" / "language.json")
     cases = [
         (agent, "Type bob and submit", "no field parser"),  # structured policy, language goal, no parser
         (agent, "   ", "goal is empty"),
@@ -154,23 +154,23 @@ def test_unusable_goals_and_policies_act_on_nothing(run, page: BrowserPage, agen
     ]
     for who, goal, message in cases:
         with pytest.raises(GoalNotSupportedError, match=message):
-            run(who.arun(goal, page))
+            run(who.run(goal, page))
     with pytest.raises(GoalNotSupportedError, match="found none"):  # a parser that finds no fields
-        run(agent.arun("Type bob", page, fields="null"))
+        run(agent.run("Type bob", page, fields="null"))
     manifest, model = _copy_policy(policy_dir, tmp_path)
     model.write_bytes(b"not an onnx graph")
     for bad in (manifest, tmp_path / "absent.json"):
         with pytest.raises((ModelIntegrityError, ManifestError)):
-            Agent.load(bad)
+            AsyncAgent.load(bad)
     assert run(page.evaluate(STATE_JS)) == before  # no event reached the page, nothing typed, no navigation
 
 
 @pytest.mark.browser
-def test_dry_run_reports_the_action_and_leaves_the_page_alone(run, page: BrowserPage, agent: Agent,
+def test_dry_run_reports_the_action_and_leaves_the_page_alone(run, page: AsyncBrowserPage, agent: AsyncAgent,
                                                                site: StaticServer) -> None:
     run(page.goto(site.base_url + "form.html"))
     before = run(page.evaluate(STATE_JS))
-    result = run(agent.arun({"username": "bob"}, page, dry_run=True))
+    result = run(agent.run({"username": "bob"}, page, dry_run=True))
     assert isinstance(result, RunResult) and result.stop == "dry_run"
     assert len(result.steps) == 1 and not result.steps[0].acted
     assert isinstance(result.steps[0].action, ELEMENT_ACTIONS) and result.steps[0].target_tag  # any kind DOMnet has
@@ -178,10 +178,10 @@ def test_dry_run_reports_the_action_and_leaves_the_page_alone(run, page: Browser
 
 
 @pytest.mark.browser
-def test_real_run_outputs_and_safety_limits(run, page: BrowserPage, agent: Agent, site: StaticServer,
+def test_real_run_outputs_and_safety_limits(run, page: AsyncBrowserPage, agent: AsyncAgent, site: StaticServer,
                                             tmp_path: Path) -> None:
     url = site.base_url + "form.html"
-    result = run(agent.arun({"username": "bob"}, page.raw, url=url, max_steps=3, log=tmp_path / "run.jsonl",
+    result = run(agent.run({"username": "bob"}, page.raw, url=url, max_steps=3, log=tmp_path / "run.jsonl",
                             trace=tmp_path / "trace.zip", screenshots=tmp_path / "shots",
                             success="document.title.startsWith('sent:')"))  # a raw Playwright async Page
     assert result.stop in {"success", "step_limit", "no_progress", "policy_ended"}, result.reason
@@ -198,12 +198,12 @@ def test_real_run_outputs_and_safety_limits(run, page: BrowserPage, agent: Agent
 
 
 @pytest.mark.browser
-def test_leaving_the_start_origin_stops_the_run(run, page: BrowserPage, agent: Agent, site: StaticServer) -> None:
+def test_leaving_the_start_origin_stops_the_run(run, page: AsyncBrowserPage, agent: AsyncAgent, site: StaticServer) -> None:
     # The page's only target is a link to http://localhost:PORT, another origin than http://127.0.0.1:PORT.
     start = site.base_url + "link.html"
-    stopped = run(agent.arun({"username": "bob"}, page, url=start))
+    stopped = run(agent.run({"username": "bob"}, page, url=start))
     assert stopped.stop == "left_origin" and len(stopped.steps) == 1 and "localhost" in stopped.end_url
-    allowed = run(agent.arun({"username": "bob"}, page, url=start, allowed_origins=(f"http://localhost:{site.port}",),
+    allowed = run(agent.run({"username": "bob"}, page, url=start, allowed_origins=(f"http://localhost:{site.port}",),
                              max_steps=2))
     assert allowed.stop != "left_origin" and len(allowed.steps) >= 2
 
@@ -217,13 +217,13 @@ def test_typed_text_must_come_from_the_goal() -> None:
 
 
 @pytest.mark.browser
-def test_runs_end_on_miniwob_and_site_task_outcomes(run, browser, agent: Agent) -> None:
+def test_runs_end_on_miniwob_and_site_task_outcomes(run, browser, agent: AsyncAgent) -> None:
     async def episodes() -> list[RunResult]:
         results = []
         for spec in ("miniwob:click-button", "site:" + str(REPO / "examples/webmail/task.json")):
             async with await AsyncWebEnv.create(spec, browser=browser) as env:
                 obs, _ = await env.reset(seed=3)
-                results.append(await agent.arun(obs.goal, env.page, task=env.task, max_steps=12, max_repeats=3))
+                results.append(await agent.run(obs.goal, env.page, task=env.task, max_steps=12, max_repeats=3))
         return results
 
     for result in run(episodes()):

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from webagent.browser import BrowserPage
-from webagent.runtime import Agent, GoalNotSupportedError
+from webagent.browser import AsyncBrowserPage
+from webagent.runtime import Agent, AsyncAgent, GoalNotSupportedError
 from webagent.core.limits import MAX_STEPS_LIMIT
 from webagent.runtime.episode import RunOptions, repeated_block
 from webagent.runtime.errors import GoalRefusedError
@@ -43,21 +43,21 @@ def test_repeated_block_rule() -> None:
 
 
 @pytest.mark.browser
-def test_a_url_run_without_a_success_check_forwards_once(run, page: BrowserPage, webmail: Agent,
+def test_a_url_run_without_a_success_check_forwards_once(run, page: AsyncBrowserPage, webmail: Agent,
                                                          webmail_url: str) -> None:
     run(page.goto(webmail_url))
     # The loop guards on their own (the stop head off): the same four actions are never sent a second time.
-    result = run(webmail.arun("Forward Bob's message to Alice", page, learned_stop=False))
+    result = run(AsyncAgent(webmail.policy).run("Forward Bob's message to Alice", page, learned_stop=False))
     assert result.stop in ("repeated_sequence", "no_progress") and result.success is None
     assert [s.target_text for s in result.steps][:4] == ["Lunch on Friday?", "Forward", "to", "Send"]
     assert run(page.evaluate(MAIL_STATE_JS)) == {"sent": 1, "deleted": 0, "starred": 0}
 
 
 @pytest.mark.browser
-def test_runs_stop_at_their_time_limit(run, page: BrowserPage, webmail: Agent, webmail_url: str) -> None:
+def test_runs_stop_at_their_time_limit(run, page: AsyncBrowserPage, webmail: Agent, webmail_url: str) -> None:
     run(page.goto(webmail_url))
     started = time.perf_counter()
-    result = run(webmail.arun("Forward Bob's message to Alice", page, max_seconds=0.001))
+    result = run(AsyncAgent(webmail.policy).run("Forward Bob's message to Alice", page, max_seconds=0.001))
     assert result.stop == "time_limit" and not result.steps
     assert time.perf_counter() - started < 5
 
@@ -73,28 +73,28 @@ def test_limits_are_bounded() -> None:
 @pytest.mark.browser
 @pytest.mark.parametrize("goal", ["Forward Zed's message to Alice", "Delete the email from Inbox",
                                   "Book a flight to Paris", "<script>alert(1)</script>"])
-def test_refused_goals_act_on_nothing(run, page: BrowserPage, webmail: Agent, webmail_url: str, goal: str) -> None:
+def test_refused_goals_act_on_nothing(run, page: AsyncBrowserPage, webmail: Agent, webmail_url: str, goal: str) -> None:
     run(page.goto(webmail_url))
     events = "() => { window.__n = 0; for (const k of ['mousedown', 'keydown']) " \
              "document.addEventListener(k, () => window.__n++, true); }"
     run(page.evaluate(events))
     with pytest.raises(GoalRefusedError):
-        run(webmail.arun(goal, page))
+        run(AsyncAgent(webmail.policy).run(goal, page))
     assert run(page.evaluate("() => window.__n")) == 0
     assert run(page.evaluate(MAIL_STATE_JS)) == {"sent": 0, "deleted": 0, "starred": 0}
 
 
 @pytest.mark.browser
-def test_the_goal_check_can_be_turned_off(run, page: BrowserPage, webmail: Agent, webmail_url: str) -> None:
+def test_the_goal_check_can_be_turned_off(run, page: AsyncBrowserPage, webmail: Agent, webmail_url: str) -> None:
     """check_goal=False runs a goal the profile refuses (for measuring what the check costs); empty goals and
     control characters are refused all the same."""
     run(page.goto(webmail_url))
-    result = run(webmail.arun("Kindly see to it that Bob's note reaches Alice", page, check_goal=False, max_steps=2))
+    result = run(AsyncAgent(webmail.policy).run("Kindly see to it that Bob's note reaches Alice", page, check_goal=False, max_steps=2))
     assert len(result.steps) == 2
     with pytest.raises(GoalRefusedError):
-        run(webmail.arun("Kindly see to it that Bob's note reaches Alice", page, max_steps=2))
+        run(AsyncAgent(webmail.policy).run("Kindly see to it that Bob's note reaches Alice", page, max_steps=2))
     with pytest.raises(GoalNotSupportedError):
-        run(webmail.arun("Forward\x1b[2J Bob's message", page, check_goal=False))
+        run(AsyncAgent(webmail.policy).run("Forward\x1b[2J Bob's message", page, check_goal=False))
 
 
 def test_empty_goals_are_errors_in_python(webmail: Agent, webmail_url: str) -> None:

@@ -1,4 +1,4 @@
-"""``webagent run`` / ``Agent.run`` with a site spec: the spec's set-up for the goal runs first (the todos it
+"""``webagent run`` / ``AsyncAgent.run`` with a site spec: the spec's set-up for the goal runs first (the todos it
 needs are entered), its fields come from the words, and its success predicate is the run's check. An untrained
 exported policy stands in for a trained one: what is checked is everything around its choices."""
 
@@ -9,10 +9,10 @@ from pathlib import Path
 import pytest
 import torch
 
-from webagent.browser import BrowserPage
+from webagent.browser import AsyncBrowserPage
 from webagent.export import export_policy
 from webagent.policies.neural_policy import NeuralPolicy
-from webagent.runtime import Agent
+from webagent.runtime import AsyncAgent
 from webagent.tasks.provision import load_or_skip
 from webagent.tasks.site import _server_for
 
@@ -36,19 +36,19 @@ def spec():
     return load_or_skip(SPEC)
 
 
-def test_a_run_on_a_site_sets_up_the_goal_and_parses_its_fields(run, page: BrowserPage, policy: Path, spec) -> None:
-    agent = Agent.load(policy)
-    result = run(agent.arun("Delete 'buy milk'", page, site=f"{SPEC}#vanillajs", dry_run=True, check_goal=False))
+def test_a_run_on_a_site_sets_up_the_goal_and_parses_its_fields(run, page: AsyncBrowserPage, policy: Path, spec) -> None:
+    agent = AsyncAgent.load(policy)
+    result = run(agent.run("Delete 'buy milk'", page, site=f"{SPEC}#vanillajs", dry_run=True, check_goal=False))
     assert result.goal.fields == {"kind": "delete", "title": "buy milk"}
     assert result.stop == "dry_run" and result.start_url.endswith("/examples/vanillajs/index.html")
     titles = run(page.evaluate(TITLES_JS))
     assert "buy milk" in titles and 2 <= len(titles) <= 5  # the goal's todo and its distractors
 
 
-def test_the_sites_predicate_is_the_runs_success_check(run, page: BrowserPage, policy: Path, spec) -> None:
+def test_the_sites_predicate_is_the_runs_success_check(run, page: AsyncBrowserPage, policy: Path, spec) -> None:
     url = _server_for(spec.root).base_url + "examples/react/index.html"  # an implementation at a URL of its own
-    agent = Agent.load(policy)
-    result = run(agent.arun("Complete 'feed the cat'", page, site=SPEC, url=url, max_steps=1, check_goal=False))
+    agent = AsyncAgent.load(policy)
+    result = run(agent.run("Complete 'feed the cat'", page, site=SPEC, url=url, max_steps=1, check_goal=False))
     assert result.goal.fields == {"kind": "complete", "title": "feed the cat"}
     assert result.start_url == url and "feed the cat" in run(page.evaluate(TITLES_JS))
     assert isinstance(result.success, bool) or result.stop not in UNMET, result  # a check existed: not "unknown"
@@ -57,12 +57,12 @@ def test_the_sites_predicate_is_the_runs_success_check(run, page: BrowserPage, p
                                  "#todo-list li.completed label').textContent")) == "feed the cat"
 
 
-def test_words_no_phrasing_matches_are_refused_before_any_step(run, page: BrowserPage, policy: Path, spec) -> None:
+def test_words_no_phrasing_matches_are_refused_before_any_step(run, page: AsyncBrowserPage, policy: Path, spec) -> None:
     from webagent.tasks.site_goals import SiteGoalError
 
-    agent = Agent.load(policy)
+    agent = AsyncAgent.load(policy)
     with pytest.raises(SiteGoalError, match="none of its goals"):
-        run(agent.arun("Order a pizza", page, site=f"{SPEC}#vanillajs", check_goal=False))
+        run(agent.run("Order a pizza", page, site=f"{SPEC}#vanillajs", check_goal=False))
 
 
 def test_webagent_run_with_a_site(policy: Path, spec) -> None:

@@ -15,7 +15,7 @@ import torch
 from rich.console import Console
 
 from tests.training_helpers import scripted_demos
-from webagent.browser import Browser
+from webagent.browser import AsyncBrowser
 from webagent.core import Click
 from webagent.policies.domnet import NETWORKS
 from webagent.policies.neural_policy import NeuralPolicy
@@ -132,7 +132,7 @@ def test_resume_without_a_checkpoint_refuses_and_changes_nothing(tmp_path: Path)
 class _KillsTheBrowserOnce:
     """A policy whose first action kills the pool's Chromium (SIGKILL, as the OOM killer does), then clicks."""
 
-    def __init__(self, browser: Browser) -> None:
+    def __init__(self, browser: AsyncBrowser) -> None:
         self.browser, self.killed = browser, False
 
     def start(self, goal, rng):
@@ -147,7 +147,7 @@ class _KillsTheBrowserOnce:
 
 @pytest.mark.browser
 def test_a_browser_restart_during_rollouts_is_reported(run, caplog: pytest.LogCaptureFixture) -> None:
-    browser = run(Browser.launch())  # its own: this test kills it
+    browser = run(AsyncBrowser.launch())  # its own: this test kills it
     pool = run(EnvPool.create("miniwob:click-button", n_pages=1, browser=browser))
     shown = io.StringIO()
     try:

@@ -27,7 +27,7 @@ __version__ = "0.1.0"
 _gym_registration.install()
 
 # The runtime (onnxruntime + Playwright) loads on first use, so ``import webagent`` stays light.
-_RUNTIME_NAMES = ("Agent", "RunResult")
+_RUNTIME_NAMES = ("Agent", "AsyncAgent", "RunResult")
 
 
 def __getattr__(name: str) -> object:
@@ -41,6 +41,7 @@ def __getattr__(name: str) -> object:
 __all__ = [
     "Action",
     "Agent",
+    "AsyncAgent",
     "Click",
     "DOMElement",
     "Episode",

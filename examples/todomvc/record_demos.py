@@ -24,7 +24,7 @@ from pathlib import Path
 
 from playwright.async_api import Locator
 
-from webagent.browser import Browser, BrowserPage
+from webagent.browser import AsyncBrowser, AsyncBrowserPage
 from webagent.core import Goal
 from webagent.demos import Demo, load_demo_dir, save_demo, summarise
 from webagent.demos.recorder import Recorder, RecorderConfig
@@ -48,26 +48,26 @@ async def centre(locator: Locator) -> tuple[float, float]:
     return box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
 
 
-def row(page: BrowserPage, title: str) -> Locator:
+def row(page: AsyncBrowserPage, title: str) -> Locator:
     exact = re.compile(rf"^\s*{re.escape(title)}\s*$")
     return page.raw.locator(ROWS).filter(has=page.raw.locator("label", has_text=exact)).first
 
 
-async def click(page: BrowserPage, locator: Locator) -> None:
+async def click(page: AsyncBrowserPage, locator: Locator) -> None:
     await page.raw.mouse.click(*await centre(locator))
 
 
-async def add(page: BrowserPage, goal: Goal) -> None:
+async def add(page: AsyncBrowserPage, goal: Goal) -> None:
     await click(page, page.raw.locator(NEW_TODO).first)
     await page.raw.keyboard.type(goal.fields["title"])
     await page.raw.keyboard.press("Enter")
 
 
-async def complete(page: BrowserPage, goal: Goal) -> None:
+async def complete(page: AsyncBrowserPage, goal: Goal) -> None:
     await click(page, row(page, goal.fields["title"]).locator(".toggle"))
 
 
-async def delete(page: BrowserPage, goal: Goal) -> None:
+async def delete(page: AsyncBrowserPage, goal: Goal) -> None:
     """Away from the list, then onto the row the way a hand moves: its destroy button shows only on :hover."""
     target = row(page, goal.fields["title"])
     await page.raw.mouse.move(5, 5)
@@ -78,18 +78,18 @@ async def delete(page: BrowserPage, goal: Goal) -> None:
     await page.raw.mouse.up()
 
 
-async def rename(page: BrowserPage, goal: Goal) -> None:
+async def rename(page: AsyncBrowserPage, goal: Goal) -> None:
     await page.raw.mouse.dblclick(*await centre(row(page, goal.fields["title"]).locator("label")))
     await page.raw.keyboard.press("Control+A")  # the editor holds the old title: replace it
     await page.raw.keyboard.type(goal.fields["new_title"])
     await page.raw.keyboard.press("Enter")
 
 
-async def clear_completed(page: BrowserPage, goal: Goal) -> None:
+async def clear_completed(page: AsyncBrowserPage, goal: Goal) -> None:
     await click(page, page.raw.locator("#clear-completed, .clear-completed").first)
 
 
-async def complete_all(page: BrowserPage, goal: Goal) -> None:
+async def complete_all(page: AsyncBrowserPage, goal: Goal) -> None:
     box = page.raw.locator("#toggle-all, .toggle-all").first
     if await box.bounding_box() is None or not await box.is_visible():  # a styled label stands in for it
         box = page.raw.locator("label[for='toggle-all']").first
@@ -100,7 +100,7 @@ PERSONS = {"add": add, "complete": complete, "delete": delete, "rename": rename,
            "clear_completed": clear_completed, "complete_all": complete_all}
 
 
-async def record(browser: Browser, impl: str, seed: int, wanted: Counter[str]) -> Demo | None:
+async def record(browser: AsyncBrowser, impl: str, seed: int, wanted: Counter[str]) -> Demo | None:
     """The demo of ``seed`` on ``impl`` when its goal kind still needs demos, else None (nothing recorded)."""
     config = RecorderConfig(timeout_s=20)
     async with await Recorder.open(f"{TASK}#{impl}", browser=browser, config=config) as recorder:
@@ -115,7 +115,7 @@ async def record(browser: Browser, impl: str, seed: int, wanted: Counter[str]) -
 
 
 async def main(out: Path, pages: tuple[str, ...], per_kind: int) -> None:
-    browser = await Browser.launch(headless=True)
+    browser = await AsyncBrowser.launch(headless=True)
     try:
         for index, impl in enumerate(pages):
             wanted = Counter({kind: per_kind for kind in KINDS})

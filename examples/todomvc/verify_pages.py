@@ -20,7 +20,7 @@ REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
 from tests.todomvc_solver import solve  # noqa: E402
-from webagent.browser import Browser  # noqa: E402
+from webagent.browser import AsyncBrowser  # noqa: E402
 from webagent.tasks import AsyncWebEnv  # noqa: E402
 from webagent.tasks.site import SiteSpec  # noqa: E402
 
@@ -42,7 +42,7 @@ def seeds_by_kind(spec: SiteSpec) -> dict[str, int]:
     return found
 
 
-async def verify_page(browser: Browser, spec: SiteSpec, name: str) -> dict[str, str]:
+async def verify_page(browser: AsyncBrowser, spec: SiteSpec, name: str) -> dict[str, str]:
     env = await AsyncWebEnv.create(f"site:{SPEC}#{name}", browser=browser)
     results = {}
     try:
@@ -66,7 +66,7 @@ async def verify_page(browser: Browser, spec: SiteSpec, name: str) -> dict[str, 
 
 async def main(names: list[str]) -> int:
     spec = SiteSpec.load(SPEC)
-    browser = await Browser.launch()
+    browser = await AsyncBrowser.launch()
     failed = 0
     try:
         for name in names or spec.page_names():

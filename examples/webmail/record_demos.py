@@ -18,7 +18,7 @@ import asyncio
 from collections.abc import Awaitable, Callable
 from pathlib import Path
 
-from webagent.browser import Browser, BrowserPage
+from webagent.browser import AsyncBrowser, AsyncBrowserPage
 from webagent.core import Goal
 from webagent.demos import Demo, load_demo_dir, save_demo, summarise
 from webagent.demos.recorder import Recorder, RecorderConfig
@@ -34,7 +34,7 @@ DELETE_SEEDS = (200, 201)
 STAR_SEEDS = (300, 301)
 
 
-async def click(page: BrowserPage, selector: str) -> None:
+async def click(page: AsyncBrowserPage, selector: str) -> None:
     """A person's click: the mouse goes to the middle of what they see and presses."""
     box = await page.raw.locator(selector).first.bounding_box(timeout=5000)
     if box is None:
@@ -42,29 +42,29 @@ async def click(page: BrowserPage, selector: str) -> None:
     await page.raw.mouse.click(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
 
 
-async def type_into(page: BrowserPage, selector: str, text: str) -> None:
+async def type_into(page: AsyncBrowserPage, selector: str, text: str) -> None:
     await click(page, selector)
     await page.raw.keyboard.type(text)
 
 
-async def forward(page: BrowserPage, goal: Goal) -> None:
+async def forward(page: AsyncBrowserPage, goal: Goal) -> None:
     await click(page, f"li.email-row[data-sender='{goal.fields['by']}']")
     await click(page, "#forward")
     await type_into(page, "#to", goal.fields["to"])
     await click(page, "#send")
 
 
-async def reply(page: BrowserPage, goal: Goal) -> None:
+async def reply(page: AsyncBrowserPage, goal: Goal) -> None:
     await click(page, f"li.email-row[data-sender='{goal.fields['by']}']")
     await click(page, "#reply")
     await type_into(page, "#message", goal.fields["message"])
     await click(page, "#send")
 
 
-def open_and_press(button: str) -> Callable[[BrowserPage, Goal], Awaitable[None]]:
+def open_and_press(button: str) -> Callable[[AsyncBrowserPage, Goal], Awaitable[None]]:
     """A person who opens the email from ``by`` and presses one button (Delete, Star)."""
 
-    async def person(page: BrowserPage, goal: Goal) -> None:
+    async def person(page: AsyncBrowserPage, goal: Goal) -> None:
         await click(page, f"li.email-row[data-sender='{goal.fields['by']}']")
         await click(page, button)
 
@@ -74,7 +74,7 @@ def open_and_press(button: str) -> Callable[[BrowserPage, Goal], Awaitable[None]
 PERSONS = {"forward": forward, "reply": reply, "delete": open_and_press("#delete"), "star": open_and_press("#star")}
 
 
-async def record_one(browser: Browser, server: StaticServer, task: str, seed: int) -> Demo:
+async def record_one(browser: AsyncBrowser, server: StaticServer, task: str, seed: int) -> Demo:
     url = f"{server.base_url}index.html?seed={seed}&split=train"
     drawn = f"webmail.goal('{task}')"  # the page's own draw for this seed: the same on every call
     async with await Recorder.open(url, browser=browser, goal_js=drawn, success=f"webmail.check({drawn})",
@@ -87,7 +87,7 @@ async def record_one(browser: Browser, server: StaticServer, task: str, seed: in
 
 async def main(out: Path) -> None:
     server = StaticServer(HERE)
-    browser = await Browser.launch(headless=True)
+    browser = await AsyncBrowser.launch(headless=True)
     try:
         jobs = ([("forward", s) for s in FORWARD_SEEDS] + [("reply", s) for s in REPLY_SEEDS]
                 + [("delete", s) for s in DELETE_SEEDS] + [("star", s) for s in STAR_SEEDS])

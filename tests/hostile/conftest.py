@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from tests.hostile.servers import RecordingServer
-from webagent.runtime import Agent
+from webagent.runtime import Agent, AsyncAgent
 
 REPO = Path(__file__).parents[2]
 POLICY = REPO / "policies" / "webmail.json"
@@ -25,3 +25,8 @@ def home() -> Iterator[RecordingServer]:
 @pytest.fixture(scope="module")
 def agent() -> Agent:
     return Agent.load(POLICY)
+
+
+@pytest.fixture(scope="module")
+def async_agent(agent: Agent) -> AsyncAgent:
+    return AsyncAgent(agent.policy)

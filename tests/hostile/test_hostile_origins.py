@@ -19,8 +19,8 @@ from typer.testing import CliRunner
 
 from tests.hostile.conftest import GOAL, POLICY
 from tests.hostile.servers import RecordingServer
-from webagent.browser import LAUNCH_ARGS, BrowserPage, InvalidOriginError, find_browser, origin_of, parse_origin
-from webagent.runtime import Agent, RunOptions, RunResult
+from webagent.browser import LAUNCH_ARGS, AsyncBrowserPage, InvalidOriginError, find_browser, origin_of, parse_origin
+from webagent.runtime import Agent, AsyncAgent, RunOptions, RunResult
 
 pytestmark = pytest.mark.browser
 
@@ -38,9 +38,9 @@ def _spoof(foreign: RecordingServer, home_url: str) -> str:
     return foreign.url("spoof.html?home=" + quote(home_url, safe=""))
 
 
-def _run(run, agent: Agent, page: BrowserPage, url: str, **options) -> RunResult:
+def _run(run, agent: Agent, page: AsyncBrowserPage, url: str, **options) -> RunResult:
     started = time.monotonic()
-    result = run(agent.arun(GOAL, page, url=url, max_steps=3, **options))
+    result = run(AsyncAgent(agent.policy).run(GOAL, page, url=url, max_steps=3, **options))
     assert time.monotonic() - started < RUN_BOUND_S
     return result
 

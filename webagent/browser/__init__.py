@@ -1,6 +1,6 @@
 """The browser layer: find and launch Chromium, observe pages with our DOM extraction, act with real input."""
 
-from webagent.browser.browser import DEFAULT_VIEWPORT, Browser
+from webagent.browser.browser import DEFAULT_VIEWPORT, AsyncBrowser
 from webagent.browser.errors import (
     BrowserCrashedError,
     BrowserError,
@@ -17,12 +17,13 @@ from webagent.browser.errors import (
 )
 from webagent.browser.install import LAUNCH_ARGS, BrowserInstall, find_browser
 from webagent.browser.origins import origin_of, parse_origin
-from webagent.browser.page import BrowserPage
+from webagent.browser.page import AsyncBrowserPage
 from webagent.browser.snapshot import MiniWoBStatus, PageSnapshot
+from webagent.browser.sync import Browser, BrowserPage
 
 __all__ = [
-    "DEFAULT_VIEWPORT",
-    "LAUNCH_ARGS",
+    "AsyncBrowser",
+    "AsyncBrowserPage",
     "Browser",
     "BrowserCrashedError",
     "BrowserError",
@@ -30,9 +31,11 @@ __all__ = [
     "BrowserNotFoundError",
     "BrowserPage",
     "BrowserTimeoutError",
+    "DEFAULT_VIEWPORT",
     "DetachedElementError",
     "ElementCoveredError",
     "InvalidOriginError",
+    "LAUNCH_ARGS",
     "MiniWoBStatus",
     "NavigationError",
     "ObservationError",

@@ -12,15 +12,15 @@ from playwright.async_api import Playwright, async_playwright
 
 from webagent.browser.errors import BrowserCrashedError, BrowserError, BrowserTimeoutError
 from webagent.browser.install import LAUNCH_ARGS, find_browser
-from webagent.browser.page import DEFAULT_TIMEOUT_S, EXTRACT_JS, BrowserPage
+from webagent.browser.page import DEFAULT_TIMEOUT_S, EXTRACT_JS, AsyncBrowserPage
 from webagent.browser.processes import MARKER_SWITCH, find_main_pid, group_pids, kill_group
 
 # MiniWoB pages are 160x210 plus the instruction; a small viewport keeps rendering cheap.
 DEFAULT_VIEWPORT = {"width": 500, "height": 400}
 
 
-class Browser:
-    """``browser = await Browser.launch()``; ``page = await browser.new_page()``; ``await browser.close()``."""
+class AsyncBrowser:
+    """``browser = await AsyncBrowser.launch()``; ``page = await browser.new_page()``; ``await browser.close()``."""
 
     def __init__(self, playwright: Playwright, headless: bool, executable_path: str, timeout_s: float) -> None:
         self._playwright = playwright
@@ -34,7 +34,7 @@ class Browser:
 
     @classmethod
     async def launch(cls, headless: bool = True, executable_path: str | None = None,
-                     timeout_s: float = 30.0) -> Browser:
+                     timeout_s: float = 30.0) -> AsyncBrowser:
         install = find_browser(executable_path)
         playwright = await async_playwright().start()
         browser = cls(playwright, headless, install.executable_path, timeout_s)
@@ -72,7 +72,7 @@ class Browser:
         return group_pids(self.pid) if self.pid is not None else []
 
     async def new_page(self, viewport: dict[str, int] | None = None,
-                       timeout_s: float = DEFAULT_TIMEOUT_S) -> BrowserPage:
+                       timeout_s: float = DEFAULT_TIMEOUT_S) -> AsyncBrowserPage:
         """A page in its own BrowserContext (no shared cookies/storage), with our extractor pre-installed."""
         if not self.is_connected():
             raise BrowserCrashedError("new_page: the browser is not running (call restart())")
@@ -88,7 +88,7 @@ class Browser:
             if not self.is_connected():
                 raise BrowserCrashedError(f"new_page: the browser died ({exc})") from exc
             raise BrowserError(f"new_page: {str(exc).splitlines()[0]}") from exc
-        return BrowserPage(page, context, self.is_connected, timeout_s=timeout_s)
+        return AsyncBrowserPage(page, context, self.is_connected, timeout_s=timeout_s)
 
     async def _shutdown(self) -> None:
         if self._browser is not None and self._browser.is_connected():
@@ -119,7 +119,7 @@ class Browser:
         except (asyncio.TimeoutError, PlaywrightError):
             pass
 
-    async def __aenter__(self) -> Browser:
+    async def __aenter__(self) -> AsyncBrowser:
         return self
 
     async def __aexit__(self, *exc: Any) -> None:

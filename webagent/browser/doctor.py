@@ -8,7 +8,7 @@ from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict
 
-from webagent.browser.browser import Browser
+from webagent.browser.browser import AsyncBrowser
 from webagent.browser.errors import BrowserError
 from webagent.browser.install import find_browser
 
@@ -50,7 +50,7 @@ async def diagnose(executable_path: str | None = None) -> DoctorReport:
         problems.append(str(exc))
     if "browser_path" in fields and "playwright_version" in fields:
         try:
-            async with await Browser.launch(executable_path=fields["browser_path"]) as browser:
+            async with await AsyncBrowser.launch(executable_path=fields["browser_path"]) as browser:
                 fields["chromium_version"] = browser.version
                 page = await browser.new_page()
                 await page.goto("data:text/html,<button>ok</button>", timeout_s=15)

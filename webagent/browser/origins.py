@@ -1,6 +1,6 @@
 """Origins as browsers compare them, the origins a person allows, and the lock that keeps a page on them.
 
-Shared by the async BrowserPage and the runtime's sync driver, so both block and report the same things."""
+Shared by AsyncBrowserPage and the runtime's sync driver, so both block and report the same things."""
 
 from __future__ import annotations
 
@@ -69,7 +69,7 @@ ERROR_PAGE_PREFIX = "chrome-error://"  # the document Chromium commits for a nav
 
 
 class OriginLock:
-    """The origins a page may be on, and what it was stopped from doing. The async BrowserPage and the runtime's
+    """The origins a page may be on, and what it was stopped from doing. AsyncBrowserPage and the runtime's
     sync driver both put every navigation request of the page through ``allows_request`` and close the windows
     ``on_window`` refuses, so the rules are the same on every page path."""
 

@@ -9,7 +9,7 @@ navigation of its frames to another origin blocked before a request leaves the b
 opens elsewhere closed.
 
 The logic lives in pieces written once for both of Playwright's APIs (steps.py): tab.py (state, events, errors),
-observing.py, acting.py and locking.py. BrowserPage runs them on Playwright's async API; sync_page.py runs the
+observing.py, acting.py and locking.py. AsyncBrowserPage runs them on Playwright's async API; sync_page.py runs the
 same pieces on a user's Playwright sync Page.
 """
 
@@ -35,14 +35,14 @@ from webagent.browser.observing import (
 )
 from webagent.browser.origins import OriginLock
 from webagent.browser.snapshot import PageSnapshot
-from webagent.browser.steps import Steps, run_async
+from webagent.browser.steps import Steps, async_run_steps
 from webagent.browser.tab import DEFAULT_TIMEOUT_S, LOAD_TIMEOUTS, WINDOW_SETTLE_S
 from webagent.core import DOMElement, ElementAction, Terminate
 
 T = TypeVar("T")
 
 
-class BrowserPage(Observing, Acting, Locking):
+class AsyncBrowserPage(Observing, Acting, Locking):
     """A page in its own isolated BrowserContext. Every call has a timeout and raises typed errors."""
 
     raw: Page
@@ -53,16 +53,16 @@ class BrowserPage(Observing, Acting, Locking):
 
     async def run_steps(self, steps: Steps[T]) -> T:
         """Run steps of this page's logic (its ``*_steps`` methods) on Playwright's async API."""
-        return await run_async(steps, self._translate)
+        return await async_run_steps(steps, self._translate)
 
     def _spawn(self, steps: Steps[None], closing: bool = False) -> None:
-        task = asyncio.ensure_future(run_async(steps, self._translate))
+        task = asyncio.ensure_future(async_run_steps(steps, self._translate))
         if closing:
             self._closing.add(task)
             task.add_done_callback(self._closing.discard)
 
     async def _route(self, route: Route) -> None:
-        await run_async(self._route_steps(route), self._translate)
+        await async_run_steps(self._route_steps(route), self._translate)
 
     async def wait_for_navigation(self, since: int, timeout_s: float) -> bool:
         """Whether the top document committed a navigation, or the lock blocked one, after ``navigations`` was
@@ -105,7 +105,7 @@ class BrowserPage(Observing, Acting, Locking):
         await self.run_steps(self.unlock_origins_steps())
 
     async def detach(self) -> None:
-        """Leave the Playwright page as it was before this BrowserPage took it: no lock, listeners or DevTools
+        """Leave the Playwright page as it was before this AsyncBrowserPage took it: no lock, listeners or DevTools
         session of ours (for a page that stays its owner's after a run)."""
         await self.run_steps(self.detach_steps())
 
@@ -118,10 +118,10 @@ class BrowserPage(Observing, Acting, Locking):
         try:
             await asyncio.wait_for(self._context.close(), 5.0)
         except (asyncio.TimeoutError, PlaywrightError):
-            pass  # the browser is going away anyway; Browser.close/restart kills what is left
+            pass  # the browser is going away anyway; AsyncBrowser.close/restart kills what is left
 
 
 __all__ = [
     "DEFAULT_TIMEOUT_S", "EVALUATE_THEN_OBSERVE_JS", "EXTRACT_JS", "EXTRACT_JS_PATH", "HELPER_JS", "LOAD_TIMEOUTS",
-    "LOCATE_JS", "OBSERVE_JS", "WINDOW_SETTLE_S", "BrowserPage", "locate_mode", "send_input",
+    "LOCATE_JS", "OBSERVE_JS", "WINDOW_SETTLE_S", "AsyncBrowserPage", "locate_mode", "send_input",
 ]

@@ -1,6 +1,6 @@
 """Finding and killing the OS processes of one Chromium instance (Linux /proc), so restarts leak nothing.
 
-Each Browser launches Chromium with a unique ``--webagent-instance=<id>`` switch (Chromium ignores unknown
+Each AsyncBrowser launches Chromium with a unique ``--webagent-instance=<id>`` switch (Chromium ignores unknown
 switches) so its main process can be found; Playwright starts Chromium as a process-group leader, so every
 helper process (zygote, renderers, utility) shares the main process's pid as its process group id.
 """

@@ -2,8 +2,8 @@
 
 Playwright's async and sync Pages have the same methods: an async call returns an awaitable, a sync call has
 happened when it returns. So the logic of observing, acting and locking a page is written as a generator that
-yields each Playwright call it makes (as a function that starts it) and gets its result back. ``run_async``
-awaits each call (BrowserPage); ``run_sync`` lets each call run where it is (a user's Playwright sync Page, whose
+yields each Playwright call it makes (as a function that starts it) and gets its result back. ``async_run_steps``
+awaits each call (AsyncBrowserPage); ``run_steps`` lets each call run where it is (a user's Playwright sync Page, whose
 calls must stay on the user's thread). Both paths then send the page the same input events, make the same
 checks and raise the same errors, because they run the same code.
 
@@ -72,7 +72,7 @@ Steps = Generator[Step, Any, T]
 Translate = Callable[[str, float, BaseException], BrowserError]
 
 
-async def run_async(steps: Steps[T], translate: Translate) -> T:
+async def async_run_steps(steps: Steps[T], translate: Translate) -> T:
     """Run ``steps`` on an async Playwright Page: await each call it yields."""
     answer: Any = None
     failure: BaseException | None = None
@@ -93,7 +93,7 @@ async def _async_step(step: Step, translate: Translate) -> Any:
         call = asyncio.gather(*started) if step.together else started
         return await (call if step.timeout_s is None else asyncio.wait_for(call, step.timeout_s))
     if isinstance(step, Guarded):
-        body = run_async(step.body, translate) if isgenerator(step.body) else step.body()
+        body = async_run_steps(step.body, translate) if isgenerator(step.body) else step.body()
         try:
             return await asyncio.wait_for(body, step.timeout_s)
         except (asyncio.TimeoutError, PlaywrightError) as error:
@@ -112,7 +112,7 @@ async def _async_step(step: Step, translate: Translate) -> Any:
     return True
 
 
-def run_sync(steps: Steps[T], translate: Translate, pump: Callable[[float], Any]) -> T:
+def run_steps(steps: Steps[T], translate: Translate, pump: Callable[[float], Any]) -> T:
     """Run ``steps`` on a sync Playwright Page: each call has happened when it returns. ``pump(ms)``: a sync
     call that lets Playwright deliver the page's events for ``ms`` (``page.wait_for_timeout``)."""
     answer: Any = None
@@ -133,7 +133,7 @@ def _sync_step(step: Step, translate: Translate, pump: Callable[[float], Any]) -
         return step.start()
     if isinstance(step, Guarded):
         try:
-            return run_sync(step.body, translate, pump) if isgenerator(step.body) else step.body()
+            return run_steps(step.body, translate, pump) if isgenerator(step.body) else step.body()
         except PlaywrightError as error:  # the sync API raises the same Error classes (TimeoutError included)
             raise translate(step.what, step.timeout_s, error) from error
     deadline = time.monotonic() + step.timeout_s

@@ -1,15 +1,18 @@
-"""Blocking facade over the async browser: the same methods, run on a private event-loop thread."""
+"""``Browser`` and ``BrowserPage``: the blocking mirrors of AsyncBrowser and AsyncBrowserPage, with the same methods
+and arguments, each call run on a private event-loop thread."""
 
 from __future__ import annotations
 
 import asyncio
 import threading
-from collections.abc import Coroutine
+from collections.abc import Coroutine, Iterable
 from typing import Any, TypeVar
 
-from webagent.browser.browser import Browser
-from webagent.browser.page import BrowserPage
+from webagent.browser.browser import AsyncBrowser
+from webagent.browser.origins import OriginLock
+from webagent.browser.page import AsyncBrowserPage
 from webagent.browser.snapshot import PageSnapshot
+from webagent.browser.tab import DEFAULT_TIMEOUT_S
 from webagent.core import DOMElement, ElementAction, Terminate
 
 T = TypeVar("T")
@@ -44,8 +47,10 @@ def shared_loop() -> LoopThread:
         return _shared
 
 
-class SyncBrowserPage:
-    def __init__(self, page: BrowserPage, runner: LoopThread) -> None:
+class BrowserPage:
+    """The blocking mirror of AsyncBrowserPage: the same methods with the same arguments."""
+
+    def __init__(self, page: AsyncBrowserPage, runner: LoopThread) -> None:
         self.page = page
         self._run = runner.run
 
@@ -53,50 +58,71 @@ class SyncBrowserPage:
     def raw(self) -> Any:
         return self.page.raw
 
-    def goto(self, url: str, timeout_s: float = 30.0) -> None:
-        self._run(self.page.goto(url, timeout_s=timeout_s))
+    @property
+    def url(self) -> str:
+        return self.page.url
 
-    def observe(self) -> list[DOMElement]:
-        return self._run(self.page.observe())
+    def goto(self, url: str, timeout_s: float | None = None, wait_until: str = "load") -> None:
+        self._run(self.page.goto(url, timeout_s, wait_until))
 
-    def snapshot(self) -> PageSnapshot:
-        return self._run(self.page.snapshot())
+    def observe(self, timeout_s: float | None = None) -> list[DOMElement]:
+        return self._run(self.page.observe(timeout_s))
 
-    def act(self, action: ElementAction | Terminate) -> None:
-        self._run(self.page.act(action))
+    def snapshot(self, timeout_s: float | None = None) -> PageSnapshot:
+        return self._run(self.page.snapshot(timeout_s))
 
-    def evaluate(self, js: str, arg: Any = None) -> Any:
-        return self._run(self.page.evaluate(js, arg))
+    def act(self, action: ElementAction | Terminate, timeout_s: float | None = None) -> None:
+        self._run(self.page.act(action, timeout_s))
+
+    def evaluate(self, js: str, arg: Any = None, timeout_s: float | None = None) -> Any:
+        return self._run(self.page.evaluate(js, arg, timeout_s))
+
+    def lock_origins(self, allowed: Iterable[str]) -> OriginLock:
+        return self._run(self.page.lock_origins(allowed))
+
+    def unlock_origins(self) -> None:
+        self._run(self.page.unlock_origins())
+
+    def evaluate_then_snapshot(self, js: str, arg: Any = None, timeout_s: float | None = None
+                               ) -> tuple[Any, PageSnapshot | None]:
+        return self._run(self.page.evaluate_then_snapshot(js, arg, timeout_s))
+
+    def wait_for_navigation(self, since: int, timeout_s: float) -> bool:
+        return self._run(self.page.wait_for_navigation(since, timeout_s))
+
+    def detach(self) -> None:
+        self._run(self.page.detach())
 
     def close(self) -> None:
         self._run(self.page.close())
 
 
-class SyncBrowser:
-    """``with SyncBrowser.launch() as browser: page = browser.new_page(); page.goto(url); page.observe()``."""
+class Browser:
+    """The blocking mirror of AsyncBrowser:
+    ``with Browser.launch() as browser: page = browser.new_page(); page.goto(url); page.observe()``."""
 
-    def __init__(self, browser: Browser, runner: LoopThread) -> None:
+    def __init__(self, browser: AsyncBrowser, runner: LoopThread) -> None:
         self.browser = browser
         self._runner = runner
 
     @classmethod
-    def launch(cls, headless: bool = True, executable_path: str | None = None, timeout_s: float = 30.0) -> SyncBrowser:
+    def launch(cls, headless: bool = True, executable_path: str | None = None, timeout_s: float = 30.0) -> Browser:
         runner = shared_loop()
-        return cls(runner.run(Browser.launch(headless, executable_path, timeout_s)), runner)
+        return cls(runner.run(AsyncBrowser.launch(headless, executable_path, timeout_s)), runner)
 
-    def new_page(self, viewport: dict[str, int] | None = None) -> SyncBrowserPage:
-        return SyncBrowserPage(self._runner.run(self.browser.new_page(viewport)), self._runner)
+    def new_page(self, viewport: dict[str, int] | None = None, timeout_s: float = DEFAULT_TIMEOUT_S) -> BrowserPage:
+        return BrowserPage(self._runner.run(self.browser.new_page(viewport, timeout_s)), self._runner)
 
     def is_connected(self) -> bool:
         return self.browser.is_connected()
 
-    def restart(self) -> None:
-        self._runner.run(self.browser.restart())
+    def restart(self, if_generation: int | None = None) -> None:
+        self._runner.run(self.browser.restart(if_generation))
 
     def close(self) -> None:
         self._runner.run(self.browser.close())
 
-    def __enter__(self) -> SyncBrowser:
+    def __enter__(self) -> Browser:
         return self
 
     def __exit__(self, *exc: Any) -> None:

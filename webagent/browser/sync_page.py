@@ -1,8 +1,8 @@
-"""A user's Playwright sync Page, observed, acted on and locked by the same page logic as BrowserPage.
+"""A user's Playwright sync Page, observed, acted on and locked by the same page logic as AsyncBrowserPage.
 
 Its calls must stay on the user's thread (the sync API runs its event loop there, between the user's calls), so
-it cannot be handed to BrowserPage on an event loop of ours the way webagent's own SyncBrowserPage is: the
-pieces of the page (observing.py, acting.py, locking.py) run here with steps.run_sync, each Playwright call made
+it cannot be handed to AsyncBrowserPage on an event loop of ours the way webagent's own BrowserPage is: the
+pieces of the page (observing.py, acting.py, locking.py) run here with steps.run_steps, each Playwright call made
 where it is. What differs is only what the sync API cannot do: bound a call from outside (Playwright's own
 timeouts apply; ``evaluate`` has none) and send several input events before the first is answered (they go one
 after the other, in the same order).
@@ -20,7 +20,7 @@ from webagent.browser.locking import Locking
 from webagent.browser.observing import Observing
 from webagent.browser.origins import OriginLock
 from webagent.browser.snapshot import PageSnapshot
-from webagent.browser.steps import Steps, run_sync
+from webagent.browser.steps import Steps, run_steps
 from webagent.browser.tab import DEFAULT_TIMEOUT_S
 from webagent.core import ElementAction, Terminate
 
@@ -41,7 +41,7 @@ class UserSyncPage(Observing, Acting, Locking):
 
     def run_steps(self, steps: Steps[T]) -> T:
         """Run steps of this page's logic (its ``*_steps`` methods) on Playwright's sync API."""
-        return run_sync(steps, self._translate, self.raw.wait_for_timeout)
+        return run_steps(steps, self._translate, self.raw.wait_for_timeout)
 
     def _spawn(self, steps: Steps[None], closing: bool = False) -> None:
         self.run_steps(steps)  # event handlers of the sync API may make calls: a window is closed right here

@@ -246,11 +246,11 @@ def _evaluate_runs(manifest: Path, task: str, episodes: int, seed0: int, pages: 
     """Runs of ``webagent run --task`` on the test seeds, measured as training measures episodes."""
     import time
 
-    from webagent.runtime import Agent
+    from webagent.runtime import AsyncAgent
     from webagent.runtime.evaluation import run_seeds
     from webagent.training.evaluate import EvalResult
 
-    agent = Agent.load(manifest)
+    agent = AsyncAgent.load(manifest)
     started = time.perf_counter()
     runs = asyncio.run(run_seeds(agent, task, range(seed0, seed0 + episodes), "test", pages))
     wins = [run.success for run in runs]

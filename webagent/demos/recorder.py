@@ -31,7 +31,7 @@ from playwright.async_api import Error as PlaywrightError
 from pydantic import BaseModel, ConfigDict, Field
 
 from webagent import __version__
-from webagent.browser import Browser, BrowserPage
+from webagent.browser import AsyncBrowser, AsyncBrowserPage
 from webagent.core import Goal, Observation
 from webagent.core.errors import WebAgentError
 from webagent.demos.errors import RecorderError
@@ -88,9 +88,9 @@ def goal_from_js(value: Any, where: str) -> Goal:
 
 
 class Recorder:
-    """Records episodes of one task (``miniwob:NAME`` or a URL) on one page of a webagent Browser."""
+    """Records episodes of one task (``miniwob:NAME`` or a URL) on one page of a webagent AsyncBrowser."""
 
-    def __init__(self, spec: str, task: Task, browser: Browser, owns_browser: bool, config: RecorderConfig,
+    def __init__(self, spec: str, task: Task, browser: AsyncBrowser, owns_browser: bool, config: RecorderConfig,
                  goal_js: str | None, has_success_check: bool) -> None:
         self.spec = spec
         self.task = task
@@ -109,7 +109,7 @@ class Recorder:
         self.last_stop_reason: RecordingEnd | None = None  # why the last finished episode ended
 
     @classmethod
-    async def open(cls, spec: str, *, browser: Browser | None = None, headless: bool = False,
+    async def open(cls, spec: str, *, browser: AsyncBrowser | None = None, headless: bool = False,
                    goal: Goal | str | None = None, goal_js: str | None = None, success: SuccessCheck | None = None,
                    config: RecorderConfig | None = None) -> Recorder:
         """A page for ``spec`` with the listeners installed (headed by default: a person records).
@@ -126,7 +126,7 @@ class Recorder:
         if is_site and success is not None:
             raise RecorderError(f"{spec}: a site task has its own success check (the spec's); do not pass success")
         owns = browser is None
-        browser = browser or await Browser.launch(headless=headless)
+        browser = browser or await AsyncBrowser.launch(headless=headless)
         try:
             page = await browser.new_page(viewport=config.viewport)
             fixed_goal = Goal(utterance=goal) if isinstance(goal, str) else goal
@@ -149,7 +149,7 @@ class Recorder:
         return recorder
 
     @property
-    def page(self) -> BrowserPage:
+    def page(self) -> AsyncBrowserPage:
         return self.task.page
 
     async def _install(self) -> None:
@@ -278,7 +278,7 @@ def demo_file_name(demo: Demo, index: int) -> str:
 
 async def record(spec: str, out_dir: str | Path, *, goal: Goal | str | None = None, goal_js: str | None = None,
                  success: SuccessCheck | None = None, episodes: int = 1, seed: int | None = None,
-                 split: Split = "train", headless: bool = False, browser: Browser | None = None,
+                 split: Split = "train", headless: bool = False, browser: AsyncBrowser | None = None,
                  config: RecorderConfig | None = None, on_start: EpisodeScript | None = None,
                  on_demo: Callable[[Demo, Path], None] | None = None) -> list[Path]:
     """``webagent record SPEC --out DIR``: record ``episodes`` demos in a row, each saved as it finishes.

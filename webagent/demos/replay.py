@@ -21,7 +21,7 @@ from typing import Annotated, Union
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from webagent.browser import Browser, BrowserError, BrowserPage
+from webagent.browser import AsyncBrowser, BrowserError, AsyncBrowserPage
 from webagent.core import Click, DOMElement, DoubleClick, Goal, Hover, InvalidActionError, Observation, Press, Type
 from webagent.core.actions import ElementAction
 from webagent.core.errors import WebAgentError
@@ -123,7 +123,7 @@ def _retarget(action: ElementAction, ref: int) -> ElementAction:
 # ---------------------------------------------------------------- opening the page state the demo started from
 
 
-def _open_task(demo: Demo, page: BrowserPage, spec: str | None, success: SuccessCheck | None) -> Task:
+def _open_task(demo: Demo, page: AsyncBrowserPage, spec: str | None, success: SuccessCheck | None) -> Task:
     if not spec:
         raise ReplayError("the demo has no task; pass url= to replay it on a page")
     if spec.startswith((MINIWOB_PREFIX, SITE_PREFIX)):  # seeded tasks that report their own reward
@@ -166,13 +166,13 @@ async def _reward(task: Task, has_check: bool, settle_s: float, poll_s: float) -
 # ---------------------------------------------------------------- replay
 
 
-async def replay(demo: Demo, *, browser: Browser | None = None, url: str | None = None,
+async def replay(demo: Demo, *, browser: AsyncBrowser | None = None, url: str | None = None,
                  success: SuccessCheck | None = None, config: ReplayConfig | None = None) -> ReplayResult:
     """Replay ``demo`` on a fresh page. ``url`` overrides ``demo.task`` (e.g. a modified copy of the page);
     ``success`` (JS expression or callable) gives a URL demo its reward (+1 when it holds, else -1)."""
     config = config or ReplayConfig()
     owns = browser is None
-    browser = browser or await Browser.launch()
+    browser = browser or await AsyncBrowser.launch()
     try:
         page = await browser.new_page(viewport=config.viewport)
         spec = url or demo.task
@@ -225,7 +225,7 @@ async def _replay_on(task: Task, spec: str, demo: Demo, has_check: bool, config:
                         demo_reward=demo.reward, reason=reason)
 
 
-async def replay_file(path: str | Path, *, browser: Browser | None = None, url: str | None = None,
+async def replay_file(path: str | Path, *, browser: AsyncBrowser | None = None, url: str | None = None,
                       success: SuccessCheck | None = None, config: ReplayConfig | None = None) -> ReplayResult:
     """``webagent demos replay FILE``: load a demo file (DemoLoadError when bad) and replay it."""
     demo = load_demo(path)

@@ -2,7 +2,7 @@
 Playwright only. Importing it never imports torch."""
 
 from webagent.policies.manifest import ManifestError, PolicyManifest, load_manifest
-from webagent.runtime.agent import Agent, RunSetupError
+from webagent.runtime.agent import Agent, AsyncAgent, RunSetupError
 from webagent.runtime.episode import RunOptions
 from webagent.runtime.errors import (
     GoalNotSupportedError,
@@ -15,7 +15,7 @@ from webagent.runtime.errors import (
 from webagent.runtime.result import RunResult, StepRecord, StepTimings
 
 __all__ = [
-    "Agent", "GoalNotSupportedError", "ManifestError", "ModelIntegrityError", "ModelLoadError", "ModelMissingError",
+    "Agent", "AsyncAgent", "GoalNotSupportedError", "ManifestError", "ModelIntegrityError", "ModelLoadError", "ModelMissingError",
     "PolicyFileError", "PolicyManifest", "RunOptions", "RunResult", "RunSetupError", "StepRecord", "StepTimings",
     "UnsafeActionError", "load_manifest",
 ]

@@ -1,8 +1,9 @@
-"""``Agent``: run an exported policy on a web page, with onnxruntime + numpy + Playwright only (no torch).
+"""``Agent`` and ``AsyncAgent``: run an exported policy on a web page, with onnxruntime + numpy + Playwright only
+(no torch). The two mirror each other: the same methods with the same arguments, blocking or awaited.
 
     agent = Agent.load("policies/login-user.json")      # checks the model's sha256 and that it loads
     result = agent.run("Enter ashlea and k0UQp", url="http://...", fields=lambda u: {...})
-    result = await agent.arun(goal, page=my_playwright_async_page)
+    result = await AsyncAgent.load("policies/login-user.json").run(goal, page=my_playwright_async_page)
     result = agent.run("Delete 'buy milk'", site="examples/todomvc/todomvc.json", url="http://.../react/index.html")
 
 With ``site`` (a site spec, ``SPEC.json`` or ``SPEC.json#PAGE``), the goal's fields come from the spec's phrasings,
@@ -15,26 +16,26 @@ from __future__ import annotations
 import dataclasses
 import os
 from pathlib import Path
-from collections.abc import Sequence
-from typing import Any
+from collections.abc import Callable, Sequence
+from typing import Any, Self
 
 import numpy as np
 from playwright.async_api import Page as AsyncPage
 from playwright.sync_api import Page as SyncPage
 from rich.console import Console
 
-from webagent.browser import Browser, BrowserPage
-from webagent.browser.sync import SyncBrowserPage, shared_loop
+from webagent.browser import AsyncBrowser, AsyncBrowserPage
+from webagent.browser.sync import BrowserPage, shared_loop
 from webagent.core.actions import Action, history_of
 from webagent.core.errors import WebAgentError
 from webagent.core.goal import Goal
 from webagent.core.observation import Observation
 from webagent.policies.manifest import PolicyManifest
-from webagent.runtime.drivers import AsyncDriver, SyncPlaywrightDriver, drive_async, drive_sync, wrap_async_page
-from webagent.runtime.episode import RunOptions, as_goal, check_goal, episode
+from webagent.runtime.drivers import AsyncDriver, Driver, async_drive, drive, wrap_async_page
+from webagent.runtime.episode import FieldParser, RunOptions, as_goal, check_goal, episode
 from webagent.runtime.inference import OnnxPolicy
 from webagent.runtime.log import StepLog
-from webagent.runtime.result import RunResult
+from webagent.runtime.result import RunResult, StepRecord
 from webagent.tasks.base import Task
 from webagent.tasks.factory import make_task
 from webagent.tasks.site import SITE_PREFIX
@@ -58,12 +59,15 @@ class _GreedyActor:
         return self.policy.decide(obs).action
 
 
-class Agent:
+class _LoadedPolicy:
+    """What both agents share: the verified policy, and the core Policy interface (so evaluation code can roll
+    an agent out like any other policy)."""
+
     def __init__(self, policy: OnnxPolicy) -> None:
         self.policy = policy
 
     @classmethod
-    def load(cls, manifest_path: str | os.PathLike[str], *, threads: int = 1) -> Agent:
+    def load(cls, manifest_path: str | os.PathLike[str], *, threads: int = 1) -> Self:
         """Read the manifest, verify the model file (exists, sha256, loads as a DOMnet graph). Raises
         ManifestError / ModelMissingError / ModelIntegrityError / ModelLoadError, never touching a page."""
         return cls(OnnxPolicy.load(manifest_path, threads=threads))
@@ -76,15 +80,40 @@ class Agent:
     def name(self) -> str:
         return self.policy.manifest.name
 
-    # --- as a core Policy (so evaluation code can roll it out like any other policy) ---------------------------
-
     def start(self, goal: Goal, rng: np.random.Generator) -> _GreedyActor:
         return _GreedyActor(self.policy)
 
     def act(self, obs: Observation) -> Action:
         return self.policy.decide(obs).action
 
-    async def judges_done(self, goal: GoalLike, page: BrowserPage, history: Sequence[Action] = ()) -> float | None:
+    def _prepare(self, goal: GoalLike, options: RunOptions, log: Path | None, console: Console | None,
+                 site: bool = False) -> tuple[Goal, RunOptions, StepLog]:
+        checked = check_goal(as_goal(goal), self.policy, can_parse=site or options.fields is not None,
+                             ground=options.check_goal)
+        step_log = StepLog(console, log)
+        user_hook = options.on_step
+
+        def on_step(record: Any) -> None:
+            step_log.step(record)
+            if user_hook is not None:
+                user_hook(record)
+
+        return checked, dataclasses.replace(options, on_step=on_step), step_log
+
+    @staticmethod
+    def _finish(result: RunResult, step_log: StepLog, trace: Path | None, log: Path | None) -> RunResult:
+        result = result.model_copy(update={"trace": None if trace is None else str(trace),
+                                           "log": None if log is None else str(log)})
+        step_log.end(result)
+        return result
+
+
+class AsyncAgent(_LoadedPolicy):
+    """An exported policy run with asyncio, on a webagent AsyncBrowserPage, a Playwright async Page or a browser
+    of its own. ``Agent`` is its blocking mirror: the same methods with the same arguments."""
+
+    async def judges_done(self, goal: GoalLike, page: AsyncBrowserPage, history: Sequence[Action] = ()
+                          ) -> float | None:
         """p(stop) of the policy's stop head on the page as it is now, after the run's actions ``history`` (None:
         the network has none): whether a run would end by itself here. Benchmarks ask it on the page where a
         task's own check first held."""
@@ -95,52 +124,42 @@ class Agent:
                           history=history_of(history))
         return self.policy.decide(obs).stop_p
 
-    # --- runs -----------------------------------------------------------------------------------------------
-
-    def _prepare(self, goal: GoalLike, options: dict[str, Any], log: Path | None, console: Console | None,
-                 site: bool = False) -> tuple[Goal, RunOptions, StepLog]:
-        run_options = RunOptions(**options)
-        checked = check_goal(as_goal(goal), self.policy, can_parse=site or run_options.fields is not None,
-                             ground=run_options.check_goal)
-        step_log = StepLog(console, log)
-        user_hook = run_options.on_step
-
-        def on_step(record: Any) -> None:
-            step_log.step(record)
-            if user_hook is not None:
-                user_hook(record)
-
-        return checked, dataclasses.replace(run_options, on_step=on_step), step_log
-
-    @staticmethod
-    def _finish(result: RunResult, step_log: StepLog, trace: Path | None, log: Path | None) -> RunResult:
-        result = result.model_copy(update={"trace": None if trace is None else str(trace),
-                                           "log": None if log is None else str(log)})
-        step_log.end(result)
-        return result
-
-    async def arun(
-        self, goal: GoalLike, page: BrowserPage | AsyncPage | None = None, *, url: str | None = None,
-        task: Task | None = None, site: SiteLike | None = None, trace: str | os.PathLike[str] | None = None,
+    async def run(
+        self, goal: GoalLike, page: AsyncBrowserPage | AsyncPage | None = None, *, url: str | None = None,
+        task: Task | None = None, site: SiteLike | None = None,
+        max_steps: int | None = RunOptions.max_steps, max_seconds: float | None = RunOptions.max_seconds,
+        allowed_origins: Sequence[str] | None = RunOptions.allowed_origins, dry_run: bool = RunOptions.dry_run,
+        success: str | None = RunOptions.success, fields: FieldParser | None = RunOptions.fields,
+        max_repeats: int = RunOptions.max_repeats, screenshots: str | os.PathLike[str] | None = None,
+        on_step: Callable[[StepRecord], None] | None = RunOptions.on_step, check_goal: bool = RunOptions.check_goal,
+        learned_stop: bool | None = RunOptions.learned_stop, trace: str | os.PathLike[str] | None = None,
         log: str | os.PathLike[str] | None = None, console: Console | None = None, headed: bool = False,
-        **options: Any,
     ) -> RunResult:
-        """Run on ``page`` (a BrowserPage or a Playwright async Page; opened at ``url`` if given), or on a browser
-        of its own at ``url``. ``task``: a site/MiniWoB task whose outcome ends the run. ``site``: a site spec
-        whose set-up runs first and whose predicate ends the run (``url`` then defaults to the spec's page).
-        ``options``: RunOptions."""
-        trace_path, log_path = _path(trace), _path(log)
+        """Run on ``page`` (opened at ``url`` if given), or on a browser of its own at ``url``. ``task``: a
+        site/MiniWoB task whose outcome ends the run. ``site``: a site spec whose set-up runs first and whose
+        predicate ends the run (``url`` then defaults to the spec's page). The limits and checks are RunOptions'
+        fields; ``trace``: a Playwright trace file, ``log``: one JSON line per step, ``console``: where steps
+        print."""
+        options = RunOptions(max_steps=max_steps, max_seconds=max_seconds, allowed_origins=_origins(allowed_origins),
+                             dry_run=dry_run, success=success, fields=fields, max_repeats=max_repeats,
+                             screenshots=_path(screenshots), on_step=on_step, check_goal=check_goal,
+                             learned_stop=learned_stop)
+        return await self._run(goal, page, url, task, site, options, _path(trace), _path(log), console, headed)
+
+    async def _run(self, goal: GoalLike, page: AsyncBrowserPage | AsyncPage | None, url: str | None,
+                   task: Task | None, site: SiteLike | None, options: RunOptions, trace_path: Path | None,
+                   log_path: Path | None, console: Console | None, headed: bool) -> RunResult:
         checked, run_options, step_log = self._prepare(goal, options, log_path, console, site=site is not None)
         if site is not None and task is not None:
-            raise RunSetupError("arun: give a site or a task, not both")
+            raise RunSetupError("run: give a site or a task, not both")
         if page is None and url is None and site is None:
-            raise RunSetupError("arun: give a page or a url to open")
-        if isinstance(page, SyncBrowserPage | SyncPage):
-            raise RunSetupError("arun: this is a sync page; call agent.run(...) instead")
-        own_browser = await Browser.launch(headless=not headed) if page is None else None
+            raise RunSetupError("run: give a page or a url to open")
+        if isinstance(page, BrowserPage | SyncPage):
+            raise RunSetupError("AsyncAgent.run: this is a sync page; use webagent.Agent instead")
+        own_browser = await AsyncBrowser.launch(headless=not headed) if page is None else None
         try:
             browser_page = (await own_browser.new_page() if own_browser is not None
-                            else page if isinstance(page, BrowserPage) else wrap_async_page(page))
+                            else page if isinstance(page, AsyncBrowserPage) else wrap_async_page(page))
             if site is not None:
                 task, checked = await self._set_up_site(site, browser_page, checked, url, run_options)
                 url = url if url is not None else browser_page.url  # the spec's page, where the set-up left it
@@ -155,7 +174,7 @@ class Agent:
             try:
                 # The lock is anchored on the URL given, not on wherever the start page's scripts took the browser.
                 start_url = url if url is not None else browser_page.url
-                result = await drive_async(episode(self.policy, checked, run_options, start_url), driver)
+                result = await async_drive(episode(self.policy, checked, run_options, start_url), driver)
             finally:
                 if trace_path is not None:
                     await driver.stop_trace(trace_path)
@@ -166,42 +185,7 @@ class Agent:
                 await own_browser.close()
         return self._finish(result, step_log, trace_path, log_path)
 
-    def run(
-        self, goal: GoalLike, page: SyncPage | SyncBrowserPage | None = None, *, url: str | None = None,
-        task: Task | None = None, site: SiteLike | None = None, trace: str | os.PathLike[str] | None = None,
-        log: str | os.PathLike[str] | None = None, console: Console | None = None, headed: bool = False,
-        **options: Any,
-    ) -> RunResult:
-        """Blocking run on a Playwright sync Page, a webagent SyncBrowserPage, or (page None) a browser of its own
-        opened at ``url``. The same arguments and options as ``arun``."""
-        if isinstance(page, AsyncPage | BrowserPage):
-            raise RunSetupError("run: this is an async page; use `await agent.arun(...)` instead")
-        if not isinstance(page, SyncPage):
-            inner = page.page if isinstance(page, SyncBrowserPage) else None
-            return shared_loop().run(self.arun(goal, inner, url=url, task=task, site=site, trace=trace, log=log,
-                                               console=console, headed=headed, **options))
-        if site is not None or task is not None:  # set-up and outcomes drive the page through the async API
-            raise RunSetupError("run: site= and task= need a SyncBrowserPage or a browser of the agent's own, not "
-                                "a Playwright sync Page")
-        trace_path, log_path = _path(trace), _path(log)
-        checked, run_options, step_log = self._prepare(goal, options, log_path, console)
-        if run_options.learned_stop is None:
-            run_options = dataclasses.replace(run_options, learned_stop=run_options.success is None)
-        driver = SyncPlaywrightDriver(page)
-        if url is not None:
-            driver.goto(url)
-        if trace_path is not None:
-            driver.start_trace()
-        try:
-            result = drive_sync(episode(self.policy, checked, run_options, url if url is not None else page.url),
-                                driver)
-        finally:
-            if trace_path is not None:
-                driver.stop_trace(trace_path)
-        return self._finish(result, step_log, trace_path, log_path)
-
-
-    async def _set_up_site(self, site: SiteLike, page: BrowserPage, goal: Goal, url: str | None,
+    async def _set_up_site(self, site: SiteLike, page: AsyncBrowserPage, goal: Goal, url: str | None,
                            options: RunOptions) -> tuple[Task, Goal]:
         """The site task of a run on ``page``: reset on the goal (its fields parsed from the words by the spec,
         its set-up done), and the goal as the policy takes it."""
@@ -209,6 +193,63 @@ class Agent:
         the_task = make_task(ref if ref.startswith(SITE_PREFIX) else SITE_PREFIX + ref, page, goal=goal, url=url)
         drawn = await the_task.reset(None)
         return the_task, check_goal(drawn, self.policy, can_parse=True, ground=options.check_goal)
+
+
+class Agent(_LoadedPolicy):
+    """An exported policy run blocking: on a Playwright sync Page, a webagent BrowserPage or a browser of its
+    own. The blocking mirror of ``AsyncAgent``, with the same methods and arguments."""
+
+    def judges_done(self, goal: GoalLike, page: BrowserPage, history: Sequence[Action] = ()) -> float | None:
+        """AsyncAgent.judges_done on a webagent BrowserPage."""
+        return shared_loop().run(AsyncAgent(self.policy).judges_done(goal, page.page, history))
+
+    def run(
+        self, goal: GoalLike, page: BrowserPage | SyncPage | None = None, *, url: str | None = None,
+        task: Task | None = None, site: SiteLike | None = None,
+        max_steps: int | None = RunOptions.max_steps, max_seconds: float | None = RunOptions.max_seconds,
+        allowed_origins: Sequence[str] | None = RunOptions.allowed_origins, dry_run: bool = RunOptions.dry_run,
+        success: str | None = RunOptions.success, fields: FieldParser | None = RunOptions.fields,
+        max_repeats: int = RunOptions.max_repeats, screenshots: str | os.PathLike[str] | None = None,
+        on_step: Callable[[StepRecord], None] | None = RunOptions.on_step, check_goal: bool = RunOptions.check_goal,
+        learned_stop: bool | None = RunOptions.learned_stop, trace: str | os.PathLike[str] | None = None,
+        log: str | os.PathLike[str] | None = None, console: Console | None = None, headed: bool = False,
+    ) -> RunResult:
+        """AsyncAgent.run, blocking. On a Playwright sync Page the run acts on the caller's thread; ``site`` and
+        ``task`` then need a BrowserPage or the agent's own browser, whose set-up and outcomes run on asyncio."""
+        options = RunOptions(max_steps=max_steps, max_seconds=max_seconds, allowed_origins=_origins(allowed_origins),
+                             dry_run=dry_run, success=success, fields=fields, max_repeats=max_repeats,
+                             screenshots=_path(screenshots), on_step=on_step, check_goal=check_goal,
+                             learned_stop=learned_stop)
+        trace_path, log_path = _path(trace), _path(log)
+        if isinstance(page, AsyncPage | AsyncBrowserPage):
+            raise RunSetupError("Agent.run: this is an async page; use webagent.AsyncAgent instead")
+        if not isinstance(page, SyncPage):
+            inner = page.page if isinstance(page, BrowserPage) else None
+            return shared_loop().run(AsyncAgent(self.policy)._run(goal, inner, url, task, site, options, trace_path,
+                                                                  log_path, console, headed))
+        if site is not None or task is not None:
+            raise RunSetupError("run: site= and task= need a BrowserPage or a browser of the agent's own, not a "
+                                "Playwright sync Page")
+        checked, run_options, step_log = self._prepare(goal, options, log_path, console)
+        if run_options.learned_stop is None:
+            run_options = dataclasses.replace(run_options, learned_stop=run_options.success is None)
+        driver = Driver(page)
+        if url is not None:
+            driver.goto(url)
+        if trace_path is not None:
+            driver.start_trace()
+        try:
+            result = drive(episode(self.policy, checked, run_options, url if url is not None else page.url), driver)
+        finally:
+            if trace_path is not None:
+                driver.stop_trace(trace_path)
+        return self._finish(result, step_log, trace_path, log_path)
+
+
+def _origins(value: Sequence[str] | None) -> tuple[str, ...] | None:
+    if value is None or isinstance(value, str | bytes):  # RunOptions names a lone string as the mistake it is
+        return value  # type: ignore[return-value]
+    return tuple(value)
 
 
 def _path(value: str | os.PathLike[str] | None) -> Path | None:

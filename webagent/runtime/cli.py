@@ -12,9 +12,9 @@ from pathlib import Path
 
 from rich.console import Console
 
-from webagent.browser import Browser
+from webagent.browser import AsyncBrowser
 from webagent.core.goal import Goal
-from webagent.runtime.agent import Agent, RunSetupError
+from webagent.runtime.agent import Agent, AsyncAgent, RunSetupError
 from webagent.runtime.episode import as_goal
 from webagent.runtime.episode import check_goal as check_goal_fits
 from webagent.core.text import markup_safe
@@ -53,12 +53,12 @@ def run_cli(
         if url is None or not goal:
             raise RunSetupError("give a goal and a url (or a task)")
         return agent.run(goal, url=url, headed=headed, trace=trace, log=log, console=console, **options)
-    return asyncio.run(_run_task(agent, goal, task, seed, headed, trace, log, console, options))
+    return asyncio.run(_run_task(AsyncAgent(agent.policy), goal, task, seed, headed, trace, log, console, options))
 
 
-async def _run_task(agent: Agent, goal: str | None, spec: str, seed: int | None, headed: bool, trace: Path | None,
+async def _run_task(agent: AsyncAgent, goal: str | None, spec: str, seed: int | None, headed: bool, trace: Path | None,
                     log: Path | None, console: Console, options: dict) -> RunResult:
-    browser = await Browser.launch(headless=not headed)
+    browser = await AsyncBrowser.launch(headless=not headed)
     try:
         page = await browser.new_page()
         kwargs = {"goal": Goal(utterance=goal)} if goal and not spec.startswith("miniwob:") else {}
@@ -67,6 +67,6 @@ async def _run_task(agent: Agent, goal: str | None, spec: str, seed: int | None,
         the_task = make_task(spec, page, **kwargs)
         drawn = await the_task.reset(seed)  # opens the page; a site task turns the utterance into fields
         console.print(f"goal: {markup_safe(drawn)}", highlight=False)  # the goal and page are not markup
-        return await agent.arun(drawn, page, task=the_task, trace=trace, log=log, console=console, **options)
+        return await agent.run(drawn, page, task=the_task, trace=trace, log=log, console=console, **options)
     finally:
         await browser.close()

@@ -1,8 +1,8 @@
-"""Answer the episode loop's page requests: asynchronously on a webagent BrowserPage (which a Playwright async
+"""Answer the episode loop's page requests: asynchronously on a webagent AsyncBrowserPage (which a Playwright async
 Page is wrapped into) or synchronously on a user's Playwright sync Page (a UserSyncPage).
 
 Both pages run one implementation of observing, acting and locking (webagent/browser/steps.py), and the drivers
-share theirs the same way: each request is answered by steps written once below (``PageDriver``), which the
+share theirs the same way: each request is answered by steps written once below (``DriverBase``), which the
 async driver awaits and the sync driver runs on the user's thread. So every page path observes and acts alike:
 the same input events, the same checks, the same errors."""
 
@@ -17,7 +17,7 @@ from playwright.async_api import Error as PlaywrightError
 from playwright.async_api import Page as AsyncPage
 from playwright.sync_api import Page as SyncPage
 
-from webagent.browser import BrowserError, BrowserPage, NavigationError, PageSnapshot
+from webagent.browser import BrowserError, AsyncBrowserPage, NavigationError, PageSnapshot
 from webagent.browser.steps import Call, Steps
 from webagent.browser.sync_page import UserSyncPage
 from webagent.browser.tab import DEFAULT_TIMEOUT_S
@@ -33,15 +33,15 @@ OBSERVE_ATTEMPTS = 3
 # origin lock to block it) before it is taken again: one that never ends (a 204, a download) then stays put.
 NAVIGATION_SETTLE_S = 2.0
 # What a driver drives: both run the same page logic, one on each of Playwright's APIs.
-DrivenPage = BrowserPage | UserSyncPage
+DrivenPage = AsyncBrowserPage | UserSyncPage
 
 
-class UserPage(BrowserPage):
-    """A user's Playwright async Page, as a BrowserPage for one run: the driver detaches it afterwards."""
+class UserPage(AsyncBrowserPage):
+    """A user's Playwright async Page, as a AsyncBrowserPage for one run: the driver detaches it afterwards."""
 
 
-def wrap_async_page(page: AsyncPage, timeout_s: float = DEFAULT_TIMEOUT_S) -> BrowserPage:
-    """A user's Playwright async Page as a BrowserPage (our extractor is installed on first observation)."""
+def wrap_async_page(page: AsyncPage, timeout_s: float = DEFAULT_TIMEOUT_S) -> AsyncBrowserPage:
+    """A user's Playwright async Page as a AsyncBrowserPage (our extractor is installed on first observation)."""
 
     def connected() -> bool:
         browser = page.context.browser
@@ -50,7 +50,7 @@ def wrap_async_page(page: AsyncPage, timeout_s: float = DEFAULT_TIMEOUT_S) -> Br
     return UserPage(page, page.context, connected, timeout_s=timeout_s)
 
 
-class PageDriver:
+class DriverBase:
     """How each page request is answered, as steps of the page's logic; a subclass runs them on its API."""
 
     def __init__(self, tab: DrivenPage, task: Task | None = None) -> None:
@@ -142,8 +142,8 @@ class PageDriver:
         yield from self._timed_steps(lambda: self.tab.raw.context.tracing.stop(path=str(path)))
 
 
-class AsyncDriver(PageDriver):
-    def __init__(self, page: BrowserPage, task: Task | None = None) -> None:
+class AsyncDriver(DriverBase):
+    def __init__(self, page: AsyncBrowserPage, task: Task | None = None) -> None:
         super().__init__(page, task)
         self.page = page
 
@@ -167,7 +167,7 @@ class AsyncDriver(PageDriver):
         await self.page.run_steps(self.stop_trace_steps(path))
 
 
-class SyncPlaywrightDriver(PageDriver):
+class Driver(DriverBase):
     """A user's Playwright sync Page (``page``), driven on the user's thread through a UserSyncPage (``user_page``,
     the driver's ``tab``): Playwright's own timeouts apply, and ``evaluate`` has none of its own."""
 
@@ -193,7 +193,7 @@ class SyncPlaywrightDriver(PageDriver):
         self.user_page.run_steps(self.stop_trace_steps(path))
 
 
-def drive_sync(loop: Generator[Request, Any, T], driver: SyncPlaywrightDriver) -> T:
+def drive(loop: Generator[Request, Any, T], driver: Driver) -> T:
     try:
         request = next(loop)
         while True:
@@ -204,7 +204,7 @@ def drive_sync(loop: Generator[Request, Any, T], driver: SyncPlaywrightDriver) -
         driver.close()
 
 
-async def drive_async(loop: Generator[Request, Any, T], driver: AsyncDriver) -> T:
+async def async_drive(loop: Generator[Request, Any, T], driver: AsyncDriver) -> T:
     try:
         request = next(loop)
         while True:

@@ -2,7 +2,7 @@
 
 The loop yields what it needs from the page (``Observe``, ``Act``, ``Evaluate``, ``Screenshot``, ``AskOutcome``)
 and receives the answer; ``drivers.py`` answers them synchronously (a user's Playwright sync Page) or
-asynchronously (our BrowserPage, a Playwright async Page). So the safety rules below hold on every path:
+asynchronously (our AsyncBrowserPage, a Playwright async Page). So the safety rules below hold on every path:
 
   check the goal's words against the policy's training goals (refuse before any page call)
   observe -> stop if the task is over / the page left the allowed origins / the step or time limit is reached

@@ -12,9 +12,9 @@ import asyncio
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from webagent.browser import Browser
+from webagent.browser import AsyncBrowser
 from webagent.core.errors import WebAgentError
-from webagent.runtime.agent import Agent
+from webagent.runtime.agent import AsyncAgent
 from webagent.runtime.result import RunResult
 from webagent.tasks.base import Split
 from webagent.tasks.factory import make_task
@@ -33,11 +33,11 @@ class SeedRun:
         return self.result is not None and bool(self.result.success)
 
 
-async def run_seeds(agent: Agent, task_spec: str, seeds: Sequence[int], split: Split = "test", pages: int = 4,
+async def run_seeds(agent: AsyncAgent, task_spec: str, seeds: Sequence[int], split: Split = "test", pages: int = 4,
                     **options: object) -> list[SeedRun]:
-    """One ``agent.arun`` per seed on ``task_spec`` (``miniwob:NAME`` or ``site:SPEC``), on ``pages`` pages of one
-    headless browser, in the order of ``seeds``. ``options``: RunOptions for every run."""
-    browser = await Browser.launch(headless=True)
+    """One ``agent.run`` per seed on ``task_spec`` (``miniwob:NAME`` or ``site:SPEC``), on ``pages`` pages of one
+    headless browser, in the order of ``seeds``. ``options``: AsyncAgent.run's limits and checks for every run."""
+    browser = await AsyncBrowser.launch(headless=True)
     queue = list(enumerate(seeds))
     runs: list[SeedRun | None] = [None] * len(seeds)
 
@@ -49,7 +49,7 @@ async def run_seeds(agent: Agent, task_spec: str, seeds: Sequence[int], split: S
                 index, seed = queue.pop(0)
                 try:
                     goal = await task.reset(seed, split)
-                    runs[index] = SeedRun(seed, await agent.arun(goal, page, task=task, **options))
+                    runs[index] = SeedRun(seed, await agent.run(goal, page, task=task, **options))
                 except WebAgentError as error:  # counted as a failure; the next seed gets a fresh page
                     runs[index] = SeedRun(seed, None, f"{type(error).__name__}: {str(error)[:200]}")
                     await task.close()

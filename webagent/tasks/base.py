@@ -6,7 +6,7 @@ from typing import Protocol, runtime_checkable
 
 from pydantic import BaseModel, ConfigDict
 
-from webagent.browser import BrowserPage, PageSnapshot
+from webagent.browser import AsyncBrowserPage, PageSnapshot
 from webagent.core import Goal
 from webagent.core.episode import Split  # defined in core (an Episode records its split); importable from here too
 
@@ -23,7 +23,7 @@ class TaskOutcome(BaseModel):
 @runtime_checkable
 class Task(Protocol):
     name: str
-    page: BrowserPage
+    page: AsyncBrowserPage
 
     async def reset(self, seed: int | None = None, split: Split = "train") -> Goal:
         """Start a new episode; return its goal."""

@@ -11,9 +11,9 @@ import numpy as np
 from playwright.async_api import Error as PlaywrightError
 
 from webagent.browser import (
-    Browser,
+    AsyncBrowser,
     BrowserCrashedError,
-    BrowserPage,
+    AsyncBrowserPage,
     BrowserTimeoutError,
     NavigationError,
     PageCrashedError,
@@ -30,7 +30,7 @@ from webagent.tasks.base import SnapshotOutcome, Split, Task, TaskOutcome
 from webagent.tasks.factory import make_task
 from webagent.tasks.site_setup import SiteSetupError
 
-TaskFactory = Callable[[BrowserPage], Task]
+TaskFactory = Callable[[AsyncBrowserPage], Task]
 
 # Ending an episode with Terminate() before the task finished counts as a failure, like a timeout.
 TERMINATE_UNFINISHED_REWARD = -1.0
@@ -70,7 +70,7 @@ class AsyncWebEnv:
     A crashed page or browser is replaced on the next ``reset`` (the browser is restarted, old processes killed).
     """
 
-    def __init__(self, browser: Browser, owns_browser: bool, factory: TaskFactory, name: str, max_steps: int,
+    def __init__(self, browser: AsyncBrowser, owns_browser: bool, factory: TaskFactory, name: str, max_steps: int,
                  viewport: dict[str, int] | None) -> None:
         self.browser = browser
         self._owns_browser = owns_browser
@@ -87,7 +87,7 @@ class AsyncWebEnv:
         self._goal: Goal | None = None
 
     @classmethod
-    async def create(cls, spec_or_task_factory: str | TaskFactory, browser: Browser | None = None,
+    async def create(cls, spec_or_task_factory: str | TaskFactory, browser: AsyncBrowser | None = None,
                      max_steps: int = DEFAULT_MAX_STEPS, viewport: dict[str, int] | None = None,
                      **task_kwargs: Any) -> AsyncWebEnv:
         """``spec_or_task_factory``: ``"miniwob:click-button"``, a URL (``task_kwargs`` go to PageTask), or a
@@ -99,7 +99,7 @@ class AsyncWebEnv:
         else:
             factory, name = spec_or_task_factory, getattr(spec_or_task_factory, "__name__", "task")
         owns = browser is None
-        browser = browser or await Browser.launch()
+        browser = browser or await AsyncBrowser.launch()
         env = cls(browser, owns, factory, name, max_steps, viewport)
         try:
             await env._new_task()
@@ -116,7 +116,7 @@ class AsyncWebEnv:
             self.name = self.task.name
 
     @property
-    def page(self) -> BrowserPage:
+    def page(self) -> AsyncBrowserPage:
         if self.task is None:
             raise EnvStateError("the env is closed")
         return self.task.page

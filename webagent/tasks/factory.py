@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from webagent.browser import BrowserPage
+from webagent.browser import AsyncBrowserPage
 from webagent.core.errors import WebAgentError
 from webagent.tasks.base import Task
 from webagent.tasks.miniwob import MiniWoBTask
@@ -18,7 +18,7 @@ class TaskSpecError(WebAgentError, ValueError):
     """A task spec that is neither ``miniwob:<name>`` nor an http(s)/file URL."""
 
 
-def make_task(spec: str, page: BrowserPage, **kwargs: Any) -> Task:
+def make_task(spec: str, page: AsyncBrowserPage, **kwargs: Any) -> Task:
     """``make_task("miniwob:click-button", page)``, ``make_task("site:examples/webmail/task.json", page)``,
     ``make_task("site:examples/todomvc/todomvc.json#react,vue", page)`` (pages of a family) or
     ``make_task(url, page, goal=..., success="js expr")``."""

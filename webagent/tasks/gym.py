@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from webagent.browser import Browser
+from webagent.browser import AsyncBrowser
 from webagent.browser.sync import shared_loop
 from webagent.core import Action, InvalidActionError, Observation
 from webagent.core.limits import DEFAULT_MAX_STEPS
@@ -58,12 +58,12 @@ class WebEnv(_Base):  # type: ignore[misc, valid-type]
     actions: every member of ``action_space`` can be stepped, so an action the page cannot take (a ref not on it,
     Type into a non-input, a target gone stale since it was observed) ends the episode as rollout() records it,
     with ACTION_FAILED_REWARD, the unchanged observation and ``info["reason"]`` saying why, instead of raising.
-    ``browser``: share an open Browser (the env then leaves it open) instead of launching one.
+    ``browser``: share an open AsyncBrowser (the env then leaves it open) instead of launching one.
     """
 
     metadata: dict[str, Any] = {"render_modes": []}
 
-    def __init__(self, spec: str | TaskFactory, max_steps: int = DEFAULT_MAX_STEPS, browser: Browser | None = None,
+    def __init__(self, spec: str | TaskFactory, max_steps: int = DEFAULT_MAX_STEPS, browser: AsyncBrowser | None = None,
                  **task_kwargs: Any) -> None:
         self._runner = shared_loop()
         self.env: AsyncWebEnv = self._runner.run(

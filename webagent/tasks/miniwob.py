@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from webagent.browser import BrowserPage, BrowserTimeoutError, PageSnapshot
+from webagent.browser import AsyncBrowserPage, BrowserTimeoutError, PageSnapshot
 from webagent.core import Goal
 from webagent.core.errors import WebAgentError
 from webagent.tasks.base import Split, TaskOutcome
@@ -69,7 +69,7 @@ def _outcome(done: bool, raw_reward: float, reason: str | None) -> TaskOutcome |
 class MiniWoBTask:
     """``miniwob:<name>``: success is raw reward > 0; the page's own EPISODE_MAX_TIME ends slow episodes."""
 
-    def __init__(self, name: str, page: BrowserPage, server: MiniWoBServer | None = None,
+    def __init__(self, name: str, page: AsyncBrowserPage, server: MiniWoBServer | None = None,
                  reload_every_episode: bool | None = None, ready_timeout_s: float = 20.0) -> None:
         self.name = name
         self.page = page

@@ -6,11 +6,11 @@ import inspect
 import time
 from collections.abc import Awaitable, Callable
 
-from webagent.browser import BrowserPage
+from webagent.browser import AsyncBrowserPage
 from webagent.core import Goal
 from webagent.tasks.base import Split, TaskOutcome
 
-SuccessCheck = str | Callable[[BrowserPage], bool | Awaitable[bool]]
+SuccessCheck = str | Callable[[AsyncBrowserPage], bool | Awaitable[bool]]
 
 
 class PageTask:
@@ -20,7 +20,7 @@ class PageTask:
     ignored. The episode ends with +1 when the check first holds, with -1 ("timed out") after ``max_time_s``.
     """
 
-    def __init__(self, url: str, page: BrowserPage, goal: Goal | None = None, success: SuccessCheck | None = None,
+    def __init__(self, url: str, page: AsyncBrowserPage, goal: Goal | None = None, success: SuccessCheck | None = None,
                  max_time_s: float = 60.0, name: str | None = None) -> None:
         self.name = name or url
         self.url = url

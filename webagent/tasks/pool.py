@@ -8,7 +8,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from webagent.browser import Browser
+from webagent.browser import AsyncBrowser
 from webagent.core import Episode
 from webagent.core.limits import DEFAULT_MAX_STEPS
 from webagent.core.policy import Policy
@@ -30,19 +30,19 @@ class EnvPool:
     on a fresh page (the browser is restarted once for all pages that saw the same crash).
     """
 
-    def __init__(self, envs: list[AsyncWebEnv], browser: Browser, owns_browser: bool) -> None:
+    def __init__(self, envs: list[AsyncWebEnv], browser: AsyncBrowser, owns_browser: bool) -> None:
         self.envs = envs
         self.browser = browser
         self._owns_browser = owns_browser
         self.reruns = 0  # episodes re-run after a page or browser crash
 
     @classmethod
-    async def create(cls, spec: str | TaskFactory, n_pages: int, browser: Browser | None = None,
+    async def create(cls, spec: str | TaskFactory, n_pages: int, browser: AsyncBrowser | None = None,
                      max_steps: int = DEFAULT_MAX_STEPS) -> EnvPool:
         if n_pages < 1:
             raise ValueError(f"n_pages must be >= 1, got {n_pages}")
         owns = browser is None
-        browser = browser or await Browser.launch()
+        browser = browser or await AsyncBrowser.launch()
         envs = [await AsyncWebEnv.create(spec, browser=browser, max_steps=max_steps) for _ in range(n_pages)]
         return cls(envs, browser, owns)
 

@@ -32,7 +32,7 @@ from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from webagent.browser import BrowserPage, NavigationError, origin_of
+from webagent.browser import AsyncBrowserPage, NavigationError, origin_of
 from webagent.core import Goal
 from webagent.core.errors import WebAgentError
 from webagent.core.limits import DEFAULT_MAX_STEPS
@@ -204,7 +204,7 @@ class SiteTask:
     (or the page's ``parse_goal``). ``pages`` picks pages of a family; ``url`` runs on that page instead of the
     spec's own (an implementation served elsewhere); ``max_time_s`` overrides the spec's (a person recording)."""
 
-    def __init__(self, spec: SiteSpec, page: BrowserPage, goal: Goal | None = None, *,
+    def __init__(self, spec: SiteSpec, page: AsyncBrowserPage, goal: Goal | None = None, *,
                  pages: list[str] | None = None, url: str | None = None, max_time_s: float | None = None) -> None:
         self.spec = spec
         self.name = f"{SITE_PREFIX}{spec.name}"

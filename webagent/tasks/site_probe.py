@@ -7,7 +7,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
-from webagent.browser import Browser
+from webagent.browser import AsyncBrowser
 from webagent.core.errors import WebAgentError
 from webagent.tasks.env import AsyncWebEnv
 from webagent.tasks.site import SITE_PREFIX, PAGES_MARK, SiteSpec
@@ -22,12 +22,12 @@ class PageProbe:
 
 
 async def probe_pages(spec_path: str, pages: list[str] | None = None, seeds: int = 2,
-                      browser: Browser | None = None) -> list[PageProbe]:
+                      browser: AsyncBrowser | None = None) -> list[PageProbe]:
     """One PageProbe per page (all of the spec's when ``pages`` is None), each tried with seeds 0..seeds-1."""
     spec = SiteSpec.load(spec_path)
     names = spec.page_names(pages)
     own = browser is None
-    browser = browser or await Browser.launch()
+    browser = browser or await AsyncBrowser.launch()
     results = []
     try:
         for name in names:
@@ -38,7 +38,7 @@ async def probe_pages(spec_path: str, pages: list[str] | None = None, seeds: int
     return results
 
 
-async def _probe(browser: Browser, task: str, name: str, seeds: int) -> PageProbe:
+async def _probe(browser: AsyncBrowser, task: str, name: str, seeds: int) -> PageProbe:
     result = PageProbe(page=name, ok=True)
     try:
         env = await AsyncWebEnv.create(task, browser=browser)

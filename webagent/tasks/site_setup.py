@@ -32,7 +32,7 @@ from playwright.async_api import TimeoutError as PlaywrightTimeoutError
 from playwright.async_api import Locator, Page
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from webagent.browser import BrowserPage, origin_of
+from webagent.browser import AsyncBrowserPage, origin_of
 from webagent.core.errors import WebAgentError
 from webagent.tasks.site_goals import PLACEHOLDER, Item
 
@@ -97,7 +97,7 @@ class SiteSetup(BaseModel):
     attempts: int = Field(default=3, ge=1, description="times an ignored item is entered, at most")
 
 
-async def clean_slate(page: BrowserPage, url: str) -> None:
+async def clean_slate(page: AsyncBrowserPage, url: str) -> None:
     """Forget what the origin of ``url`` stored in this browser context (cookies, local and session storage,
     IndexedDB, caches, service workers), so an app that saves its state starts empty. The page ends up on a
     blank document of that origin: the app's last document is gone first, so it cannot write its state back
@@ -111,7 +111,7 @@ async def clean_slate(page: BrowserPage, url: str) -> None:
     await page.evaluate(CLEAR_ORIGIN_JS)
 
 
-async def run_setup(page: BrowserPage, setup: SiteSetup, items: list[Item], prelude: str) -> None:
+async def run_setup(page: AsyncBrowserPage, setup: SiteSetup, items: list[Item], prelude: str) -> None:
     """Enter ``items`` through the page's UI (see the module docstring); SiteSetupError when it does not take."""
     raw = page.raw
     if setup.wait_for is not None:
@@ -131,7 +131,7 @@ async def run_setup(page: BrowserPage, setup: SiteSetup, items: list[Item], prel
                 break
 
 
-async def _act(page: BrowserPage, raw: Page, step: SetupStep, item: Item, timeout_s: float) -> None:
+async def _act(page: AsyncBrowserPage, raw: Page, step: SetupStep, item: Item, timeout_s: float) -> None:
     timeout_ms = timeout_s * 1000
     where = _locate(raw, step, item)
     what = f"set-up {step.action} {step.target}" + (f" in {step.within} with {_fill(step.has_text, item)!r}"
@@ -178,7 +178,7 @@ def _check_js(check: str, prelude: str) -> str:
     return f"(setup) => {{ {prelude}\nreturn Boolean({check}); }}"
 
 
-async def _holds(page: BrowserPage, check: str, prelude: str, items: list[Item], within_s: float) -> bool:
+async def _holds(page: AsyncBrowserPage, check: str, prelude: str, items: list[Item], within_s: float) -> bool:
     """Whether the page shows ``items`` now or comes to within ``within_s``."""
     if within_s <= 0:
         try:
@@ -195,7 +195,7 @@ async def _holds(page: BrowserPage, check: str, prelude: str, items: list[Item],
         raise SiteSetupError(f"set-up check on {page.url}: {str(error).splitlines()[0]}") from error
 
 
-async def _wait_for_check(page: BrowserPage, check: str, prelude: str, items: list[Item], timeout_s: float) -> None:
+async def _wait_for_check(page: AsyncBrowserPage, check: str, prelude: str, items: list[Item], timeout_s: float) -> None:
     js = _check_js(check, prelude)
     try:
         await asyncio.wait_for(page.raw.wait_for_function(js, arg=items, timeout=timeout_s * 1000), timeout_s + 1)
@@ -205,7 +205,7 @@ async def _wait_for_check(page: BrowserPage, check: str, prelude: str, items: li
                              f"{[dict(i) for i in items]} within {timeout_s:g} s ({message})") from error
 
 
-async def _step(page: BrowserPage, what: str, call: object, timeout_s: float) -> None:
+async def _step(page: AsyncBrowserPage, what: str, call: object, timeout_s: float) -> None:
     try:
         await asyncio.wait_for(call, timeout_s + 1)  # type: ignore[arg-type]
     except (asyncio.TimeoutError, PlaywrightError) as error:
@@ -213,7 +213,7 @@ async def _step(page: BrowserPage, what: str, call: object, timeout_s: float) ->
         raise SiteSetupError(f"{what} on {page.url}: {message}") from error
 
 
-async def _guarded(page: BrowserPage, what: str, call: object) -> None:
+async def _guarded(page: AsyncBrowserPage, what: str, call: object) -> None:
     try:
         await asyncio.wait_for(call, page.timeout_s)  # type: ignore[arg-type]
     except (asyncio.TimeoutError, PlaywrightError) as error:

@@ -152,7 +152,7 @@ async def evaluate_on(backend: RolloutBackend, policy: Policy, task: str, episod
     return EvalResult.from_episodes(done, task, split, seed0, seconds, termination)
 
 
-async def evaluate_async(policy: Policy, task_spec: str, episodes: int, seed0: int, split: Split = "test",
+async def async_evaluate(policy: Policy, task_spec: str, episodes: int, seed0: int, split: Split = "test",
                          pages: int = 4, max_steps: int | None = None) -> EvalResult:
     backend = await EnvPoolBackend.create(task_spec, pages, max_steps or default_max_steps(task_spec), run_seed=seed0)
     try:
@@ -164,4 +164,4 @@ async def evaluate_async(policy: Policy, task_spec: str, episodes: int, seed0: i
 def evaluate(policy: Policy, task_spec: str, episodes: int = 500, seed0: int = 2_000_000, split: Split = "test",
              pages: int = 4, max_steps: int | None = None) -> EvalResult:
     """Blocking: ``episodes`` fresh episodes of ``policy`` on ``task_spec`` (``miniwob:NAME``, ``site:...``, URL)."""
-    return asyncio.run(evaluate_async(policy, task_spec, episodes, seed0, split, pages, max_steps))
+    return asyncio.run(async_evaluate(policy, task_spec, episodes, seed0, split, pages, max_steps))

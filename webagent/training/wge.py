@@ -53,7 +53,7 @@ from webagent.training.rollouts import EnvPoolBackend, RolloutBackend
 from webagent.workflows.buffer import ReplayBuffer
 from webagent.workflows.policy import WorkflowPolicy
 
-__all__ = ["Counters", "Mode", "TrainConfig", "TrainError", "TrainResult", "export_trained", "train", "train_async"]
+__all__ = ["Counters", "Mode", "TrainConfig", "TrainError", "TrainResult", "export_trained", "train", "async_train"]
 
 @dataclass
 class TrainResult:
@@ -110,7 +110,7 @@ MODE_STEPS: dict[str, Callable[[Run, dict[str, Any]], Awaitable[list[Episode]]]]
 # ------------------------------------------------------------------------------------------------ the loop
 
 
-async def train_async(
+async def async_train(
     config: TrainConfig,
     demos: Sequence[Demo],
     out_dir: str | Path,
@@ -313,5 +313,5 @@ def export_trained(result: TrainResult, name: str, provenance: dict[str, Any],
 
 
 def train(config: TrainConfig, demos: Sequence[Demo], out_dir: str | Path, **kwargs: Any) -> TrainResult:
-    """Blocking ``train_async``."""
-    return asyncio.run(train_async(config, demos, out_dir, **kwargs))
+    """Blocking ``async_train``."""
+    return asyncio.run(async_train(config, demos, out_dir, **kwargs))
