@@ -29,7 +29,7 @@ import torch
 from webagent.core.errors import WebAgentError
 from webagent.core.files import atomic_write_text
 from webagent.policies.domnet import DOMNET_VERSION, NETWORKS
-from webagent.policies.featurizer_config import UtteranceKeys
+from webagent.policies.featurizer_config import FeaturizerConfig, UtteranceKeys
 from webagent.training.demo_source import select_demos
 from webagent.training.wge import TrainConfig, train
 try:  # `python benchmarks/X.py` puts benchmarks/ on sys.path; `python -m benchmarks.X` puts the repo root there
@@ -74,9 +74,10 @@ def run_task(task: str, args: argparse.Namespace, runs_dir: Path, row: dict[str,
             continue
         config = TrainConfig(task=f"miniwob:{task}", mode=mode, seed=args.seed, pages=args.pages,
                              max_minutes=args.minutes, test_episodes=args.test_episodes,
-                             neural_goal="language" if task in LANGUAGE_TASKS else "as_given",
-                             network=NETWORKS[args.network], word_dropout=args.word_dropout,
-                             utterance_keys=args.utterance_keys)
+                             featurizer=FeaturizerConfig(
+                                 goal_view="language" if task in LANGUAGE_TASKS else "as_given",
+                                 utterance_keys=args.utterance_keys),
+                             network=NETWORKS[args.network], word_dropout=args.word_dropout)
         started = time.perf_counter()
         result = train(config, selection.demos, runs_dir / task / mode, show_progress=not args.quiet)
         assert result.test is not None
@@ -145,7 +146,7 @@ def main() -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--network", choices=sorted(NETWORKS), default="narrow", help="DOMnet's width preset")
     parser.add_argument("--utterance-keys", choices=get_args(UtteranceKeys), default="none",
-                        help="TrainConfig.utterance_keys (language-goal tasks): key utterance tokens by word shape")
+                        help="FeaturizerConfig.utterance_keys (language-goal tasks): key utterance tokens by word shape")
     parser.add_argument("--word-dropout", type=float, default=TrainConfig.model_fields["word_dropout"].default,
                         help="TrainConfig.word_dropout: hide utterance words in DOMnet updates")
     parser.add_argument("--runs-dir", type=Path, default=Path(tempfile.gettempdir()) / "webagent-miniwob-success")

@@ -22,7 +22,6 @@ import os
 import platform
 import sys
 import time
-from dataclasses import asdict
 from pathlib import Path
 
 from webagent.core.errors import WebAgentError
@@ -127,7 +126,7 @@ def write_results(rows: list[dict], args: argparse.Namespace) -> tuple[str, str]
     report = {
         "benchmark": "workflow_exploration", "command": "python " + " ".join(sys.argv),
         "machine": {"platform": platform.platform(), "python": platform.python_version(), "cpus": os.cpu_count()},
-        "settings": vars(args), "induction": asdict(InductionConfig()), "demo_source": str(DEMO_DIR), "rows": rows,
+        "settings": vars(args), "induction": InductionConfig().model_dump(), "demo_source": str(DEMO_DIR), "rows": rows,
         "explore_time_split_s": split_total,
     }
     RESULTS.mkdir(parents=True, exist_ok=True)

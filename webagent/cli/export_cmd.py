@@ -79,11 +79,11 @@ def export(
     checkpoint = _policy_file(source)
     summary = _run_summary(source)
     config = summary.get("config")
-    if goal_kind is None and isinstance(config, dict) and config.get("neural_goal") == "language":
-        goal_kind = "language"  # what the run trained DOMnet for: a structured export would lack the span head
     run_dir = source if source.is_dir() else source.parent
     try:
         policy = NeuralPolicy.load(checkpoint, greedy=True)
+        if goal_kind is None and policy.featurizer.config.goal_view == "language":
+            goal_kind = "language"  # what the run trained DOMnet for: a structured export would lack the span head
         manifest = export_policy(
             policy, name, models_dir=models_dir, policies_dir=policies_dir, goal_kind=goal_kind,  # type: ignore[arg-type]
             provenance={"checkpoint": str(checkpoint.resolve()), **{k: v for k, v in summary.items() if k != "metrics"}},

@@ -12,9 +12,9 @@ import typer
 from rich.console import Console
 
 from webagent.core.text import markup_safe
-from webagent.policies.domnet_config import NETWORKS
-from webagent.policies.featurizer_config import UtteranceKeys
-from webagent.training.config import Mode, TrainConfig
+from webagent.policies.domnet_config import NETWORKS, DOMnetConfig
+from webagent.policies.featurizer_config import FeaturizerConfig, UtteranceKeys
+from webagent.training.config import Mode, SeedConfig, TrainConfig, with_settings
 
 if TYPE_CHECKING:  # imported lazily below: --help stays instant and local runs never import Ray
     from webagent.core.observation import Observation
@@ -26,8 +26,9 @@ if TYPE_CHECKING:  # imported lazily below: --help stays instant and local runs 
 console = Console()
 
 MODES: tuple[str, ...] = get_args(Mode)
-# The options' defaults are TrainConfig's: one definition for the CLI and the Python API.
+# The options' defaults are TrainConfig's and its nested configs': one definition for the CLI and the Python API.
 DEFAULTS = {name: field.default for name, field in TrainConfig.model_fields.items()}
+FEATURIZER, NETWORK, SEEDS = FeaturizerConfig(), DOMnetConfig(), SeedConfig()
 # What a finished run leaves in its folder, whatever becomes of its export.
 RUN_FILES = ("checkpoint.pt", "best.pt", "policy.pt", "metrics.jsonl", "curve.png", "summary.json")
 BACKENDS = ("local", "ray")
@@ -40,6 +41,23 @@ ADDRESS_OPTION = typer.Option(None, "--address", help="--backend ray: join this 
                                                       "default: start a local Ray")
 PAGES_PER_WORKER_OPTION = typer.Option(1, "--pages-per-worker", help="--backend ray: pages in each worker's Chromium")
 CPUS_PER_WORKER_OPTION = typer.Option(1.0, "--cpus-per-worker", help="--backend ray: CPUs Ray reserves per worker")
+
+# DOMnet's and the featurizer's options, and the way to any other setting.
+NEURAL_GOAL_OPTION = typer.Option(FEATURIZER.goal_view, "--neural-goal", help="as_given | language: DOMnet "
+                                  "learns from the utterance alone (pi_w still uses fields); the policy then takes "
+                                  "goals in words")
+UTTERANCE_KEYS_OPTION = typer.Option(FEATURIZER.utterance_keys, "--utterance-keys", help="none | shape: language "
+                                     "goals only. shape tells DOMnet each word's shape (capitalised, a dictionary "
+                                     "word, quoted, on the page); docs/word-shapes.md says when it helps")
+READ_INSTRUCTION_OPTION = typer.Option(NETWORK.read_instruction, "--read-instruction/--no-read-instruction",
+                                       help="DOMnet's action-kind and stop heads also read the whole "
+                                            "instruction, not only the goal words the page matches.")
+STOP_NEGATIVES_OPTION = typer.Option(DEFAULTS["stop_negatives"], "--stop-negatives/--no-stop-negatives",
+                                     help="The stop head also learns 'not done yet' on every page of failed "
+                                          "training episodes.")
+SET_OPTION = typer.Option([], "--set", metavar="KEY=VALUE", help="Any other TrainConfig setting, a dotted "
+                          "path into its nested configs (e.g. --set induction.size_prior=0 --set replay_batch=10); "
+                          "--print-config lists them all.")
 
 
 def _slug(task: str) -> str:
@@ -80,22 +98,16 @@ def train_command(
     test_episodes: int = typer.Option(DEFAULTS["test_episodes"], "--test-episodes",
                                       help="Final test episodes (test-mode seeds)."),
     name: Optional[str] = typer.Option(None, "--name", help="Exported policy name (default: the task's name)."),
-    neural_goal: str = typer.Option(DEFAULTS["neural_goal"], "--neural-goal",
-                                    help="as_given | language: DOMnet learns from the utterance alone (pi_w still "
-                                         "uses fields); the policy then takes goals in words"),
+    neural_goal: str = NEURAL_GOAL_OPTION,
     network: str = typer.Option("narrow", "--network",
                                 help=" | ".join(NETWORKS) + ": DOMnet's layer widths (wide: DOMnet 2's, "
                                      "slower per forward)"),
-    utterance_keys: str = typer.Option(DEFAULTS["utterance_keys"], "--utterance-keys",
-                                       help="none | shape: language goals only. shape tells DOMnet each word's "
-                                            "shape (capitalised, a dictionary word, quoted, on the page); "
-                                            "docs/word-shapes.md says when it helps"),
-    read_instruction: bool = typer.Option(False, "--read-instruction/--no-read-instruction",
-                                          help="DOMnet's action-kind and stop heads also read the whole "
-                                               "instruction, not only the goal words the page matches."),
-    stop_negatives: bool = typer.Option(DEFAULTS["stop_negatives"], "--stop-negatives/--no-stop-negatives",
-                                        help="The stop head also learns 'not done yet' on every page of failed "
-                                             "training episodes."),
+    utterance_keys: str = UTTERANCE_KEYS_OPTION,
+    read_instruction: bool = READ_INSTRUCTION_OPTION,
+    stop_negatives: bool = STOP_NEGATIVES_OPTION,
+    settings: list[str] = SET_OPTION,
+    print_config: bool = typer.Option(False, "--print-config", help="Print the run's whole TrainConfig as JSON and "
+                                                                    "exit without training."),
     backend: str = BACKEND_OPTION,
     address: Optional[str] = ADDRESS_OPTION,
     pages_per_worker: int = PAGES_PER_WORKER_OPTION,
@@ -113,24 +125,30 @@ def train_command(
         spec = task or selection.task
         if spec is None:
             raise typer.BadParameter("the demos do not name their task: pass --task")
+        ray_config = _ray_config(backend, workers, pages_per_worker, cpus_per_worker, address)
+        config = with_settings(TrainConfig(  # type: ignore[arg-type]
+            task=spec, mode=mode, seed=seed, max_minutes=minutes, max_episodes=episodes, test_episodes=test_episodes,
+            stop_negatives=stop_negatives, pages=ray_config.pages if ray_config is not None else workers,
+            featurizer=FEATURIZER.model_copy(update={"goal_view": neural_goal, "utterance_keys": utterance_keys}),
+            network=NETWORKS[network].model_copy(update={"read_instruction": read_instruction})), settings)
+        if print_config:
+            typer.echo(config.model_dump_json(indent=2))
+            return
         _report_selection(selection, demos_limit)
         console.print(f"training {mode} on {markup_safe(spec)} from {len(selection.demos)} demos", highlight=False)
-        ray_config = _ray_config(backend, workers, pages_per_worker, cpus_per_worker, address)
-        pages = ray_config.pages if ray_config is not None else workers  # one episode per page per step
-        config = TrainConfig(task=spec, mode=mode, seed=seed, pages=pages, max_minutes=minutes,  # type: ignore[arg-type]
-                             max_episodes=episodes, test_episodes=test_episodes,
-                             neural_goal=neural_goal,  # type: ignore[arg-type]
-                             network=NETWORKS[network].model_copy(update={"read_instruction": read_instruction}),
-                             utterance_keys=utterance_keys, stop_negatives=stop_negatives)  # type: ignore[arg-type]
         result = _train(config, selection.demos, out or Path("runs") / f"{_slug(spec)}-{mode}", resume, ray_config)
     except WebAgentError as error:
         console.print(f"[red]error:[/red] {markup_safe(error)}", highlight=False)
         raise typer.Exit(1) from None
+    _report_and_export(result, selection, name or _slug(spec))
+
+
+def _report_and_export(result: TrainResult, selection: Any, name: str) -> None:
     console.print(f"run folder: {markup_safe(result.out_dir)} (metrics.jsonl, curve.png, policy.pt)", highlight=False)
     if result.test is not None:
         console.print(str(result.test), highlight=False)
     demo_pages = [step.observation for demo in selection.demos for step in demo.steps]
-    exported = export_run(result, name or _slug(spec), {"demos": selection.files}, demo_pages)
+    exported = export_run(result, name, {"demos": selection.files}, demo_pages)
     if exported is not None:
         console.print(f"exported policy: {markup_safe(exported)}", highlight=False)
 
@@ -205,7 +223,7 @@ def eval_command(
                                             "network (policy.pt / best.pt) or a run folder."),
     task: Optional[str] = typer.Option(None, "--task", help="Task spec (default: the run folder's task)."),
     episodes: int = typer.Option(DEFAULTS["test_episodes"], "--episodes"),
-    seed0: int = typer.Option(DEFAULTS["test_seed0"], "--seed0", help="First seed (test-mode seeds)."),
+    seed0: int = typer.Option(SEEDS.test0, "--seed0", help="First seed (test-mode seeds)."),
     workers: int = typer.Option(DEFAULTS["pages"], "--workers",
                                 help="Parallel browser pages (--backend ray: Ray workers)."),
     as_json: bool = typer.Option(False, "--json"),

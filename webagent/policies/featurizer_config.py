@@ -50,5 +50,5 @@ class FeaturizerConfig(BaseModel):
         default="none",
         description="the key of an utterance token's unit: 'none' = empty; 'shape' = its UTTERANCE_SHAPES (case, "
                     "sentence-initial, quoted, known word, on the page). They help on some tasks and hurt on others "
-                    "(docs/word-shapes.md), so a training run chooses (TrainConfig.utterance_keys)",
+                    "(docs/word-shapes.md), so a training run chooses (TrainConfig.featurizer)",
     )

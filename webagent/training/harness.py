@@ -16,7 +16,6 @@ import torch
 from webagent.core.episode import Episode
 from webagent.core.policy import Policy
 from webagent.demos.format import Demo
-from webagent.policies.featurizer_config import FeaturizerConfig
 from webagent.policies.neural_policy import NeuralPolicy, WordDropout
 from webagent.training.config import TrainConfig
 from webagent.training.losses import a2c_loss, bc_loss, demo_examples, gradient_step, replay_loss
@@ -25,10 +24,8 @@ from webagent.training.rollouts import RolloutBackend
 from webagent.workflows.buffer import ReplayBuffer
 from webagent.workflows.explore import explore_step
 from webagent.workflows.induction import induce_lattice
-from webagent.workflows.policy import WorkflowPolicy, WorkflowPolicyConfig
+from webagent.workflows.policy import WorkflowPolicy
 
-# Streams of the run seed: replay sampling and BC batches; word dropout.
-RNG_STREAM, DROPOUT_STREAM = 7, 11
 # Failed episodes kept per goal-key group for the stop head's "not done yet" states (the most recent ones: they
 # show the mistakes the policy makes now).
 UNFINISHED_PER_GROUP = 200
@@ -74,21 +71,18 @@ class Run:
     def prepare(cls, config: TrainConfig, demos: Sequence[Demo], out: Path) -> Run:
         """Preprocessing: one workflow lattice per demo and pi_w over them, DOMnet, an empty buffer."""
         torch.manual_seed(config.seed)
-        workflows = WorkflowPolicy([induce_lattice(d) for d in demos], WorkflowPolicyConfig(
-            learning_rate=config.workflow_learning_rate, baseline_alpha=config.workflow_baseline_alpha))
+        workflows = WorkflowPolicy([induce_lattice(d, config.induction) for d in demos], config.workflow)
         neural = optimizer = None
         if config.mode != "workflow_only":
-            goal_view = "language" if config.neural_goal == "language" else "as_given"
-            neural = NeuralPolicy(FeaturizerConfig(goal_view=goal_view, utterance_keys=config.utterance_keys),
-                                  config.network)
+            neural = NeuralPolicy(config.featurizer, config.network)
             optimizer = torch.optim.Adam(neural.model.parameters(), lr=config.learning_rate)
             if config.word_dropout > 0:
                 neural.word_dropout = WordDropout(config.word_dropout,
-                                                  np.random.default_rng([config.seed, DROPOUT_STREAM]))
-        counters = Counters(next_train_seed=config.train_seed0, phase="bc" if config.mode == "bc_rl" else "explore")
+                                                  np.random.default_rng([config.seed, config.seeds.dropout_stream]))
+        counters = Counters(next_train_seed=config.seeds.train0, phase="bc" if config.mode == "bc_rl" else "explore")
         bc_rows = demo_examples(neural, demos) if config.mode == "bc_rl" and neural is not None else []
         return cls(config, out, workflows, neural, optimizer, ReplayBuffer(max_per_group=config.buffer_max_per_group),
-                   counters, np.random.default_rng([config.seed, RNG_STREAM]), MetricsLog(out / "metrics.jsonl"),
+                   counters, np.random.default_rng([config.seed, config.seeds.replay_stream]), MetricsLog(out / "metrics.jsonl"),
                    bc_rows, ReplayBuffer(max_per_group=UNFINISHED_PER_GROUP, min_reward=-math.inf))
 
     def greedy_policy(self) -> Policy:

@@ -25,7 +25,7 @@ import os
 import socket
 from collections import deque
 from collections.abc import Awaitable, Callable
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
@@ -124,7 +124,7 @@ class SnapshotMaker:
             key = f"lattices-{id(policy.lattices)}"
             blob = self._blob("workflow", key, lambda: list(policy.lattices), policy.lattices)
             return PolicySnapshot("workflow", key, blob, greedy=policy.config.greedy,
-                                  workflow_config=asdict(policy.config),
+                                  workflow_config=policy.config.model_dump(),
                                   logits=[[row.copy() for row in demo] for demo in policy.logits])
         neural = _neural_policy_class()
         if neural is not None and isinstance(policy, neural):

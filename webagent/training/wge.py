@@ -17,8 +17,8 @@ Mode ``bc_rl``: cross-entropy on the demos' own actions (and their stop labels) 
 improving, then on-policy A2C.
 Mode ``workflow_only``: step 1 alone; pi_w is evaluated greedily.
 
-Seeds: training episodes use seeds from ``train_seed0`` up (train mode); validation always the same
-``eval_episodes`` seeds from ``validation_seed0``; the final test ``test_episodes`` seeds from ``test_seed0``
+Seeds (``TrainConfig.seeds``): training episodes use seeds from ``train0`` up (train mode); validation always the
+same ``eval_episodes`` seeds from ``validation0``; the final test ``test_episodes`` seeds from ``test0``
 (both test mode). The ranges are disjoint, and per-episode random generators make a run repeatable.
 """
 
@@ -187,7 +187,7 @@ async def _validate(run: Run, policy: Policy, progress: Progress,
     learned from more successes, and 50 validation seeds cannot tell the two apart)."""
     c, n = run.config, run.counters
     assert run.backend is not None
-    result = await evaluate_on(run.backend, policy, c.task, c.eval_episodes, c.validation_seed0,
+    result = await evaluate_on(run.backend, policy, c.task, c.eval_episodes, c.seeds.validation0,
                                stop_scorer=_stop_scorer(policy))
     n.eval_episodes += result.episodes
     n.last_validation = result.success_rate
@@ -255,7 +255,7 @@ async def _test(run: Run, policy: Policy, progress: Progress) -> EvalResult | No
     if run.config.test_episodes <= 0:
         return None
     assert run.backend is not None
-    test = await evaluate_on(run.backend, policy, run.config.task, run.config.test_episodes, run.config.test_seed0,
+    test = await evaluate_on(run.backend, policy, run.config.task, run.config.test_episodes, run.config.seeds.test0,
                              stop_scorer=_stop_scorer(policy))
     progress.log(f"test: {test}")
     return test
@@ -307,7 +307,7 @@ def export_trained(result: TrainResult, name: str, provenance: dict[str, Any],
                    "test_episodes": test.episodes} if test is not None else {})}
     return export_policy(result.neural, name, models_dir=result.out_dir / "models",
                          policies_dir=result.out_dir / "policies", workflows=result.workflows,
-                         goal_kind="language" if result.config.neural_goal == "language" else None,
+                         goal_kind="language" if result.config.featurizer.goal_view == "language" else None,
                          goal_profile=result.goal_profile, observations=observations, sites=sites,
                          provenance={"config": result.config.model_dump(), **provenance}, metrics=metrics)
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -25,24 +25,13 @@ from webagent.core.errors import WebAgentError
 from webagent.core.files import atomic_write_text, read_text
 from webagent.core.goal import Goal, closed_fields
 from webagent.core.observation import Observation
+from webagent.workflows.induction_config import WorkflowPolicyConfig
 from webagent.workflows.lattice import WorkflowLattice
 from webagent.workflows.scene import scene_of
 
 
 class WorkflowScoresError(WebAgentError, ValueError):
     """A saved score file that does not fit the policy's lattices (other demos, other induction settings)."""
-
-
-@dataclass(frozen=True)
-class WorkflowPolicyConfig:
-    learning_rate: float = 0.8  # authors' value
-    baseline_alpha: float = 0.1  # EMA rate of the per-(demo, vertex) return baseline
-    min_action_prob: float = 1e-5  # p(a|z) = max(1/|z(s)|, this) when a is in z(s)
-    # Ours: sample only among edges that can act on the current page (skips always can). The authors end the
-    # episode when the sampled step selects nothing, which on a fresh goal is what over-specific literal steps
-    # ("click near 'flames'") do; greedy mode already skips such steps. The update uses the same restricted pi.
-    executable_only: bool = True
-    greedy: bool = False
 
 
 @dataclass(eq=False)
@@ -172,7 +161,7 @@ class WorkflowPolicy:
         """A view in test mode that shares this policy's scores."""
         view = WorkflowPolicy.__new__(WorkflowPolicy)
         view.lattices, view.logits, view.baseline, view.closed = self.lattices, self.logits, self.baseline, self.closed
-        view.config = WorkflowPolicyConfig(**{**asdict(self.config), "greedy": True})
+        view.config = self.config.model_copy(update={"greedy": True})
         return view
 
     def probabilities(self, demo: int, vertex: int) -> np.ndarray:

@@ -1,0 +1,57 @@
+"""TrainConfig holds every setting of a run, nested as the layers take them, and the CLI derives its options,
+its defaults and ``--set`` from it."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from webagent.policies.domnet_config import DOMnetConfig
+from webagent.policies.featurizer_config import FeaturizerConfig
+from webagent.training.config import SeedConfig, TrainConfig, TrainError, with_settings
+from webagent.workflows.induction_config import InductionConfig, WorkflowPolicyConfig
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def test_the_nested_configs_are_the_layers_own() -> None:
+    config = TrainConfig(task="miniwob:click-button")
+    assert config.induction == InductionConfig() and config.workflow == WorkflowPolicyConfig()
+    assert config.featurizer == FeaturizerConfig() and config.network == DOMnetConfig()
+    assert config.seeds == SeedConfig()
+    assert TrainConfig.model_validate(json.loads(config.model_dump_json())) == config  # a checkpoint's round trip
+
+
+def test_settings_reach_nested_fields_and_name_what_is_wrong() -> None:
+    config = with_settings(TrainConfig(task="miniwob:click-button"),
+                           ["induction.size_prior=0", "workflow.learning_rate=0.5", "seeds.test0=7",
+                            "featurizer.goal_view=language", "max_steps=null", "replay_batch=9"])
+    assert (config.induction.size_prior, config.workflow.learning_rate, config.seeds.test0) == (0.0, 0.5, 7)
+    assert (config.featurizer.goal_view, config.max_steps, config.replay_batch) == ("language", None, 9)
+    for bad, says in [("induction.nope=1", "induction.nope: no such setting"),
+                      ("replay_batch.x=1", "replay_batch is not a nested config"),
+                      ("workflow.learning_rate=-1", "setting workflow.learning_rate"),
+                      ("featurizer.goal_view=braille", "setting featurizer.goal_view"),
+                      ("size_prior", "write KEY=VALUE")]:
+        with pytest.raises(TrainError, match=says):
+            with_settings(config, [bad])
+
+
+def test_the_cli_prints_the_config_it_would_train_with() -> None:
+    out = subprocess.run([sys.executable, "-m", "webagent.cli.main", "train", "--demos",
+                          str(REPO / "examples" / "webmail" / "demos"), "--neural-goal", "language",
+                          "--read-instruction", "--set", "induction.max_candidates=20", "--print-config"],
+                         capture_output=True, text=True, cwd=REPO, timeout=120)
+    assert out.returncode == 0, out.stderr
+    config = TrainConfig.model_validate_json(out.stdout)
+    assert config.task == "site:examples/webmail/task.json"  # the demos name their task
+    assert config.featurizer.goal_view == "language" and config.network.read_instruction
+    assert config.induction.max_candidates == 20
+    bad = subprocess.run([sys.executable, "-m", "webagent.cli.main", "train", "--demos",
+                          str(REPO / "examples" / "webmail" / "demos"), "--set", "induction.bogus=1"],
+                         capture_output=True, text=True, cwd=REPO, timeout=120)
+    assert bad.returncode == 1 and "induction.bogus: no such setting" in bad.stdout + bad.stderr
