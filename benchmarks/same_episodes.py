@@ -25,8 +25,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
 DEMOS = Path(os.environ.get("WEBAGENT_SHARED", ROOT.parent / "shared")) / "demos" / "miniwob" / "2017-10-16_second-turk"
-RUNS = [("click-checkboxes", "wge"), ("login-user", "wge"), ("enter-text", "bc_rl"),
-        ("click-button-sequence", "workflow_only")]
+# (task, mode, episode step limit): the limit is given, so both trees run the same episodes whatever their default.
+RUNS = [("click-checkboxes", "wge", 7), ("login-user", "wge", 10), ("enter-text", "bc_rl", 10),
+        ("click-button-sequence", "workflow_only", 10)]
 # Short, but long enough that every part of each mode's step runs (DOMnet's rollouts, replay, evaluations,
 # checkpoints, the bc -> rl switch), and never stopped early by a perfect validation.
 SETTINGS = dict(pages=2, max_episodes=30, eval_every=4, eval_episodes=4, test_episodes=6, replay_every=2,
@@ -42,10 +43,10 @@ from webagent.training.wge import TrainConfig, train
 
 runs, settings, demos_dir, out = json.loads(sys.argv[1]), json.loads(sys.argv[2]), Path(sys.argv[3]), Path(sys.argv[4])
 report = {}
-for task, mode in runs:
+for task, mode, max_steps in runs:
     folder = out / f"{task}-{mode}"
-    result = train(TrainConfig(task=f"miniwob:{task}", mode=mode, **settings), select_demos(demos_dir / task, limit=5).demos,
-                   folder, show_progress=False)
+    result = train(TrainConfig(task=f"miniwob:{task}", mode=mode, max_steps=max_steps, **settings),
+                   select_demos(demos_dir / task, limit=5).demos, folder, show_progress=False)
     weights = hashlib.sha256()
     for name, value in sorted((result.neural.model.state_dict() if result.neural else {}).items()):
         weights.update(name.encode()); weights.update(value.numpy().tobytes())

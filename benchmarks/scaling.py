@@ -30,7 +30,7 @@ from tests.training_helpers import scripted_demos  # noqa: E402
 from webagent.policies.neural_policy import NeuralPolicy  # noqa: E402
 from webagent.training.ray_backend import RayBackend, RayBackendConfig, SnapshotMaker, import_ray  # noqa: E402
 from webagent.training.rollouts import EnvPoolBackend, RolloutBackend  # noqa: E402
-from webagent.training.step_limits import default_max_steps  # noqa: E402
+from webagent.training.step_limits import demo_step_limit  # noqa: E402
 from webagent.workflows.induction import induce_lattice  # noqa: E402
 from webagent.workflows.policy import WorkflowPolicy, WorkflowTrace  # noqa: E402
 try:  # `python benchmarks/X.py` puts benchmarks/ on sys.path; `python -m benchmarks.X` puts the repo root there
@@ -140,7 +140,7 @@ def machine_info() -> dict:
 
 
 async def run(task: str, policy: WorkflowPolicy, workers: list[int], seeds: list[int]) -> list[dict[str, Any]]:
-    spec, step_limit = f"miniwob:{task}", default_max_steps(f"miniwob:{task}")
+    spec, step_limit = f"miniwob:{task}", demo_step_limit(policy.lattices)
     ray = import_ray()
     cores = os.cpu_count() or 1
     # One local Ray for all Ray configurations; every worker claims a fraction of a CPU so 4 fit on this machine.

@@ -147,7 +147,7 @@ def test_a_failed_export_after_training_keeps_the_run_and_says_how_to_export_aga
     before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
     demos = select_demos(ROOT / "tests" / "fixtures" / "demos" / "login-user").demos
     result = TrainResult(TrainConfig(task="miniwob:login-user"), network,
-                         WorkflowPolicy([induce_lattice(d) for d in demos]), Counters(), None, tmp_path)
+                         WorkflowPolicy([induce_lattice(d) for d in demos]), Counters(), None, tmp_path, 6)
     with console.capture() as shown, pytest.raises(typer.Exit) as exited:
         export_run(result, "login-user", {}, [s.observation for d in demos for s in d.steps])
     message = " ".join(shown.get().split())

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import asyncio
 import time
-from collections.abc import Callable, Generator
+from collections.abc import Awaitable, Callable, Generator
 from dataclasses import dataclass
 from inspect import isgenerator
 from typing import Any, TypeVar
@@ -72,8 +72,9 @@ Steps = Generator[Step, Any, T]
 Translate = Callable[[str, float, BaseException], BrowserError]
 
 
-async def async_run_steps(steps: Steps[T], translate: Translate) -> T:
-    """Run ``steps`` on an async Playwright Page: await each call it yields."""
+async def _drive(steps: Steps[T], run_step: Callable[[Step], Awaitable[Any]]) -> T:
+    """Run each step ``steps`` yields with ``run_step`` and send its answer back, or raise its error into the
+    generator where it yielded, as an inline call would; return what ``steps`` returns."""
     answer: Any = None
     failure: BaseException | None = None
     while True:
@@ -82,9 +83,14 @@ async def async_run_steps(steps: Steps[T], translate: Translate) -> T:
         except StopIteration as stop:
             return stop.value
         try:
-            answer, failure = await _async_step(step, translate), None
-        except BaseException as error:  # raised into the generator where it yielded, as an inline await would
+            answer, failure = await run_step(step), None
+        except BaseException as error:
             answer, failure = None, error
+
+
+async def async_run_steps(steps: Steps[T], translate: Translate) -> T:
+    """Run ``steps`` on an async Playwright Page: await each call it yields."""
+    return await _drive(steps, lambda step: _async_step(step, translate))
 
 
 async def _async_step(step: Step, translate: Translate) -> Any:
@@ -115,17 +121,19 @@ async def _async_step(step: Step, translate: Translate) -> Any:
 def run_steps(steps: Steps[T], translate: Translate, pump: Callable[[float], Any]) -> T:
     """Run ``steps`` on a sync Playwright Page: each call has happened when it returns. ``pump(ms)``: a sync
     call that lets Playwright deliver the page's events for ``ms`` (``page.wait_for_timeout``)."""
-    answer: Any = None
-    failure: BaseException | None = None
-    while True:
-        try:
-            step = steps.send(answer) if failure is None else steps.throw(failure)
-        except StopIteration as stop:
-            return stop.value
-        try:
-            answer, failure = _sync_step(step, translate, pump), None
-        except BaseException as error:
-            answer, failure = None, error
+
+    async def run_step(step: Step) -> Any:
+        return _sync_step(step, translate, pump)
+
+    # run_step never suspends, so one send() runs the whole drive to its end here, on the caller's thread and
+    # needing no event loop: a sync Page's calls must stay where the user makes them.
+    drive = _drive(steps, run_step)
+    try:
+        drive.send(None)
+    except StopIteration as done:
+        return done.value
+    drive.close()
+    raise RuntimeError("a step of the sync runner suspended")  # cannot happen: _sync_step awaits nothing
 
 
 def _sync_step(step: Step, translate: Translate, pump: Callable[[float], Any]) -> Any:

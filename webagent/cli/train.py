@@ -181,7 +181,11 @@ def _train(config: TrainConfig, demos: list, run_dir: Path, resume: bool,
     if ray_config is not None:
         from webagent.training.ray_backend import RayBackend
 
-        rollouts = RayBackend.start(config.task, config.step_limit, config.seed, ray_config)
+        from webagent.training.step_limits import demo_step_limit
+        from webagent.workflows.induction import induce_lattice
+
+        limit = config.max_steps or demo_step_limit([induce_lattice(d, config.induction) for d in demos])
+        rollouts = RayBackend.start(config.task, limit, config.seed, ray_config)
         console.print(f"rollouts on {ray_config.workers} Ray workers x {ray_config.pages_per_worker} pages",
                       highlight=False)
     try:
@@ -226,6 +230,8 @@ def eval_command(
     seed0: int = typer.Option(SEEDS.test0, "--seed0", help="First seed (test-mode seeds)."),
     workers: int = typer.Option(DEFAULTS["pages"], "--workers",
                                 help="Parallel browser pages (--backend ray: Ray workers)."),
+    max_steps: Optional[int] = typer.Option(None, "--max-steps", help="Episode step limit (default: a run "
+                                            "folder's own, else 10)."),
     as_json: bool = typer.Option(False, "--json"),
     backend: str = BACKEND_OPTION,
     address: Optional[str] = ADDRESS_OPTION,
@@ -238,8 +244,9 @@ def eval_command(
     from webagent.training.evaluate import evaluate
 
     weights = policy / "policy.pt" if policy.is_dir() else policy
-    if task is None and policy.is_dir() and (policy / "summary.json").exists():
-        task = json.loads((policy / "summary.json").read_text())["config"]["task"]
+    summary = _run_summary(policy)
+    task = task or summary.get("config", {}).get("task")
+    max_steps = max_steps or summary.get("step_limit")
     if task is None:
         raise typer.BadParameter("pass --task (only a run folder knows its task)")
     ray_config = _ray_config(backend, workers, pages_per_worker, cpus_per_worker, address)
@@ -250,10 +257,11 @@ def eval_command(
         if policy.suffix == ".json":  # an exported policy: evaluate exactly what `webagent run` executes
             result = _evaluate_runs(policy, task, episodes, seed0, workers)
         elif ray_config is None:
-            result = evaluate(NeuralPolicy.load(weights, greedy=True), task, episodes, seed0, pages=workers)
+            result = evaluate(NeuralPolicy.load(weights, greedy=True), task, episodes, seed0, pages=workers,
+                              max_steps=max_steps)
         else:
             result = asyncio.run(_evaluate_on_ray(NeuralPolicy.load(weights, greedy=True), task, episodes, seed0,
-                                                  ray_config))
+                                                  max_steps, ray_config))
     except WebAgentError as error:
         console.print(f"[red]error:[/red] {markup_safe(error)}", highlight=False)
         raise typer.Exit(1) from None
@@ -276,14 +284,27 @@ def _evaluate_runs(manifest: Path, task: str, episodes: int, seed0: int, pages: 
                                     time.perf_counter() - started)
 
 
-async def _evaluate_on_ray(policy: NeuralPolicy, task: str, episodes: int, seed0: int,
+def _run_summary(policy: Path) -> dict[str, Any]:
+    """The summary.json of the run a policy file or folder belongs to ({} for an exported policy or a lone file)."""
+    folder = policy if policy.is_dir() else policy.parent
+    path = folder / "summary.json"
+    if policy.suffix == ".json" or not path.exists():
+        return {}
+    try:
+        summary = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError):
+        return {}
+    return summary if isinstance(summary, dict) else {}
+
+
+async def _evaluate_on_ray(policy: NeuralPolicy, task: str, episodes: int, seed0: int, max_steps: int | None,
                            ray_config: RayBackendConfig) -> EvalResult:
     """``evaluate`` with the episodes spread over Ray workers (same seeds and episode generators)."""
     from webagent.training.evaluate import evaluate_on
     from webagent.training.ray_backend import RayBackend
-    from webagent.training.step_limits import default_max_steps
+    from webagent.core.limits import DEFAULT_MAX_STEPS
 
-    backend = RayBackend.start(task, default_max_steps(task), seed0, ray_config)
+    backend = RayBackend.start(task, max_steps or DEFAULT_MAX_STEPS, seed0, ray_config)
     try:
         return await evaluate_on(backend, policy, task, episodes, seed0)
     finally:

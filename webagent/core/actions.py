@@ -20,65 +20,53 @@ PressKey = Literal["Enter", "Escape", "Tab", "ArrowDown", "ArrowUp"]
 PRESS_KEYS: tuple[str, ...] = get_args(PressKey)
 
 
-class Click(BaseModel):
+class _Action(BaseModel):
+    """What every action shares: it is immutable, and prints as ``Name(ref, ...)`` (``Type(3, 'text')``,
+    ``Press(3, Enter)``, ``Terminate()``)."""
+
     model_config = ConfigDict(frozen=True)
+
+    def __str__(self) -> str:
+        # typed text is quoted (it may hold commas and parentheses); refs and key names print as they are
+        args = [repr(value) if name == "text" else str(value) for name, value in self if name != "kind"]
+        return f"{type(self).__name__}({', '.join(args)})"
+
+
+class Click(_Action):
     kind: Literal["click"] = "click"
     ref: int
 
-    def __str__(self) -> str:
-        return f"Click({self.ref})"
 
-
-class Type(BaseModel):
-    model_config = ConfigDict(frozen=True)
+class Type(_Action):
     kind: Literal["type"] = "type"
     ref: int
     text: str
 
-    def __str__(self) -> str:
-        return f"Type({self.ref}, {self.text!r})"
 
-
-class DoubleClick(BaseModel):
-    model_config = ConfigDict(frozen=True)
+class DoubleClick(_Action):
     kind: Literal["double_click"] = "double_click"
     ref: int
 
-    def __str__(self) -> str:
-        return f"DoubleClick({self.ref})"
 
-
-class Hover(BaseModel):
+class Hover(_Action):
     """Move the mouse over the element and leave it there (controls shown on :hover appear)."""
 
-    model_config = ConfigDict(frozen=True)
     kind: Literal["hover"] = "hover"
     ref: int
 
-    def __str__(self) -> str:
-        return f"Hover({self.ref})"
 
-
-class Press(BaseModel):
+class Press(_Action):
     """Focus the element (without clicking it) and press one named key."""
 
-    model_config = ConfigDict(frozen=True)
     kind: Literal["press"] = "press"
     ref: int
     key: PressKey
 
-    def __str__(self) -> str:
-        return f"Press({self.ref}, {self.key})"
 
-
-class Terminate(BaseModel):
+class Terminate(_Action):
     """End the episode without acting (the policy gives up or believes it is done)."""
 
-    model_config = ConfigDict(frozen=True)
     kind: Literal["terminate"] = "terminate"
-
-    def __str__(self) -> str:
-        return "Terminate()"
 
 
 ElementAction = Union[Click, Type, DoubleClick, Hover, Press]

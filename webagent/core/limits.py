@@ -3,7 +3,7 @@ is a typo or a manifest written to keep an agent busy on someone's site. One def
 runtime and the CLI (which states them in ``--help`` without importing numpy or ONNX Runtime)."""
 
 # The step limit of an episode or run when nobody gives one: environments, site specs and exported manifests.
-# (A MiniWoB++ task may have its own, see webagent.training.step_limits.)
+# (Training reads its episodes' limit from the demos: webagent.training.step_limits.)
 DEFAULT_MAX_STEPS = 10
 MAX_STEPS_LIMIT = 1000
 MAX_SECONDS_LIMIT = 3600.0

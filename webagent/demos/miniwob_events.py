@@ -1,8 +1,7 @@
 """Turn a raw MiniWoB++ event log into click / double-click / type / key chunks, the way the paper's parser did.
 
-Each DOM event is logged twice, before (timing 1) and after (timing 3) its handlers ran, each with a DOM
-snapshot whose event target is flagged ``recordingTarget``. We pair those records, then read the events
-in order as a small state machine:
+The log's records, checked and paired before and after each event's handlers ran, come from
+``webagent.demos.miniwob_log``; this module reads those events in order as a small state machine:
 
 * mousedown (+ mouseup) + click -> one click on the mousedown's target, in the mousedown's snapshot.
   A click with no mouseup (forwarded by a <label>) is ignored; drags count as clicks, and so does a final
@@ -24,10 +23,6 @@ Type takes the value the field then held.
 
 One deliberate difference from the paper's code: Cmd (keyCode 91/93/224) counts as Ctrl, because many
 recordings were made on Macs and their Cmd+V pastes would otherwise be lost as unknown hotkeys.
-
-Recordings are untrusted input: ``check_states`` rejects a log of the wrong shape (a record that is not an
-object, an action given as a string, a key code that is not an integer) with MalformedRecordingError naming
-the record, before the state machine reads it.
 """
 
 from __future__ import annotations
@@ -37,10 +32,15 @@ from dataclasses import dataclass, replace
 from typing import Any, Literal
 
 from webagent.core.dom import DOMElement
-from webagent.demos.errors import MalformedRecordingError
-from webagent.demos.miniwob_dom import convert_dom_tree
+from webagent.demos.miniwob_log import Snapshot, check_states, final_snapshot, pair_events, raw_value, read_snapshot
 
-BEFORE, AFTER = 1, 3
+# What other modules take from here, the log's check and last snapshot among them: the MiniWoB importer reads a
+# whole log through this one module.
+__all__ = [
+    "FORMATTED_INPUTS", "Chunk", "Snapshot", "check_states", "chunk_events", "collapse_chunks", "final_snapshot",
+    "key_label", "pair_events", "parse_events",
+]
+
 SHIFT, CTRL, ALT = "Shift", "Ctrl", "Alt"
 MODIFIER_KEYS: dict[int, str] = {16: SHIFT, 17: CTRL, 18: ALT, 91: CTRL, 93: CTRL, 224: CTRL}
 KEY_NAMES: dict[int, str] = {
@@ -49,7 +49,6 @@ KEY_NAMES: dict[int, str] = {
     46: "Delete",
 }
 BACKSPACE, TAB, ENTER, CAPSLOCK, KEY_C, KEY_V = 8, 9, 13, 20, 67, 86
-_CODES = ("keyCode", "charCode")
 
 # Inputs whose value the browser formats: keystrokes ("1038pm") do not spell the value ("22:38"), so a Type into one
 # holds the value the field took, which is also what the browser layer can set again.
@@ -59,17 +58,6 @@ FORMATTED_INPUTS = frozenset({"input_date", "input_time", "input_datetime-local"
 SEGMENT_KEYS = frozenset({"Tab", "ArrowUp", "ArrowDown", "ArrowLeft", "ArrowRight", "Backspace", "Delete", "PageUp",
                           "PageDown", "Home", "End"})
 STEP_KEYS = frozenset({"ArrowUp", "ArrowDown"})
-
-
-@dataclass(frozen=True)
-class Snapshot:
-    """One recorded DOM: the flattened elements and the ref of the event's target (None if unflagged)."""
-
-    elements: tuple[DOMElement, ...]
-    target: int | None
-
-    def element(self, ref: int | None) -> DOMElement | None:
-        return next((e for e in self.elements if e.ref == ref), None) if ref is not None else None
 
 
 @dataclass(frozen=True)
@@ -93,97 +81,8 @@ class Chunk:
         return self.snapshot.element(self.target)
 
 
-def _type_name(value: Any) -> str:
-    return "null" if value is None else type(value).__name__
-
-
-def _is_code(value: Any) -> bool:
-    """A key or character code: an integer (JSON may write one as 65.0) that names a Unicode character."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        return False
-    if isinstance(value, float) and not value.is_integer():
-        return False
-    return 0 <= value <= 0x10FFFF and not 0xD800 <= value <= 0xDFFF  # surrogates are not characters
-
-
-def check_states(raw_states: Any) -> list[dict[str, Any]]:
-    """``raw_states`` when every record has the recorder's shape, else MalformedRecordingError naming the first
-    bad one. DOM trees are checked when they are converted (most are never read)."""
-    if not isinstance(raw_states, list):
-        raise MalformedRecordingError(f"'states' should be a list, found {_type_name(raw_states)}")
-    for i, state in enumerate(raw_states):
-        if not isinstance(state, dict):
-            raise MalformedRecordingError(f"states[{i}] should be an object, found {_type_name(state)}")
-        if state.get("dom") is not None and not isinstance(state["dom"], dict):
-            raise MalformedRecordingError(f"states[{i}].dom should be an object, found {_type_name(state['dom'])}")
-        action = state.get("action")
-        if action is None:
-            continue
-        if not isinstance(action, dict):
-            raise MalformedRecordingError(f"states[{i}].action should be an object or null, found {_type_name(action)}")
-        if not isinstance(action.get("type"), str):
-            raise MalformedRecordingError(f"states[{i}].action.type should be a string, "
-                                          f"found {_type_name(action.get('type'))}")
-        timing = action.get("timing")
-        if timing is not None and (not isinstance(timing, int) or isinstance(timing, bool)):
-            raise MalformedRecordingError(f"states[{i}].action.timing should be an integer, found {_type_name(timing)}")
-        for key in _CODES:
-            if action.get(key) is not None and not _is_code(action[key]):
-                raise MalformedRecordingError(f"states[{i}].action.{key} should be a character code, "
-                                              f"found {action[key]!r:.40}")
-    return raw_states
-
-
-def _snapshot(raw_state: dict[str, Any], index: int) -> Snapshot:
-    """The snapshot of ``raw_state``, which is ``states[index]`` (named in errors)."""
-    try:
-        elements, target = convert_dom_tree(raw_state["dom"])
-    except MalformedRecordingError as e:
-        raise MalformedRecordingError(f"states[{index}].dom: {e}") from None
-    return Snapshot(elements, target)
-
-
 def _code(action: dict[str, Any], key: str) -> int:
     return int(action.get(key) or 0)  # check_states let only null or a character code through
-
-
-def pair_events(raw_states: Sequence[dict[str, Any]]) -> list[tuple[dict[str, Any], dict[str, Any]]]:
-    """Pair each BEFORE record with its AFTER. An AFTER can be missing when a handler stopped propagation;
-    then the BEFORE stands for both. Scrolls are skipped, as is the initial record with no action."""
-    pairs: list[tuple[dict[str, Any], dict[str, Any]]] = []
-    pending: dict[str, Any] | None = None
-    for state in check_states(raw_states):
-        action = state.get("action")
-        if not action or action.get("type") == "scroll" or state.get("dom") is None:
-            continue
-        if action.get("timing") == BEFORE:
-            if pending is not None:
-                pairs.append((pending, pending))
-            pending = state
-        elif action.get("timing") == AFTER:
-            pairs.append((pending if pending is not None else state, state))
-            pending = None
-    if pending is not None:
-        pairs.append((pending, pending))
-    return pairs
-
-
-def _raw_value(node: dict[str, Any], ref: int | None) -> str | None:
-    """The value of element ``ref`` in a raw getDOMInfo tree, without converting the whole tree.
-
-    The tree is not checked (only converted trees are): a part of the wrong shape is passed over."""
-    stack = [node]
-    while stack:
-        current = stack.pop()
-        if not isinstance(current, dict):
-            continue
-        if current.get("ref") == ref:
-            value = current.get("value")
-            return value if isinstance(value, str) else None
-        children = current.get("children")
-        if isinstance(children, list):
-            stack.extend(children)
-    return None
 
 
 def key_label(keys: tuple[str, ...]) -> str:
@@ -228,7 +127,7 @@ class _ChunkReader:
                          "dblclick": self._dblclick}
 
     def _snapshot_of(self, state: dict[str, Any]) -> Snapshot:
-        return _snapshot(state, self._index_of[id(state)])
+        return read_snapshot(state, self._index_of[id(state)])
 
     def _mousedown(self, position: int, before: dict[str, Any], _after: dict[str, Any]) -> None:
         if self.mousedown is not None and self.mouseup_seen:
@@ -272,7 +171,7 @@ class _ChunkReader:
         target = down.snapshot.target
         if char_code >= 32:
             # the browser inserts the character after the keypress handlers: the next record shows it
-            value = _raw_value(self.pairs[position + 1][0]["dom"], target) if position + 1 < len(self.pairs) else None
+            value = raw_value(self.pairs[position + 1][0]["dom"], target) if position + 1 < len(self.pairs) else None
             self.chunks.append((position, Chunk("type", down.snapshot, target, text=chr(char_code), value_after=value)))
         else:  # Enter and other control characters are keys, not text
             self.chunks.append((down.position, Chunk("hotkey", down.snapshot, target, keys=(_key_name(char_code),))))
@@ -391,11 +290,3 @@ def collapse_chunks(chunks: Sequence[Chunk]) -> list[Chunk]:
 
 def parse_events(raw_states: Sequence[dict[str, Any]]) -> list[Chunk]:
     return collapse_chunks(chunk_events(raw_states))
-
-
-def final_snapshot(raw_states: Sequence[dict[str, Any]]) -> Snapshot | None:
-    """The last DOM recorded (after the last event), or None when nothing was recorded."""
-    for index in reversed(range(len(check_states(raw_states)))):
-        if raw_states[index].get("dom") is not None:
-            return _snapshot(raw_states[index], index)
-    return None

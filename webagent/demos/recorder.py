@@ -48,6 +48,7 @@ from webagent.demos.recorder_steps import (  # noqa: F401 - the translation's pu
 from webagent.tasks import MiniWoBTask, Task, TaskOutcome, make_task
 from webagent.tasks.base import Split
 from webagent.tasks.page_task import SuccessCheck
+from webagent.tasks.session import BrowserSession
 from webagent.tasks.site import SITE_PREFIX
 
 RECORDER_NAME = f"webagent-recorder/{__version__}"
@@ -87,15 +88,14 @@ def goal_from_js(value: Any, where: str) -> Goal:
     raise RecorderError(f"{where}: the goal expression gave {value!r}, not a string or {{utterance, fields}}")
 
 
-class Recorder:
+class Recorder(BrowserSession):
     """Records episodes of one task (``miniwob:NAME`` or a URL) on one page of a webagent AsyncBrowser."""
 
     def __init__(self, spec: str, task: Task, browser: AsyncBrowser, owns_browser: bool, config: RecorderConfig,
                  goal_js: str | None, has_success_check: bool) -> None:
+        super().__init__(browser, owns_browser)
         self.spec = spec
         self.task = task
-        self.browser = browser
-        self._owns_browser = owns_browser
         self.config = config
         self._goal_js = goal_js
         self._has_success_check = has_success_check
@@ -257,14 +257,7 @@ class Recorder:
 
     async def close(self) -> None:
         await self.task.close()
-        if self._owns_browser:
-            await self.browser.close()
-
-    async def __aenter__(self) -> Recorder:
-        return self
-
-    async def __aexit__(self, *exc: Any) -> None:
-        await self.close()
+        await super().close()
 
 
 def demo_file_name(demo: Demo, index: int) -> str:

@@ -12,17 +12,7 @@ from typing import NamedTuple, Sequence
 
 import numpy as np
 
-from webagent.core.actions import (
-    PRESS_KEYS,
-    Action,
-    Click,
-    DoubleClick,
-    ElementAction,
-    Hover,
-    Press,
-    Terminate,
-    Type,
-)
+from webagent.core.actions import PRESS_KEYS, Action, Click, DoubleClick, ElementAction, Hover, Press, Terminate, Type
 from webagent.core.errors import WebAgentError
 from webagent.core.goal import token_spans
 from webagent.policies.featurize import Features

@@ -28,6 +28,7 @@ from webagent.core.observation import PastAction
 from webagent.core.policy import EpisodeActor, Policy
 from webagent.tasks.base import SnapshotOutcome, Split, Task, TaskOutcome
 from webagent.tasks.factory import make_task
+from webagent.tasks.session import BrowserSession
 from webagent.tasks.site_setup import SiteSetupError
 
 TaskFactory = Callable[[AsyncBrowserPage], Task]
@@ -62,7 +63,7 @@ class StaysOnSite(Protocol):
     def left_site(self, url: str, leaving: str | None = None) -> TaskOutcome | None: ...
 
 
-class AsyncWebEnv:
+class AsyncWebEnv(BrowserSession):
     """One task on one page. ``step`` returns ``(obs, reward, terminated, truncated, info)``.
 
     reward is the task's raw reward on the step that ends the episode, else 0.0. ``Terminate()`` ends the
@@ -72,8 +73,7 @@ class AsyncWebEnv:
 
     def __init__(self, browser: AsyncBrowser, owns_browser: bool, factory: TaskFactory, name: str, max_steps: int,
                  viewport: dict[str, int] | None) -> None:
-        self.browser = browser
-        self._owns_browser = owns_browser
+        super().__init__(browser, owns_browser)
         self._factory = factory
         self.name = name
         self.max_steps = max_steps
@@ -227,14 +227,7 @@ class AsyncWebEnv:
         if self.task is not None:
             await self.task.close()
             self.task = None
-        if self._owns_browser:
-            await self.browser.close()
-
-    async def __aenter__(self) -> AsyncWebEnv:
-        return self
-
-    async def __aexit__(self, *exc: Any) -> None:
-        await self.close()
+        await super().close()
 
 
 # Actions the page made impossible after it was observed (a dropdown item that vanished, a link that navigated):

@@ -14,7 +14,6 @@ from webagent.core.errors import WebAgentError
 from webagent.policies.domnet_config import DOMnetConfig
 from webagent.policies.featurizer_config import FeaturizerConfig
 from webagent.workflows.induction_config import InductionConfig, WorkflowPolicyConfig
-from webagent.training.step_limits import default_max_steps
 
 Mode = Literal["wge", "bc_rl", "workflow_only"]
 
@@ -53,7 +52,8 @@ class TrainConfig(BaseModel):
     seed: int = Field(default=0, description="the run seed: DOMnet's initial weights and each of SeedConfig's "
                       "streams")
     pages: int = Field(default=4, ge=1, description="parallel pages (authors: 6 browsers; 4 suit a 2-core machine)")
-    max_steps: int | None = Field(default=None, description="episode step limit; None = the task's default")
+    max_steps: int | None = Field(default=None, description="episode step limit; None = from the demos: the "
+                                     "actions the longest one takes, with headroom (training/step_limits.py)")
     # budgets: whichever is reached first ends training
     max_control_steps: int = 50_000
     max_episodes: int | None = Field(default=None, description="training episodes (pi_w + DOMnet), not evaluation")
@@ -94,10 +94,6 @@ class TrainConfig(BaseModel):
     test_episodes: int = Field(default=200, description="the final test's episodes (test-mode seeds)")
     checkpoint_every: int = 20
     torch_threads: int = 1
-
-    @property
-    def step_limit(self) -> int:
-        return self.max_steps or default_max_steps(self.task)
 
 
 class TrainError(WebAgentError, ValueError):

@@ -18,7 +18,7 @@ from webagent.core.policy import Policy
 from webagent.policies.action_coding import STOP_THRESHOLD
 from webagent.tasks.base import Split
 from webagent.training.rollouts import EnvPoolBackend, RolloutBackend
-from webagent.training.step_limits import default_max_steps
+from webagent.core.limits import DEFAULT_MAX_STEPS
 
 Z_95 = 1.959964
 
@@ -154,7 +154,7 @@ async def evaluate_on(backend: RolloutBackend, policy: Policy, task: str, episod
 
 async def async_evaluate(policy: Policy, task_spec: str, episodes: int, seed0: int, split: Split = "test",
                          pages: int = 4, max_steps: int | None = None) -> EvalResult:
-    backend = await EnvPoolBackend.create(task_spec, pages, max_steps or default_max_steps(task_spec), run_seed=seed0)
+    backend = await EnvPoolBackend.create(task_spec, pages, max_steps or DEFAULT_MAX_STEPS, run_seed=seed0)
     try:
         return await evaluate_on(backend, policy, task_spec, episodes, seed0, split)
     finally:

@@ -21,6 +21,7 @@ from webagent.training.config import TrainConfig
 from webagent.training.losses import a2c_loss, bc_loss, demo_examples, gradient_step, replay_loss
 from webagent.training.metrics import MetricsLog
 from webagent.training.rollouts import RolloutBackend
+from webagent.training.step_limits import demo_step_limit
 from webagent.workflows.buffer import ReplayBuffer
 from webagent.workflows.explore import explore_step
 from webagent.workflows.induction import induce_lattice
@@ -64,6 +65,7 @@ class Run:
     metrics: MetricsLog
     bc_rows: list
     unfinished: ReplayBuffer  # failed training episodes: states the stop head learns are not done yet
+    step_limit: int  # of every episode: TrainConfig.max_steps, or what the demos need
     backend: RolloutBackend | None = None
     started: float = 0.0
 
@@ -83,7 +85,8 @@ class Run:
         bc_rows = demo_examples(neural, demos) if config.mode == "bc_rl" and neural is not None else []
         return cls(config, out, workflows, neural, optimizer, ReplayBuffer(max_per_group=config.buffer_max_per_group),
                    counters, np.random.default_rng([config.seed, config.seeds.replay_stream]), MetricsLog(out / "metrics.jsonl"),
-                   bc_rows, ReplayBuffer(max_per_group=UNFINISHED_PER_GROUP, min_reward=-math.inf))
+                   bc_rows, ReplayBuffer(max_per_group=UNFINISHED_PER_GROUP, min_reward=-math.inf),
+                   config.max_steps or demo_step_limit(workflows.lattices))
 
     def greedy_policy(self) -> Policy:
         """What validation and the final test play: greedy DOMnet (sharing the trained weights), or greedy pi_w."""

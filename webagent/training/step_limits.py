@@ -1,20 +1,30 @@
-"""Episode step limits per MiniWoB++ task (the authors' configs); 10 for every other task."""
+"""An episode's step limit, read from the demos: the actions the longest demo takes, with headroom. No table of
+task names: a user's own task gets the limit its demos show it needs."""
 
 from __future__ import annotations
 
-from webagent.core.limits import DEFAULT_MAX_STEPS
+import math
+from collections.abc import Sequence
 
-MINIWOB_STEP_LIMITS: dict[str, int] = {
-    "click-checkboxes": 7, "click-checkboxes-soft": 7, "click-tab-2-hard": 7, "click-checkboxes-large": 18,
-    "book-flight": 15, "book-flight-nodelay": 15, "choose-date": 15, "choose-date-nodelay": 15,
-    "choose-date-easy": 15, "choose-date-medium": 15, "social-media": 3, "use-spinner": 20,
-    "email-inbox-nl-turk": 6, "email-inbox-forward-nl": 6, "email-inbox-forward-nl-turk": 6,
-}
+from webagent.core.limits import DEFAULT_MAX_STEPS, MAX_STEPS_LIMIT
+from webagent.workflows.lattice import WorkflowLattice
+
+# A learner's episode may take a wrong step and recover, so it gets more room than the demo took; a limit much
+# looser than that lets failing episodes wander and costs training time (benchmarks/results/step_limits.md).
+HEADROOM = 1.5
+EXTRA_STEPS = 1
 
 
-def default_max_steps(task_spec: str) -> int:
-    """``miniwob:NAME`` -> that task's limit; flight.* pages 15; anything else 10."""
-    name = task_spec.removeprefix("miniwob:")
-    if name.startswith("flight."):
-        return 15
-    return MINIWOB_STEP_LIMITS.get(name, DEFAULT_MAX_STEPS)
+def actions_needed(lattice: WorkflowLattice) -> int:
+    """The demo's actions that did something: a step with a skip edge to the next vertex changed nothing on the
+    page (a human's stray click on text), and an agent following the demo does without it."""
+    return sum(1 for i, out in enumerate(lattice.edges)
+               if not any(edge.step is None and edge.target == i + 1 for edge in out))
+
+
+def demo_step_limit(lattices: Sequence[WorkflowLattice]) -> int:
+    """HEADROOM x the actions the longest demo needs, plus EXTRA_STEPS; DEFAULT_MAX_STEPS without demos."""
+    if not lattices:
+        return DEFAULT_MAX_STEPS
+    needed = max(actions_needed(lattice) for lattice in lattices)
+    return max(1, min(MAX_STEPS_LIMIT, math.ceil(HEADROOM * needed) + EXTRA_STEPS))

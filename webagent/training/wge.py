@@ -41,6 +41,7 @@ from webagent.core.observation import Observation
 from webagent.core.policy import Policy
 from webagent.demos.format import Demo
 from webagent.policies.goal_profile import GOAL_PROFILE_FILE, GoalProfile, build_profile
+from webagent.policies.manifest import ActionLimits
 from webagent.policies.neural_policy import NeuralPolicy
 from webagent.training.checkpoint import CheckpointError, file_bytes, from_file_bytes, load_checkpoint, \
     require_checkpoint, restore_rng, rng_state, save_checkpoint
@@ -63,6 +64,7 @@ class TrainResult:
     counters: Counters
     test: EvalResult | None
     out_dir: Path
+    step_limit: int  # of the run's episodes: the exported policy's default limit per run
     exported: Path | None = None
     metrics: dict[str, Any] = field(default_factory=dict)
     goal_profile: GoalProfile | None = None
@@ -134,7 +136,7 @@ async def async_train(
         raise TrainError(f"mode {config.mode!r} needs at least one demo")
     run = Run.prepare(config, demos, out)
     _restore(run, resume)
-    run.backend = backend or await EnvPoolBackend.create(config.task, config.pages, config.step_limit, config.seed)
+    run.backend = backend or await EnvPoolBackend.create(config.task, config.pages, run.step_limit, config.seed)
     validation, run.started = run.greedy_policy(), time.perf_counter() - run.counters.seconds
     mode_step = MODE_STEPS[config.mode]
     try:
@@ -272,7 +274,7 @@ def _finish(run: Run, demos: Sequence[Demo], test: EvalResult | None, export_nam
     if test is not None:
         run.metrics.write({"kind": "test", "step": run.counters.step, **test.model_dump()})
     plot_curve(records, out / "curve.png", f"{config.mode} on {config.task}")
-    summary = {"config": config.model_dump(), "counters": vars(run.counters), "demos": len(demos),
+    summary = {"config": config.model_dump(), "step_limit": run.step_limit, "counters": vars(run.counters), "demos": len(demos),
                "test": test.model_dump() if test is not None else None}
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=2))
     # The goals the policy learned from, for the runtime to refuse goals unlike them: the demos' and those of the
@@ -280,8 +282,8 @@ def _finish(run: Run, demos: Sequence[Demo], test: EvalResult | None, export_nam
     profile = build_profile([(d.goal, d.steps[0].observation) for d in demos if d.steps] +
                             [(e.goal, e.steps[0].observation) for e in run.buffer.episodes()])
     atomic_write_text(out / GOAL_PROFILE_FILE, profile.model_dump_json(indent=1))
-    result = TrainResult(config, run.neural, run.workflows, run.counters, test, out, metrics=summary,
-                         goal_profile=profile)
+    result = TrainResult(config, run.neural, run.workflows, run.counters, test, out, run.step_limit,
+                         metrics=summary, goal_profile=profile)
     if run.neural is not None and export_name is not None:
         result.exported = export_trained(result, export_name, provenance or {}, observations=[
             step.observation for episode in [*demos, *run.buffer.episodes()] for step in episode.steps])
@@ -309,6 +311,7 @@ def export_trained(result: TrainResult, name: str, provenance: dict[str, Any],
                          policies_dir=result.out_dir / "policies", workflows=result.workflows,
                          goal_kind="language" if result.config.featurizer.goal_view == "language" else None,
                          goal_profile=result.goal_profile, observations=observations, sites=sites,
+                         limits=ActionLimits(max_steps=result.step_limit),
                          provenance={"config": result.config.model_dump(), **provenance}, metrics=metrics)
 
 

@@ -15,26 +15,8 @@ from dataclasses import dataclass
 from webagent.core.actions import PRESS_KEYS
 from webagent.core.errors import WebAgentError
 from webagent.workflows.constraints import (
-    After,
-    And,
-    AnyField,
-    ClickStep,
-    DoubleClickStep,
-    ElementSet,
-    Field,
-    HoverStep,
-    InGroup,
-    Like,
-    Lit,
-    Near,
-    PressStep,
-    SameCol,
-    SameRow,
-    StringExpr,
-    Tag,
-    Text,
-    TypeStep,
-    WorkflowStep,
+    After, And, AnyField, ClickStep, DoubleClickStep, ElementSet, Field, HoverStep, InGroup, Like, Lit, Near,
+    PressStep, SameCol, SameRow, StringExpr, Tag, Text, TypeStep, WorkflowStep,
 )
 
 
