@@ -231,7 +231,10 @@ def eval_command(
     workers: int = typer.Option(DEFAULTS["pages"], "--workers",
                                 help="Parallel browser pages (--backend ray: Ray workers)."),
     max_steps: Optional[int] = typer.Option(None, "--max-steps", help="Episode step limit (default: a run "
-                                            "folder's own, else 10)."),
+                                            "folder's own, an exported policy's manifest, else 10)."),
+    failures: Optional[Path] = typer.Option(None, "--failures", help="Keep every failed episode in DIR/seed-N/ "
+                                            "(goal, actions, targets, reward; an exported policy's screenshots and "
+                                            "step log, a network's whole episode) and print where they cluster."),
     as_json: bool = typer.Option(False, "--json"),
     backend: str = BACKEND_OPTION,
     address: Optional[str] = ADDRESS_OPTION,
@@ -253,22 +256,35 @@ def eval_command(
     if policy.suffix == ".json" and ray_config is not None:
         raise typer.BadParameter("an exported policy is evaluated through the runtime's own loop on local pages; "
                                  "--backend ray evaluates a trained network (policy.pt, best.pt or a run folder)")
+    if failures is not None and failures.exists() and any(failures.iterdir()):
+        raise typer.BadParameter(f"--failures {failures}: not empty; give a new or empty folder (nothing in it "
+                                 "is overwritten)")
     try:
         if policy.suffix == ".json":  # an exported policy: evaluate exactly what `webagent run` executes
-            result = _evaluate_runs(policy, task, episodes, seed0, workers)
+            result = _evaluate_runs(policy, task, episodes, seed0, workers, failures, max_steps)
         elif ray_config is None:
             result = evaluate(NeuralPolicy.load(weights, greedy=True), task, episodes, seed0, pages=workers,
-                              max_steps=max_steps)
+                              max_steps=max_steps, failures=failures)
         else:
             result = asyncio.run(_evaluate_on_ray(NeuralPolicy.load(weights, greedy=True), task, episodes, seed0,
-                                                  max_steps, ray_config))
+                                                  max_steps, ray_config, failures))
     except WebAgentError as error:
         console.print(f"[red]error:[/red] {markup_safe(error)}", highlight=False)
         raise typer.Exit(1) from None
     typer.echo(result.model_dump_json() if as_json else str(result))
+    if failures is not None:
+        _report_failures(failures, result.episodes, to_stderr=as_json)
 
 
-def _evaluate_runs(manifest: Path, task: str, episodes: int, seed0: int, pages: int) -> EvalResult:
+def _report_failures(root: Path, episodes: int, to_stderr: bool) -> None:
+    from webagent.core.failures import FailedEpisode, where_failures_cluster
+
+    kept = [FailedEpisode.model_validate_json(path.read_text()) for path in sorted(root.glob("seed-*/failure.json"))]
+    typer.echo(f"failures: {where_failures_cluster(kept, episodes)} (in {root})", err=to_stderr)
+
+
+def _evaluate_runs(manifest: Path, task: str, episodes: int, seed0: int, pages: int,
+                   failures: Path | None = None, max_steps: int | None = None) -> EvalResult:
     """Runs of ``webagent run --task`` on the test seeds, measured as training measures episodes."""
     import time
 
@@ -278,7 +294,8 @@ def _evaluate_runs(manifest: Path, task: str, episodes: int, seed0: int, pages: 
 
     agent = AsyncAgent.load(manifest)
     started = time.perf_counter()
-    runs = asyncio.run(run_seeds(agent, task, range(seed0, seed0 + episodes), "test", pages))
+    runs = asyncio.run(run_seeds(agent, task, range(seed0, seed0 + episodes), "test", pages, failures,
+                                 max_steps=max_steps))
     wins = [run.success for run in runs]
     return EvalResult.from_outcomes(wins, [1.0 if win else -1.0 for win in wins], task, "test", seed0,
                                     time.perf_counter() - started)
@@ -298,7 +315,7 @@ def _run_summary(policy: Path) -> dict[str, Any]:
 
 
 async def _evaluate_on_ray(policy: NeuralPolicy, task: str, episodes: int, seed0: int, max_steps: int | None,
-                           ray_config: RayBackendConfig) -> EvalResult:
+                           ray_config: RayBackendConfig, failures: Path | None) -> EvalResult:
     """``evaluate`` with the episodes spread over Ray workers (same seeds and episode generators)."""
     from webagent.training.evaluate import evaluate_on
     from webagent.training.ray_backend import RayBackend
@@ -306,6 +323,6 @@ async def _evaluate_on_ray(policy: NeuralPolicy, task: str, episodes: int, seed0
 
     backend = RayBackend.start(task, max_steps or DEFAULT_MAX_STEPS, seed0, ray_config)
     try:
-        return await evaluate_on(backend, policy, task, episodes, seed0)
+        return await evaluate_on(backend, policy, task, episodes, seed0, failures=failures)
     finally:
         await backend.close()

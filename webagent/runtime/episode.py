@@ -24,8 +24,9 @@ from typing import Any
 from urllib.parse import urlsplit
 
 from webagent.browser import InvalidOriginError, PageSnapshot, origin_of, parse_origin
-from webagent.core.actions import Action, ElementAction, Press, Terminate, Type, history_of
+from webagent.core.actions import ElementAction, Press, Terminate, Type, history_of
 from webagent.core.errors import WebAgentError
+from webagent.core.failures import target_of
 from webagent.core.goal import Goal
 from webagent.core.observation import Observation
 from webagent.policies.goal_profile import GoalRefused, Grounding, check_page
@@ -153,13 +154,6 @@ def repeated_block(done: list[tuple[str, ...]], candidate: tuple[str, ...]) -> i
     # an earlier block ends at `end` and must not overlap this one: end <= n - 1 - k
     return k if any(sequence[end - k + 1:end + 1] == block for end in range(k - 1, n - k)
                     if sequence[end] == candidate) else 0
-
-
-def target_of(action: Action, obs: Observation) -> tuple[str, str]:
-    element = None if isinstance(action, Terminate) else obs.element(action.ref)
-    if element is None:
-        return "", ""
-    return element.tag, (element.text or element.value or element.id)[:80]
 
 
 # --- the loop -------------------------------------------------------------------------------------------------

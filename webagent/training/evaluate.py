@@ -9,16 +9,20 @@ import asyncio
 import math
 import time
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict
 
 from webagent.core.episode import Episode
+from webagent.core.failures import FailedEpisode, describe_target, failure_folder, keep_failure, target_of
+from webagent.core.files import atomic_write_text
+from webagent.core.limits import DEFAULT_MAX_STEPS
 from webagent.core.observation import Observation
 from webagent.core.policy import Policy
 from webagent.policies.action_coding import STOP_THRESHOLD
 from webagent.tasks.base import Split
+from webagent.training.config import SeedConfig
 from webagent.training.rollouts import EnvPoolBackend, RolloutBackend
-from webagent.core.limits import DEFAULT_MAX_STEPS
 
 Z_95 = 1.959964
 
@@ -141,27 +145,42 @@ class EvalResult(BaseModel):
 
 
 async def evaluate_on(backend: RolloutBackend, policy: Policy, task: str, episodes: int, seed0: int,
-                      split: Split = "test", stop_scorer: StopScorer | None = None) -> EvalResult:
+                      split: Split = "test", stop_scorer: StopScorer | None = None,
+                      failures: Path | None = None) -> EvalResult:
     """Run seeds ``seed0 .. seed0 + episodes - 1`` on an existing backend (training reuses its pages).
     ``stop_scorer``: also measure a stop head on the episodes (``termination_report``); the environment's own
-    success check still ends them."""
+    success check still ends them. ``failures``: keep each failed episode in ``failures/seed-N/`` (its
+    FailedEpisode record, and the whole episode, every page it saw, as episode.json.gz)."""
     started = time.perf_counter()
     done = await backend.run(policy, list(range(seed0, seed0 + episodes)), split)
     seconds = time.perf_counter() - started
     termination = termination_report(stop_scorer, done) if stop_scorer is not None else None
+    if failures is not None:
+        for episode in done:
+            if not episode.success:
+                keep_failure(failures, failed_episode(episode))
+                atomic_write_text(failure_folder(failures, episode.seed or 0) / "episode.json.gz",
+                                  episode.model_dump_json())
     return EvalResult.from_episodes(done, task, split, seed0, seconds, termination)
 
 
+def failed_episode(episode: Episode) -> FailedEpisode:
+    targets = tuple(describe_target(*target_of(s.action, s.observation)) for s in episode.steps)
+    return FailedEpisode(seed=episode.seed or 0, goal=str(episode.goal), actions=tuple(str(a) for a in episode.actions),
+                         targets=targets, reward=episode.reward, reason=episode.reason)
+
+
 async def async_evaluate(policy: Policy, task_spec: str, episodes: int, seed0: int, split: Split = "test",
-                         pages: int = 4, max_steps: int | None = None) -> EvalResult:
+                         pages: int = 4, max_steps: int | None = None, failures: Path | None = None) -> EvalResult:
     backend = await EnvPoolBackend.create(task_spec, pages, max_steps or DEFAULT_MAX_STEPS, run_seed=seed0)
     try:
-        return await evaluate_on(backend, policy, task_spec, episodes, seed0, split)
+        return await evaluate_on(backend, policy, task_spec, episodes, seed0, split, failures=failures)
     finally:
         await backend.close()
 
 
-def evaluate(policy: Policy, task_spec: str, episodes: int = 500, seed0: int = 2_000_000, split: Split = "test",
-             pages: int = 4, max_steps: int | None = None) -> EvalResult:
+def evaluate(policy: Policy, task_spec: str, episodes: int = 500, seed0: int = SeedConfig().test0,
+             split: Split = "test", pages: int = 4, max_steps: int | None = None,
+             failures: Path | None = None) -> EvalResult:
     """Blocking: ``episodes`` fresh episodes of ``policy`` on ``task_spec`` (``miniwob:NAME``, ``site:...``, URL)."""
-    return asyncio.run(async_evaluate(policy, task_spec, episodes, seed0, split, pages, max_steps))
+    return asyncio.run(async_evaluate(policy, task_spec, episodes, seed0, split, pages, max_steps, failures))
