@@ -45,9 +45,6 @@ RESULTS = ROOT / "benchmarks" / "results"
 EXTRA_TASKS = ["login-user", "enter-text", "click-button", "click-link", "click-dialog", "click-option", "choose-list",
                "click-tab", "focus-text", "enter-date", "enter-time", "choose-date-nodelay", "use-autocomplete-nodelay",
                "book-flight-nodelay", "email-inbox-forward-nl", "email-inbox-forward-nl-turk"]
-# Natural-language tasks: their test-mode goals carry no fields, so DOMnet must learn from the utterance alone
-# (pi_w still explores with the train-mode fields), as in the paper's email-inbox-nl setting.
-LANGUAGE_TASKS = {"email-inbox-nl-turk", "email-inbox-forward-nl", "email-inbox-forward-nl-turk"}
 
 MODES = {"bc_rl": "BC+RL", "workflow_only": "pi_w only", "wge": "WGE (ours)"}
 
@@ -74,9 +71,7 @@ def run_task(task: str, args: argparse.Namespace, runs_dir: Path, row: dict[str,
             continue
         config = TrainConfig(task=f"miniwob:{task}", mode=mode, seed=args.seed, pages=args.pages,
                              max_minutes=args.minutes, test_episodes=args.test_episodes,
-                             featurizer=FeaturizerConfig(
-                                 goal_view="language" if task in LANGUAGE_TASKS else "as_given",
-                                 utterance_keys=args.utterance_keys),
+                             featurizer=FeaturizerConfig(goal_view="auto", utterance_keys=args.utterance_keys),
                              network=NETWORKS[args.network], word_dropout=args.word_dropout)
         started = time.perf_counter()
         result = train(config, selection.demos, runs_dir / task / mode, show_progress=not args.quiet)

@@ -21,7 +21,7 @@ REPO = Path(__file__).resolve().parents[1]
 def test_the_nested_configs_are_the_layers_own() -> None:
     config = TrainConfig(task="miniwob:click-button")
     assert config.induction == InductionConfig() and config.workflow == WorkflowPolicyConfig()
-    assert config.featurizer == FeaturizerConfig() and config.network == DOMnetConfig()
+    assert config.featurizer == FeaturizerConfig(goal_view="auto") and config.network == DOMnetConfig()
     assert config.seeds == SeedConfig()
     assert TrainConfig.model_validate(json.loads(config.model_dump_json())) == config  # a checkpoint's round trip
 
@@ -55,3 +55,21 @@ def test_the_cli_prints_the_config_it_would_train_with() -> None:
                           str(REPO / "examples" / "webmail" / "demos"), "--set", "induction.bogus=1"],
                          capture_output=True, text=True, cwd=REPO, timeout=120)
     assert bad.returncode == 1 and "induction.bogus: no such setting" in bad.stdout + bad.stderr
+
+
+@pytest.mark.browser
+def test_a_task_whose_test_goals_carry_no_fields_trains_on_words(run) -> None:
+    from webagent.training.task_probe import resolve_goal_view
+
+    def view(task: str, mode: str = "wge", given: str = "auto") -> str:
+        config = TrainConfig(task=task, mode=mode, featurizer=FeaturizerConfig(goal_view=given))  # type: ignore[arg-type]
+        return run(resolve_goal_view(config)).featurizer.goal_view
+
+    assert TrainConfig(task="miniwob:login-user").featurizer.goal_view == "auto"  # a run's default
+    assert view("miniwob:email-inbox-nl-turk") == "language"  # "important email in primary inbox are from ..."
+    assert view("miniwob:login-user") == "as_given"  # {username, password} in test mode too
+    assert view("miniwob:email-inbox-nl-turk", given="as_given") == "as_given"  # a user's choice stands
+    with pytest.raises(Exception, match="goal_view 'auto'"):
+        from webagent.policies.featurize import Featurizer
+
+        Featurizer(FeaturizerConfig(goal_view="auto"))

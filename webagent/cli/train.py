@@ -13,7 +13,7 @@ from rich.console import Console
 
 from webagent.core.text import markup_safe
 from webagent.policies.domnet_config import NETWORKS, DOMnetConfig
-from webagent.policies.featurizer_config import FeaturizerConfig, UtteranceKeys
+from webagent.policies.featurizer_config import GoalView, UtteranceKeys
 from webagent.training.config import Mode, SeedConfig, TrainConfig, with_settings
 
 if TYPE_CHECKING:  # imported lazily below: --help stays instant and local runs never import Ray
@@ -28,7 +28,7 @@ console = Console()
 MODES: tuple[str, ...] = get_args(Mode)
 # The options' defaults are TrainConfig's and its nested configs': one definition for the CLI and the Python API.
 DEFAULTS = {name: field.default for name, field in TrainConfig.model_fields.items()}
-FEATURIZER, NETWORK, SEEDS = FeaturizerConfig(), DOMnetConfig(), SeedConfig()
+FEATURIZER, NETWORK, SEEDS = TrainConfig.model_fields["featurizer"].default_factory(), DOMnetConfig(), SeedConfig()  # type: ignore[misc]
 # What a finished run leaves in its folder, whatever becomes of its export.
 RUN_FILES = ("checkpoint.pt", "best.pt", "policy.pt", "metrics.jsonl", "curve.png", "summary.json")
 BACKENDS = ("local", "ray")
@@ -43,9 +43,10 @@ PAGES_PER_WORKER_OPTION = typer.Option(1, "--pages-per-worker", help="--backend 
 CPUS_PER_WORKER_OPTION = typer.Option(1.0, "--cpus-per-worker", help="--backend ray: CPUs Ray reserves per worker")
 
 # DOMnet's and the featurizer's options, and the way to any other setting.
-NEURAL_GOAL_OPTION = typer.Option(FEATURIZER.goal_view, "--neural-goal", help="as_given | language: DOMnet "
-                                  "learns from the utterance alone (pi_w still uses fields); the policy then takes "
-                                  "goals in words")
+NEURAL_GOAL_OPTION = typer.Option(FEATURIZER.goal_view, "--neural-goal", help="auto | as_given | language: "
+                                  "language = DOMnet learns from the utterance alone (pi_w still uses fields) and "
+                                  "the policy takes goals in words; auto = language when the task's test goals "
+                                  "carry no fields")
 UTTERANCE_KEYS_OPTION = typer.Option(FEATURIZER.utterance_keys, "--utterance-keys", help="none | shape: language "
                                      "goals only. shape tells DOMnet each word's shape (capitalised, a dictionary "
                                      "word, quoted, on the page); docs/word-shapes.md says when it helps")
@@ -117,7 +118,7 @@ def train_command(
     from webagent.core.errors import WebAgentError
     from webagent.training.demo_source import select_demos
 
-    _check_choices(mode, network, utterance_keys)
+    _check_choices(mode, network, utterance_keys, neural_goal)
     if demos is None:
         raise typer.BadParameter("--demos DIR is required: every mode learns from demonstrations")
     try:
@@ -153,9 +154,10 @@ def _report_and_export(result: TrainResult, selection: Any, name: str) -> None:
         console.print(f"exported policy: {markup_safe(exported)}", highlight=False)
 
 
-def _check_choices(mode: str, network: str, utterance_keys: str) -> None:
+def _check_choices(mode: str, network: str, utterance_keys: str, neural_goal: str) -> None:
     for option, value, choices in (("--mode", mode, MODES), ("--network", network, tuple(NETWORKS)),
-                                   ("--utterance-keys", utterance_keys, get_args(UtteranceKeys))):
+                                   ("--utterance-keys", utterance_keys, get_args(UtteranceKeys)),
+                                   ("--neural-goal", neural_goal, get_args(GoalView))):
         if value not in choices:
             raise typer.BadParameter(f"{option} must be one of {', '.join(choices)}, not {value!r}")
 

@@ -140,6 +140,9 @@ def _pad_rows(rows: Sequence[Sequence[int]], min_width: int = 1) -> np.ndarray:
 class Featurizer:
     def __init__(self, config: FeaturizerConfig | None = None) -> None:
         config = config or FeaturizerConfig()
+        if config.goal_view == "auto":
+            raise FeaturizationError("goal_view 'auto' is for a training run to resolve from the task's goals "
+                                     "(webagent.training.task_probe); a featurizer needs 'as_given' or 'language'")
         folder = find_wordnet() if config.synonyms != "none" else None
         if config.synonyms == "wordnet" and folder is None:
             raise FeaturizationError(

@@ -10,6 +10,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from webagent.core.errors import WebAgentError
 
 UtteranceKeys = Literal["none", "shape"]  # FeaturizerConfig.utterance_keys
+GoalView = Literal["auto", "as_given", "language"]  # FeaturizerConfig.goal_view
 
 
 class FeaturizationError(WebAgentError):
@@ -35,10 +36,12 @@ class FeaturizerConfig(BaseModel):
     on_overflow: Literal["error", "truncate"] = Field(
         default="error", description="more elements/units than the caps: raise, or keep the first ones in order"
     )
-    goal_view: Literal["as_given", "language"] = Field(
+    goal_view: GoalView = Field(
         default="as_given",
         description="'language': the network sees only the utterance even when fields are known (the paper's "
-                    "email-inbox-nl setting: pi_w explores with fields, DOMnet learns from words alone)",
+                    "email-inbox-nl setting: pi_w explores with fields, DOMnet learns from words alone). 'auto' "
+                    "(a training run's default) is resolved before DOMnet is made: 'language' when the task's "
+                    "test goals carry no fields, else 'as_given'; a Featurizer takes only the resolved value",
     )
     synonyms: Literal["auto", "wordnet", "none"] = Field(
         default="auto",

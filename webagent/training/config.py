@@ -41,10 +41,11 @@ class TrainConfig(BaseModel):
     mode: Mode = "wge"
     network: DOMnetConfig = Field(default_factory=DOMnetConfig, description="DOMnet's layer widths and inputs "
                                   "(webagent.policies.domnet_config.NETWORKS has the named presets)")
-    featurizer: FeaturizerConfig = Field(default_factory=FeaturizerConfig, description="what DOMnet is shown: "
-                                         "goal_view 'language' = the utterance alone (pi_w still uses the fields), "
-                                         "as in the paper's email-inbox-nl; the exported policy then takes goals "
-                                         "in words")
+    featurizer: FeaturizerConfig = Field(default_factory=lambda: FeaturizerConfig(goal_view="auto"),
+                                         description="what DOMnet is shown: goal_view 'language' = the utterance "
+                                         "alone (pi_w still uses the fields), as in the paper's email-inbox-nl, and "
+                                         "the exported policy then takes goals in words; 'auto' = 'language' when "
+                                         "the task's test goals carry no fields (training/task_probe.py)")
     induction: InductionConfig = Field(default_factory=InductionConfig)
     workflow: WorkflowPolicyConfig = Field(default_factory=WorkflowPolicyConfig, description="pi_w (paper "
                                            "section 4)")
@@ -91,6 +92,9 @@ class TrainConfig(BaseModel):
     eval_every: int = 20
     eval_episodes: int = 50
     early_stop_success: float = 1.0
+    plateau_patience: int | None = Field(default=10, ge=1, description="stop when this many validations in a "
+                                         "row have not beaten the best one (None: only the budgets and "
+                                         "early_stop_success end training)")
     test_episodes: int = Field(default=200, description="the final test's episodes (test-mode seeds)")
     checkpoint_every: int = 20
     torch_threads: int = 1

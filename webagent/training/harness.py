@@ -106,6 +106,8 @@ class Run:
             return False
         if c.max_minutes is not None and self.elapsed() >= 60 * c.max_minutes:
             return False
+        if c.plateau_patience is not None and n.evals_without_improvement >= c.plateau_patience:
+            return False
         return n.best_validation < c.early_stop_success
 
     def train_seeds(self) -> list[int]:

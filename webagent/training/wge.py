@@ -51,6 +51,7 @@ from webagent.training.harness import Counters, Run
 from webagent.training.metrics import plot_curve
 from webagent.training.progress import Progress
 from webagent.training.rollouts import EnvPoolBackend, RolloutBackend
+from webagent.training.task_probe import resolve_goal_view
 from webagent.workflows.buffer import ReplayBuffer
 from webagent.workflows.policy import WorkflowPolicy
 
@@ -134,6 +135,7 @@ async def async_train(
     torch.set_num_threads(config.torch_threads)
     if not demos:
         raise TrainError(f"mode {config.mode!r} needs at least one demo")
+    config = await resolve_goal_view(config)
     run = Run.prepare(config, demos, out)
     _restore(run, resume)
     run.backend = backend or await EnvPoolBackend.create(config.task, config.pages, run.step_limit, config.seed)
