@@ -73,3 +73,20 @@ def test_a_task_whose_test_goals_carry_no_fields_trains_on_words(run) -> None:
         from webagent.policies.featurize import Featurizer
 
         Featurizer(FeaturizerConfig(goal_view="auto"))
+
+
+SHARED = Path(__file__).resolve().parents[2] / "shared" / "demos" / "miniwob" / "2017-10-16_second-turk"
+
+
+@pytest.mark.browser
+@pytest.mark.skipif(not SHARED.is_dir(), reason="needs the human demos in ../shared")
+def test_goal_kinds_no_demo_shows_are_named(run) -> None:
+    from webagent.training.demo_source import select_demos
+    from webagent.training.task_probe import uncovered_goal_kinds
+
+    one = select_demos(SHARED / "email-inbox", limit=1, min_reward=1.0).demos
+    kinds, uncovered = run(uncovered_goal_kinds("miniwob:email-inbox", one))
+    assert sorted(kinds) == ["task=delete", "task=forward", "task=reply", "task=star"]  # names and messages are slots
+    assert len(uncovered) == 3 and f"task={one[0].goal.fields['task']}" not in uncovered
+    login = select_demos(REPO / "tests" / "fixtures" / "demos" / "login-user").demos
+    assert run(uncovered_goal_kinds("miniwob:login-user", login)) == (["password,username"], [])

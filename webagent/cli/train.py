@@ -135,7 +135,7 @@ def train_command(
         if print_config:
             typer.echo(config.model_dump_json(indent=2))
             return
-        _report_selection(selection, demos_limit)
+        _report_selection(selection, demos_limit, spec)
         console.print(f"training {mode} on {markup_safe(spec)} from {len(selection.demos)} demos", highlight=False)
         result = _train(config, selection.demos, out or Path("runs") / f"{_slug(spec)}-{mode}", resume, ray_config)
     except WebAgentError as error:
@@ -162,13 +162,31 @@ def _check_choices(mode: str, network: str, utterance_keys: str, neural_goal: st
             raise typer.BadParameter(f"{option} must be one of {', '.join(choices)}, not {value!r}")
 
 
-def _report_selection(selection: Any, demos_limit: Optional[int]) -> None:
+def _report_selection(selection: Any, demos_limit: Optional[int], task: str) -> None:
     for line in selection.skipped:
         console.print(f"  skipped {markup_safe(line)}", highlight=False)
     if selection.left_out:
         console.print(f"  [yellow]{selection.left_out} more demo files left out by --demos-limit "
                       f"{demos_limit}[/yellow] (goals of kinds no demo shows will be explored blindly)",
                       highlight=False)
+    _report_goal_kinds(task, selection.demos)
+
+
+def _report_goal_kinds(task: str, demos: list) -> None:
+    """Which kinds of goal the task asks for that no demo shows: exploration meets those blind."""
+    from webagent.core.errors import WebAgentError
+    from webagent.training.task_probe import KIND_SAMPLE, uncovered_goal_kinds
+
+    try:
+        kinds, uncovered = asyncio.run(uncovered_goal_kinds(task, demos))
+    except WebAgentError as error:  # the run itself will say what is wrong with the task
+        console.print(f"  could not draw the task's goals: {markup_safe(error)}", highlight=False)
+        return
+    if len(kinds) > 1 or uncovered:
+        line = f"  goal kinds in {KIND_SAMPLE} drawn goals: {len(kinds)}; " + (
+            f"[yellow]no demo shows {len(uncovered)}[/yellow]: {markup_safe(', '.join(uncovered))}" if uncovered
+            else "every one has a demo")
+        console.print(line, highlight=False)
 
 
 def _train(config: TrainConfig, demos: list, run_dir: Path, resume: bool,
@@ -234,6 +252,9 @@ def eval_command(
                                 help="Parallel browser pages (--backend ray: Ray workers)."),
     max_steps: Optional[int] = typer.Option(None, "--max-steps", help="Episode step limit (default: a run "
                                             "folder's own, an exported policy's manifest, else 10)."),
+    goal_check: bool = typer.Option(True, "--goal-check/--no-goal-check", help="An exported policy: refuse goals "
+                                    "unlike its training goals, as `webagent run` does (a refused goal counts as a "
+                                    "failure)."),
     failures: Optional[Path] = typer.Option(None, "--failures", help="Keep every failed episode in DIR/seed-N/ "
                                             "(goal, actions, targets, reward; an exported policy's screenshots and "
                                             "step log, a network's whole episode) and print where they cluster."),
@@ -263,7 +284,8 @@ def eval_command(
                                  "is overwritten)")
     try:
         if policy.suffix == ".json":  # an exported policy: evaluate exactly what `webagent run` executes
-            result = _evaluate_runs(policy, task, episodes, seed0, workers, failures, max_steps)
+            result = _evaluate_runs(policy, task, episodes, seed0, workers, failures, max_steps=max_steps,
+                                    check_goal=goal_check)
         elif ray_config is None:
             result = evaluate(NeuralPolicy.load(weights, greedy=True), task, episodes, seed0, pages=workers,
                               max_steps=max_steps, failures=failures)
@@ -285,9 +307,10 @@ def _report_failures(root: Path, episodes: int, to_stderr: bool) -> None:
     typer.echo(f"failures: {where_failures_cluster(kept, episodes)} (in {root})", err=to_stderr)
 
 
-def _evaluate_runs(manifest: Path, task: str, episodes: int, seed0: int, pages: int,
-                   failures: Path | None = None, max_steps: int | None = None) -> EvalResult:
-    """Runs of ``webagent run --task`` on the test seeds, measured as training measures episodes."""
+def _evaluate_runs(manifest: Path, task: str, episodes: int, seed0: int, pages: int, failures: Path | None = None,
+                   **options: Any) -> EvalResult:
+    """Runs of ``webagent run --task`` on the test seeds, measured as training measures episodes. ``options``:
+    AsyncAgent.run's limits and checks."""
     import time
 
     from webagent.runtime import AsyncAgent
@@ -296,8 +319,7 @@ def _evaluate_runs(manifest: Path, task: str, episodes: int, seed0: int, pages: 
 
     agent = AsyncAgent.load(manifest)
     started = time.perf_counter()
-    runs = asyncio.run(run_seeds(agent, task, range(seed0, seed0 + episodes), "test", pages, failures,
-                                 max_steps=max_steps))
+    runs = asyncio.run(run_seeds(agent, task, range(seed0, seed0 + episodes), "test", pages, failures, **options))
     wins = [run.success for run in runs]
     return EvalResult.from_outcomes(wins, [1.0 if win else -1.0 for win in wins], task, "test", seed0,
                                     time.perf_counter() - started)

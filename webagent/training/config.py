@@ -92,7 +92,7 @@ class TrainConfig(BaseModel):
     eval_every: int = 20
     eval_episodes: int = 50
     early_stop_success: float = 1.0
-    plateau_patience: int | None = Field(default=10, ge=1, description="stop when this many validations in a "
+    plateau_patience: int | None = Field(default=25, ge=1, description="stop when this many validations in a "
                                          "row have not beaten the best one (None: only the budgets and "
                                          "early_stop_success end training)")
     test_episodes: int = Field(default=200, description="the final test's episodes (test-mode seeds)")

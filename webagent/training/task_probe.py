@@ -1,4 +1,5 @@
-"""What a training run reads from the task itself before it starts: whether its goals come in words alone.
+"""What a training run reads from the task itself before it starts: whether its goals come in words alone, and
+which kinds of goal it asks for that no demo shows.
 
 A task whose test-mode goals carry no fields (MiniWoB++'s ``-nl`` tasks: "important email in primary inbox are from
 Annemarie.") can only be done by a network that reads the utterance, so DOMnet is trained on the words alone
@@ -6,6 +7,10 @@ Annemarie.") can only be done by a network that reads the utterance, so DOMnet i
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
+from webagent.core.goal import Goal
+from webagent.demos.format import Demo
 from webagent.tasks.env import AsyncWebEnv
 from webagent.training.config import TrainConfig
 
@@ -35,3 +40,38 @@ async def resolve_goal_view(config: TrainConfig) -> TrainConfig:
     if config.mode != "workflow_only":
         view = "as_given" if await test_goals_carry_fields(config.task, config.seeds.test0) else "language"
     return config.model_copy(update={"featurizer": config.featurizer.model_copy(update={"goal_view": view})})
+
+
+# Train-mode goals drawn to see which kinds of goal the task asks for. A field whose values repeat, at most
+# CATEGORY_SHARE distinct values per goal that has it (email-inbox's task: delete, star, forward, reply), names a
+# kind; one with more (a sender's name, a message) is a slot.
+KIND_SAMPLE = 40
+CATEGORY_SHARE = 0.25
+
+
+def goal_kinds(goals: Sequence[Goal], categorical: Sequence[str]) -> list[str]:
+    """Each goal's kind: its field names, and the values of its ``categorical`` fields."""
+    kinds = []
+    for goal in goals:
+        names = ",".join(sorted(goal.fields))
+        values = ",".join(f"{k}={goal.fields[k]}" for k in sorted(goal.fields) if k in categorical)
+        kinds.append(values or names or "(no fields)")
+    return kinds
+
+
+async def uncovered_goal_kinds(task: str, demos: Sequence[Demo], seed0: int = 0,
+                               sample: int = KIND_SAMPLE) -> tuple[list[str], list[str]]:
+    """(the goal kinds among ``sample`` train-mode goals of ``task``, those of them no demo shows)."""
+    env = await AsyncWebEnv.create(task)
+    try:
+        drawn = [(await env.reset(seed=seed0 + i, options={"split": "train"}))[0].goal for i in range(sample)]
+    finally:
+        await env.close()
+    values: dict[str, list[str]] = {}
+    for goal in drawn:
+        for key, value in goal.fields.items():
+            values.setdefault(key, []).append(value)
+    categorical = [key for key, seen in values.items() if len(set(seen)) <= max(1.0, CATEGORY_SHARE * len(seen))]
+    kinds = list(dict.fromkeys(goal_kinds(drawn, categorical)))
+    shown = set(goal_kinds([demo.goal for demo in demos], categorical))
+    return kinds, [kind for kind in kinds if kind not in shown]
