@@ -148,8 +148,9 @@ def _pid_alive_after(pid: int, seconds: float) -> bool:
 @pytest.mark.browser
 def test_wge_trains_through_ray_workers_despite_a_killed_worker(tmp_path: Path, local_ray,
                                                                 enter_text_demos) -> None:
-    config = TrainConfig(task=TASK, pages=2, max_minutes=2.0, eval_every=10, eval_episodes=20, test_episodes=50)
-    backend = RayBackend.start(TASK, config.step_limit, config.seed, RayBackendConfig(workers=2))
+    config = TrainConfig(task=TASK, pages=2, max_minutes=2.0, eval_every=10, eval_episodes=20, test_episodes=50,
+                         max_steps=10)
+    backend = RayBackend.start(TASK, config.max_steps, config.seed, RayBackendConfig(workers=2))
 
     def kill_a_worker_at_step_3(record: dict) -> None:
         if record["kind"] == "step" and record["step"] == 3:
