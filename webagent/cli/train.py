@@ -167,8 +167,7 @@ def _report_selection(selection: Any, demos_limit: Optional[int], task: str) -> 
         console.print(f"  skipped {markup_safe(line)}", highlight=False)
     if selection.left_out:
         console.print(f"  [yellow]{selection.left_out} more demo files left out by --demos-limit "
-                      f"{demos_limit}[/yellow] (goals of kinds no demo shows will be explored blindly)",
-                      highlight=False)
+                      f"{demos_limit}[/yellow]", highlight=False)
     _report_goal_kinds(task, selection.demos)
 
 
@@ -184,7 +183,8 @@ def _report_goal_kinds(task: str, demos: list) -> None:
         return
     if len(kinds) > 1 or uncovered:
         line = f"  goal kinds in {KIND_SAMPLE} drawn goals: {len(kinds)}; " + (
-            f"[yellow]no demo shows {len(uncovered)}[/yellow]: {markup_safe(', '.join(uncovered))}" if uncovered
+            f"[yellow]no demo shows {len(uncovered)}[/yellow] (exploration meets them blind): "
+            f"{markup_safe(', '.join(uncovered))}" if uncovered
             else "every one has a demo")
         console.print(line, highlight=False)
 
