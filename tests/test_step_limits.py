@@ -40,3 +40,14 @@ def test_every_action_that_changes_the_page_counts() -> None:
     """use-spinner's demos click an arrow up to 10 times, each one changing the number."""
     demos = select_demos(SHARED / "use-spinner", limit=10, min_reward=1.0).demos
     assert demo_step_limit([induce_lattice(d) for d in demos]) > max(len(d.steps) for d in demos)
+
+
+@pytest.mark.skipif(not SHARED.is_dir(), reason="needs the human demos in ../shared")
+def test_a_demo_of_a_small_goal_is_scaled_to_the_largest_goal() -> None:
+    """One click-checkboxes-soft demo ticks one box; other goals name up to five: the limit must leave room."""
+    demo = select_demos(SHARED / "click-checkboxes-soft", limit=1, min_reward=1.0).demos[0]
+    lattice = induce_lattice(demo)
+    fields = len(demo.goal.fields)
+    assert demo_step_limit([lattice], most_fields=3 * fields) == math.ceil(HEADROOM * 3 * actions_needed(lattice)) \
+        + EXTRA_STEPS
+    assert demo_step_limit([lattice], most_fields=fields) == demo_step_limit([lattice])  # never lowered

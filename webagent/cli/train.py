@@ -202,9 +202,11 @@ def _train(config: TrainConfig, demos: list, run_dir: Path, resume: bool,
         from webagent.training.ray_backend import RayBackend
 
         from webagent.training.step_limits import demo_step_limit
+        from webagent.training.task_probe import most_goal_fields
         from webagent.workflows.induction import induce_lattice
 
-        limit = config.max_steps or demo_step_limit([induce_lattice(d, config.induction) for d in demos])
+        limit = config.max_steps or demo_step_limit([induce_lattice(d, config.induction) for d in demos],
+                                                    asyncio.run(most_goal_fields(config.task, config.seeds.train0)))
         rollouts = RayBackend.start(config.task, limit, config.seed, ray_config)
         console.print(f"rollouts on {ray_config.workers} Ray workers x {ray_config.pages_per_worker} pages",
                       highlight=False)

@@ -70,7 +70,7 @@ class Run:
     started: float = 0.0
 
     @classmethod
-    def prepare(cls, config: TrainConfig, demos: Sequence[Demo], out: Path) -> Run:
+    def prepare(cls, config: TrainConfig, demos: Sequence[Demo], out: Path, most_fields: int | None = None) -> Run:
         """Preprocessing: one workflow lattice per demo and pi_w over them, DOMnet, an empty buffer."""
         torch.manual_seed(config.seed)
         workflows = WorkflowPolicy([induce_lattice(d, config.induction) for d in demos], config.workflow)
@@ -86,7 +86,7 @@ class Run:
         return cls(config, out, workflows, neural, optimizer, ReplayBuffer(max_per_group=config.buffer_max_per_group),
                    counters, np.random.default_rng([config.seed, config.seeds.replay_stream]), MetricsLog(out / "metrics.jsonl"),
                    bc_rows, ReplayBuffer(max_per_group=UNFINISHED_PER_GROUP, min_reward=-math.inf),
-                   config.max_steps or demo_step_limit(workflows.lattices))
+                   config.max_steps or demo_step_limit(workflows.lattices, most_fields))
 
     def greedy_policy(self) -> Policy:
         """What validation and the final test play: greedy DOMnet (sharing the trained weights), or greedy pi_w."""

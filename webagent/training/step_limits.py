@@ -1,5 +1,8 @@
 """An episode's step limit, read from the demos: the actions the longest demo takes, with headroom. No table of
-task names: a user's own task gets the limit its demos show it needs."""
+task names: a user's own task gets the limit its demos show it needs.
+
+A demo of a small goal understates a big one (one checkbox to tick where other goals ask for four), so a demo's
+actions are scaled by how many more fields the task's largest goal has than the demo's goal."""
 
 from __future__ import annotations
 
@@ -22,9 +25,17 @@ def actions_needed(lattice: WorkflowLattice) -> int:
                if not any(edge.step is None and edge.target == i + 1 for edge in out))
 
 
-def demo_step_limit(lattices: Sequence[WorkflowLattice]) -> int:
-    """HEADROOM x the actions the longest demo needs, plus EXTRA_STEPS; DEFAULT_MAX_STEPS without demos."""
+def demo_step_limit(lattices: Sequence[WorkflowLattice], most_fields: int | None = None) -> int:
+    """HEADROOM x the actions the longest demo needs, plus EXTRA_STEPS; DEFAULT_MAX_STEPS without demos.
+    ``most_fields``: the most fields a goal of the task has; a demo whose goal has fewer needs proportionally more
+    actions for that goal."""
     if not lattices:
         return DEFAULT_MAX_STEPS
-    needed = max(actions_needed(lattice) for lattice in lattices)
-    return max(1, min(MAX_STEPS_LIMIT, math.ceil(HEADROOM * needed) + EXTRA_STEPS))
+
+    def needed(lattice: WorkflowLattice) -> float:
+        fields = len(lattice.goal.fields)
+        scale = most_fields / fields if most_fields and fields and most_fields > fields else 1.0
+        return actions_needed(lattice) * scale
+
+    return max(1, min(MAX_STEPS_LIMIT, math.ceil(HEADROOM * max(needed(lattice) for lattice in lattices))
+                      + EXTRA_STEPS))

@@ -75,3 +75,16 @@ async def uncovered_goal_kinds(task: str, demos: Sequence[Demo], seed0: int = 0,
     kinds = list(dict.fromkeys(goal_kinds(drawn, categorical)))
     shown = set(goal_kinds([demo.goal for demo in demos], categorical))
     return kinds, [kind for kind in kinds if kind not in shown]
+
+
+async def most_goal_fields(task: str, seed0: int = 0, sample: int = KIND_SAMPLE) -> int:
+    """The most fields among ``sample`` train-mode goals of ``task`` (for the step limit: step_limits.py)."""
+    env = await AsyncWebEnv.create(task)
+    try:
+        most = 0
+        for seed in range(seed0, seed0 + sample):
+            obs, _ = await env.reset(seed=seed, options={"split": "train"})
+            most = max(most, len(obs.goal.fields))
+        return most
+    finally:
+        await env.close()

@@ -51,7 +51,7 @@ from webagent.training.harness import Counters, Run
 from webagent.training.metrics import plot_curve
 from webagent.training.progress import Progress
 from webagent.training.rollouts import EnvPoolBackend, RolloutBackend
-from webagent.training.task_probe import resolve_goal_view
+from webagent.training.task_probe import most_goal_fields, resolve_goal_view
 from webagent.workflows.buffer import ReplayBuffer
 from webagent.workflows.policy import WorkflowPolicy
 
@@ -136,7 +136,8 @@ async def async_train(
     if not demos:
         raise TrainError(f"mode {config.mode!r} needs at least one demo")
     config = await resolve_goal_view(config)
-    run = Run.prepare(config, demos, out)
+    most_fields = await most_goal_fields(config.task, config.seeds.train0) if config.max_steps is None else None
+    run = Run.prepare(config, demos, out, most_fields)
     _restore(run, resume)
     run.backend = backend or await EnvPoolBackend.create(config.task, config.pages, run.step_limit, config.seed)
     validation, run.started = run.greedy_policy(), time.perf_counter() - run.counters.seconds
