@@ -21,6 +21,7 @@ if TYPE_CHECKING:  # imported lazily below: --help stays instant and local runs 
     from webagent.policies.neural_policy import NeuralPolicy
     from webagent.training.evaluate import EvalResult
     from webagent.training.ray_backend import RayBackendConfig
+    from webagent.training.task_probe import TaskGoals
     from webagent.training.wge import TrainResult
 
 console = Console()
@@ -28,7 +29,8 @@ console = Console()
 MODES: tuple[str, ...] = get_args(Mode)
 # The options' defaults are TrainConfig's and its nested configs': one definition for the CLI and the Python API.
 DEFAULTS = {name: field.default for name, field in TrainConfig.model_fields.items()}
-FEATURIZER, NETWORK, SEEDS = TrainConfig.model_fields["featurizer"].default_factory(), DOMnetConfig(), SeedConfig()  # type: ignore[misc]
+FEATURIZER = TrainConfig.model_fields["featurizer"].default_factory()  # type: ignore[misc]
+NETWORK, SEEDS = DOMnetConfig(), SeedConfig()
 # What a finished run leaves in its folder, whatever becomes of its export.
 RUN_FILES = ("checkpoint.pt", "best.pt", "policy.pt", "metrics.jsonl", "curve.png", "summary.json")
 BACKENDS = ("local", "ray")
@@ -135,9 +137,9 @@ def train_command(
         if print_config:
             typer.echo(config.model_dump_json(indent=2))
             return
-        _report_selection(selection, demos_limit, spec)
-        console.print(f"training {mode} on {markup_safe(spec)} from {len(selection.demos)} demos", highlight=False)
-        result = _train(config, selection.demos, out or Path("runs") / f"{_slug(spec)}-{mode}", resume, ray_config)
+        goals = _report_selection(selection, demos_limit, config)
+        run_dir = out or Path("runs") / f"{_slug(spec)}-{mode}"
+        result = _train(config, selection.demos, run_dir, resume, ray_config, goals)
     except WebAgentError as error:
         console.print(f"[red]error:[/red] {markup_safe(error)}", highlight=False)
         raise typer.Exit(1) from None
@@ -162,35 +164,42 @@ def _check_choices(mode: str, network: str, utterance_keys: str, neural_goal: st
             raise typer.BadParameter(f"{option} must be one of {', '.join(choices)}, not {value!r}")
 
 
-def _report_selection(selection: Any, demos_limit: Optional[int], task: str) -> None:
+def _report_selection(selection: Any, demos_limit: Optional[int], config: TrainConfig) -> TaskGoals | None:
+    """Say which demo files were skipped or left out, which goal kinds no demo shows and what trains; return the
+    task's goals drawn for that (None when they could not be drawn), for the run to read its settings from."""
     for line in selection.skipped:
         console.print(f"  skipped {markup_safe(line)}", highlight=False)
     if selection.left_out:
         console.print(f"  [yellow]{selection.left_out} more demo files left out by --demos-limit "
                       f"{demos_limit}[/yellow]", highlight=False)
-    _report_goal_kinds(task, selection.demos)
+    goals = _report_goal_kinds(config, selection.demos)
+    console.print(f"training {config.mode} on {markup_safe(config.task)} from {len(selection.demos)} demos",
+                  highlight=False)
+    return goals
 
 
-def _report_goal_kinds(task: str, demos: list) -> None:
+def _report_goal_kinds(config: TrainConfig, demos: list) -> TaskGoals | None:
     """Which kinds of goal the task asks for that no demo shows: exploration meets those blind."""
     from webagent.core.errors import WebAgentError
-    from webagent.training.task_probe import KIND_SAMPLE, uncovered_goal_kinds
+    from webagent.training.task_probe import KIND_SAMPLE, draw_goals, uncovered_goal_kinds
 
     try:
-        kinds, uncovered = asyncio.run(uncovered_goal_kinds(task, demos))
+        goals = asyncio.run(draw_goals(config.task, config.seeds))
     except WebAgentError as error:  # the run itself will say what is wrong with the task
         console.print(f"  could not draw the task's goals: {markup_safe(error)}", highlight=False)
-        return
+        return None
+    kinds, uncovered = asyncio.run(uncovered_goal_kinds(config.task, demos, goals))
     if len(kinds) > 1 or uncovered:
         line = f"  goal kinds in {KIND_SAMPLE} drawn goals: {len(kinds)}; " + (
             f"[yellow]no demo shows {len(uncovered)}[/yellow] (exploration meets them blind): "
             f"{markup_safe(', '.join(uncovered))}" if uncovered
             else "every one has a demo")
         console.print(line, highlight=False)
+    return goals
 
 
-def _train(config: TrainConfig, demos: list, run_dir: Path, resume: bool,
-           ray_config: RayBackendConfig | None) -> TrainResult:
+def _train(config: TrainConfig, demos: list, run_dir: Path, resume: bool, ray_config: RayBackendConfig | None,
+           goals: TaskGoals | None) -> TrainResult:
     """The training run, on Ray workers when asked; exported afterwards, once its results are safe and reported."""
     from webagent.training.checkpoint import require_checkpoint
     from webagent.training.wge import train
@@ -202,16 +211,17 @@ def _train(config: TrainConfig, demos: list, run_dir: Path, resume: bool,
         from webagent.training.ray_backend import RayBackend
 
         from webagent.training.step_limits import demo_step_limit
-        from webagent.training.task_probe import most_goal_fields
+        from webagent.training.task_probe import draw_goals
         from webagent.workflows.induction import induce_lattice
 
+        goals = goals or asyncio.run(draw_goals(config.task, config.seeds))
         limit = config.max_steps or demo_step_limit([induce_lattice(d, config.induction) for d in demos],
-                                                    asyncio.run(most_goal_fields(config.task, config.seeds.train0)))
+                                                    goals.most_fields)
         rollouts = RayBackend.start(config.task, limit, config.seed, ray_config)
         console.print(f"rollouts on {ray_config.workers} Ray workers x {ray_config.pages_per_worker} pages",
                       highlight=False)
     try:
-        return train(config, demos, run_dir, resume=resume, export_name=None, backend=rollouts)
+        return train(config, demos, run_dir, resume=resume, export_name=None, backend=rollouts, goals=goals)
     finally:
         if rollouts is not None:  # the loop closes it; this covers a run that failed before its loop started
             asyncio.run(rollouts.close())

@@ -84,7 +84,8 @@ class Run:
         counters = Counters(next_train_seed=config.seeds.train0, phase="bc" if config.mode == "bc_rl" else "explore")
         bc_rows = demo_examples(neural, demos) if config.mode == "bc_rl" and neural is not None else []
         return cls(config, out, workflows, neural, optimizer, ReplayBuffer(max_per_group=config.buffer_max_per_group),
-                   counters, np.random.default_rng([config.seed, config.seeds.replay_stream]), MetricsLog(out / "metrics.jsonl"),
+                   counters, np.random.default_rng([config.seed, config.seeds.replay_stream]),
+                   MetricsLog(out / "metrics.jsonl"),
                    bc_rows, ReplayBuffer(max_per_group=UNFINISHED_PER_GROUP, min_reward=-math.inf),
                    config.max_steps or demo_step_limit(workflows.lattices, most_fields))
 

@@ -51,7 +51,7 @@ from webagent.training.harness import Counters, Run
 from webagent.training.metrics import plot_curve
 from webagent.training.progress import Progress
 from webagent.training.rollouts import EnvPoolBackend, RolloutBackend
-from webagent.training.task_probe import most_goal_fields, resolve_goal_view
+from webagent.training.task_probe import TaskGoals, draw_goals, resolve_goal_view
 from webagent.workflows.buffer import ReplayBuffer
 from webagent.workflows.policy import WorkflowPolicy
 
@@ -124,10 +124,13 @@ async def async_train(
     on_step: Callable[[dict[str, Any]], None] | None = None,
     export_name: str | None = None,
     provenance: dict[str, Any] | None = None,
+    goals: TaskGoals | None = None,
 ) -> TrainResult:
     """Train on ``config.task`` from ``demos``; everything the run writes goes to ``out_dir``:
     ``checkpoint.pt`` (last), ``best.pt`` / ``best_workflow_scores.json``, ``metrics.jsonl``, ``curve.png``,
-    ``policy.pt``, ``workflow_scores.json``, ``summary.json``. ``on_step(record)`` sees every metrics record."""
+    ``policy.pt``, ``workflow_scores.json``, ``summary.json``. ``on_step(record)`` sees every metrics record.
+    ``goals``: the task's goals as ``task_probe.draw_goals`` drew them for ``config.seeds`` (drawn here when a
+    setting is to be read from them and they are not given)."""
     out = Path(out_dir)
     if resume:
         require_checkpoint(out)  # before anything is created or deleted: starting over is not resuming
@@ -135,9 +138,10 @@ async def async_train(
     torch.set_num_threads(config.torch_threads)
     if not demos:
         raise TrainError(f"mode {config.mode!r} needs at least one demo")
-    config = await resolve_goal_view(config)
-    most_fields = await most_goal_fields(config.task, config.seeds.train0) if config.max_steps is None else None
-    run = Run.prepare(config, demos, out, most_fields)
+    if goals is None and (config.featurizer.goal_view == "auto" or config.max_steps is None):
+        goals = await draw_goals(config.task, config.seeds)
+    config = await resolve_goal_view(config, goals)
+    run = Run.prepare(config, demos, out, goals.most_fields if goals is not None else None)
     _restore(run, resume)
     run.backend = backend or await EnvPoolBackend.create(config.task, config.pages, run.step_limit, config.seed)
     validation, run.started = run.greedy_policy(), time.perf_counter() - run.counters.seconds
@@ -277,8 +281,8 @@ def _finish(run: Run, demos: Sequence[Demo], test: EvalResult | None, export_nam
     if test is not None:
         run.metrics.write({"kind": "test", "step": run.counters.step, **test.model_dump()})
     plot_curve(records, out / "curve.png", f"{config.mode} on {config.task}")
-    summary = {"config": config.model_dump(), "step_limit": run.step_limit, "counters": vars(run.counters), "demos": len(demos),
-               "test": test.model_dump() if test is not None else None}
+    summary = {"config": config.model_dump(), "step_limit": run.step_limit, "counters": vars(run.counters),
+               "demos": len(demos), "test": test.model_dump() if test is not None else None}
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=2))
     # The goals the policy learned from, for the runtime to refuse goals unlike them: the demos' and those of the
     # episodes that succeeded in training (the buffer), each with its first page.
