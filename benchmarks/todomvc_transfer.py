@@ -82,11 +82,12 @@ async def fresh_task(browser: AsyncBrowser, spec: Any, impl: str, seed: int) -> 
 
 async def run_policy(agent: AsyncAgent, page: AsyncBrowserPage, task: SiteTask, goal: Goal) -> dict[str, Any]:
     words = Goal(utterance=goal.utterance)  # what a user types: no fields
-    try:  # the goal check on its own (measured, not applied: this table is about acting)
-        check_goal(words, agent.policy, can_parse=False)
-        refused = False
-    except GoalRefusedError:
-        refused = True
+    # The goal check on its own (measured, not applied: this table is about acting): on a bare URL the words are
+    # all the runtime has; on the site (`webagent run --site`) the spec's phrasings parse them into fields first.
+    refused = _refused(words, agent, None)
+    parsed = task.spec.goals.parse(goal.utterance or "") if task.spec.goals is not None else None
+    refused_on_site = _refused(words, agent, None if parsed is None else
+                               {task.spec.goals.kind_field: parsed[0], **parsed[1]})
     result = await agent.run(words, page, task=task, check_goal=False, learned_stop=True)
     done = bool(result.success)
     # would it have stopped here by itself, after the actions it took?
@@ -94,7 +95,16 @@ async def run_policy(agent: AsyncAgent, page: AsyncBrowserPage, task: SiteTask, 
     stopped_early = result.stop == "policy_done"
     exact = done and stop_p is not None and stop_p > 0.5
     return {"success": exact, "done": done, "stop": "exact" if exact else "early" if stopped_early else
-            "late" if done else "never", "steps": len(result.steps), "reason": result.reason[:160], "refused": refused}
+            "late" if done else "never", "steps": len(result.steps), "reason": result.reason[:160], "refused": refused,
+            "refused_on_site": refused_on_site}
+
+
+def _refused(words: Goal, agent: AsyncAgent, fields: dict[str, str] | None) -> bool:
+    try:
+        check_goal(words, agent.policy, can_parse=fields is not None, fields=fields)
+        return False
+    except GoalRefusedError:
+        return True
 
 
 async def run_workflow(policy: WorkflowPolicy, browser: AsyncBrowser, spec: Any, impl: str, seed: int
@@ -210,6 +220,7 @@ def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
             "done": sum(r["done"] for r in rows) / n if n else None,
             "stops": dict(Counter(r.get("stop", "") for r in rows if "stop" in r)),
             "goal_check_refused": sum(r.get("refused", False) for r in rows),
+            "goal_check_refused_on_site": sum(r.get("refused_on_site", False) for r in rows),
             "per_kind": {k: v[0] / v[1] for k, v in sorted(kinds.items())}}
 
 
@@ -238,6 +249,13 @@ def markdown(data: dict[str, Any]) -> str:
                      + f" | {p.get('done', 0):.2f} | " + "/".join(str(stops.get(k, 0)) for k in ("exact", "early", "late", "never")) + " |")
     lines += ["", "Mean over the implementations not trained on: "
               + ", ".join(f"{m} {sum(v) / len(v):.3f} ({len(v)} implementations)" for m, v in means.items() if v), ""]
+    policy_rows = [row["policy"] for row in data["pages"].values() if "policy" in row]
+    if any("goal_check_refused_on_site" in p for p in policy_rows):
+        asked = sum(p["episodes"] for p in policy_rows)
+        lines += [f"Goal check on the policy's test goals: {sum(p['goal_check_refused'] for p in policy_rows)} of "
+                  f"{asked} refused on a bare URL (the words alone), "
+                  f"{sum(p['goal_check_refused_on_site'] for p in policy_rows)} on the site (the spec parses the words "
+                  "into fields first).", ""]
     for name, reason in sorted(data.get("excluded", {}).items()):
         lines.append(f"- {name}: not run ({reason})")
     return "\n".join(lines) + "\n"

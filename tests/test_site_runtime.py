@@ -77,3 +77,21 @@ def test_webagent_run_with_a_site(policy: Path, spec) -> None:
     assert "after" in result.output and "steps" in result.output, result.output
     refused = CliRunner().invoke(app, ["run", "x", "--site", str(SPEC), "--success", "true", "--policy", str(policy)])
     assert refused.exit_code == 2 and "own task and success check" in refused.output
+
+
+def test_on_the_site_a_goal_is_grounded_by_the_fields_the_spec_parses(run, page: AsyncBrowserPage, spec) -> None:
+    """A phrasing training never used is refused on a bare URL, where its words are all the runtime has, and
+    taken on the site, whose spec parses it into a kind and title of the policy's training goals."""
+    from webagent.core.goal import Goal
+    from webagent.runtime.episode import check_goal
+    from webagent.runtime.errors import GoalRefusedError
+
+    agent = AsyncAgent.load(Path(__file__).parents[1] / "policies" / "todomvc.json")  # the shipped policy
+    words = "Reword 'buy milk' as 'call mom'"
+    with pytest.raises(GoalRefusedError, match="unlike the goals"):
+        check_goal(Goal(utterance=words), agent.policy, can_parse=False)
+    result = run(agent.run(words, page, site=f"{SPEC}#vanillajs", dry_run=True))
+    assert result.stop == "dry_run"
+    assert result.goal.utterance == words and not result.goal.fields  # the network still reads the words
+    with pytest.raises(GoalRefusedError, match="fields"):  # fields no training goal had are refused
+        check_goal(Goal(utterance=words), agent.policy, can_parse=True, fields={"kind": "rename", "colour": "red"})

@@ -90,3 +90,18 @@ def test_goal_kinds_no_demo_shows_are_named(run) -> None:
     assert len(uncovered) == 3 and f"task={one[0].goal.fields['task']}" not in uncovered
     login = select_demos(REPO / "tests" / "fixtures" / "demos" / "login-user").demos
     assert run(uncovered_goal_kinds("miniwob:login-user", login)) == (["password,username"], [])
+
+
+def test_validation_counts_a_success_only_where_the_stop_came_on_time_for_apps_without_a_done_signal() -> None:
+    from webagent.training.evaluate import EvalResult, TerminationReport
+    from webagent.training.wge import selection_score
+
+    stops = TerminationReport(done_episodes=8, exact=5, early=2, late=1, undone_episodes=2)
+    result = EvalResult.from_outcomes([True] * 8 + [False] * 2, [1.0] * 8 + [-1.0] * 2, "t", "test", 0, 1.0, stops)
+    site, miniwob = TrainConfig(task="site:examples/todomvc/todomvc.json"), TrainConfig(task="miniwob:click-button")
+    assert selection_score(site, result) == 0.5  # 5 of 10 episodes done and stopped there
+    assert selection_score(miniwob, result) == 0.8  # its pages end their own episodes: task success
+    assert selection_score(site.model_copy(update={"select_by": "success"}), result) == 0.8
+    assert selection_score(miniwob.model_copy(update={"select_by": "stopped"}), result) == 0.5
+    no_stop_head = result.model_copy(update={"termination": None})
+    assert selection_score(site, no_stop_head) == 0.8

@@ -55,3 +55,27 @@ def test_without_wordnet_auto_turns_the_channel_off_and_a_wordnet_policy_says_wh
     assert plain.featurize(_labels_page("huge", "bunny")).arrays["match"][:, :, SIMILAR].sum() == 0
     with pytest.raises(FeaturizationError, match="no WordNet database was found .*`apt install wordnet-base`"):
         Featurizer(FeaturizerConfig(synonyms="wordnet"))
+
+
+@needs_wordnet
+def test_an_instruction_word_training_never_used_reads_as_the_verbs_wordnet_relates_it_to() -> None:
+    from webagent.policies.goal_units import instruction_vocabulary
+
+    training = [Goal(utterance='Delete "buy milk"', fields={"kind": "delete", "title": "buy milk"}),
+                Goal(utterance="Check off walk the dog", fields={"kind": "complete", "title": "walk the dog"})]
+    words = instruction_vocabulary(training)
+    assert words == ("check", "delete", "off")  # field values and quoted text are not instruction words
+    plain = Featurizer(FeaturizerConfig(goal_view="language"))
+    backoff = Featurizer(FeaturizerConfig(goal_view="language", instruction_words=words))
+    page = _labels_page("erase me")
+
+    def pieces(featurizer: Featurizer, utterance: str) -> list[list[int]]:
+        arrays = featurizer.featurize(page.model_copy(update={"goal": Goal(utterance=utterance)})).arrays
+        return arrays["unit_value_pieces"].tolist()
+
+    erase, delete = pieces(backoff, 'Erase "erase me"'), pieces(backoff, 'Delete "erase me"')
+    assert erase[0] == delete[0]  # "Erase" reads as "delete"
+    assert erase[2:] == delete[2:]  # quoted text reads as itself: "erase" there stays a value
+    assert pieces(plain, 'Erase "erase me"')[0] != delete[0]  # without the words, every word is itself
+    assert pieces(backoff, "Tick it")[0] == pieces(backoff, "check")[0] != pieces(plain, "Tick it")[0]
+    assert pieces(backoff, "zxqv it")[0] == pieces(plain, "zxqv it")[0]  # unknown to WordNet: itself

@@ -39,7 +39,8 @@ from webagent.core.dom import DOMElement
 from webagent.core.goal import Goal, token_spans
 from webagent.core.observation import Observation, PastAction
 from webagent.policies.featurizer_config import FeaturizationError, FeaturizerConfig
-from webagent.policies.goal_units import MATCH_CHANNELS, goal_units, goal_view, match_features, utterance_shapes
+from webagent.policies.goal_units import MATCH_CHANNELS, goal_units, goal_view, instruction_readings, match_features, \
+    utterance_shapes
 from webagent.policies.page_structure import TREE_DEPTHS, preorder_leaf_index, spatial_neighbours, tree_spans
 from webagent.policies.wordnet import candidate_dirs, find_wordnet, open_wordnet
 
@@ -154,9 +155,16 @@ class Featurizer:
             config = config.model_copy(update={"synonyms": "wordnet" if folder is not None else "none"})
         self.config = config
         self.wordnet = open_wordnet(folder) if folder is not None else None
+        self._vocabulary = frozenset(config.instruction_words)
 
     def _pieces(self, text: str) -> tuple[int, ...]:
         return text_pieces(text, self.config.text_buckets, self.config.max_text_pieces)
+
+    def _readings(self, goal: Goal, unit_texts: list[str], spans: list[tuple[int, int]]) -> list[str]:
+        """What each goal unit's word pieces are made of (``FeaturizerConfig.instruction_words``)."""
+        if goal.kind == "structured" or not self._vocabulary or self.wordnet is None:
+            return unit_texts
+        return instruction_readings(goal.utterance or "", spans, self._vocabulary, self.wordnet)
 
     def _key_pieces(self, goal: Goal, keys: list[str], spans: list[tuple[int, int]], match: np.ndarray
                     ) -> list[tuple[int, ...]]:
@@ -204,7 +212,7 @@ class Featurizer:
             "spatial_mask": spatial_mask,
             "tree_spans": tree_spans(leaves, obs),
             "unit_key_pieces": _pad_rows(self._key_pieces(goal, keys, spans, match)),
-            "unit_value_pieces": _pad_rows([self._pieces(t) for t in unit_texts]),
+            "unit_value_pieces": _pad_rows([self._pieces(t) for t in self._readings(goal, unit_texts, spans)]),
             "unit_mask": np.ones(len(unit_texts), dtype=bool),
             "match": match,
             "goal_is_language": np.array(goal.kind == "language"),

@@ -49,6 +49,14 @@ class FeaturizerConfig(BaseModel):
                     "says where it looks), 'none' leaves it zero, 'auto' becomes one of the two when a Featurizer "
                     "is made, and the resolved value is what a checkpoint or manifest stores",
     )
+    instruction_words: tuple[str, ...] = Field(
+        default=(),
+        description="the words of the training goals' instructions (lower-cased utterance words outside field "
+                    "values and quotes). With WordNet, a word of an utterance outside quotes that is none of them "
+                    "is read as the ones WordNet relates it to ('erase' as 'delete'), so a phrasing with a verb "
+                    "training never used reads through the verbs it did. Empty: every word reads as itself. A "
+                    "training run on language goals fills it (TrainConfig.instruction_backoff)",
+    )
     utterance_keys: UtteranceKeys = Field(
         default="none",
         description="the key of an utterance token's unit: 'none' = empty; 'shape' = its UTTERANCE_SHAPES (case, "

@@ -4,7 +4,7 @@ tokens, and the goal-match features of each element against each unit (numpy onl
 from __future__ import annotations
 
 from functools import lru_cache
-from typing import Sequence
+from typing import Iterable, Sequence
 
 import numpy as np
 
@@ -122,6 +122,68 @@ def utterance_shapes(utterance: str, spans: Sequence[tuple[int, int]], on_page: 
         previous = token
         out.append(shape)
     return out
+
+
+def instruction_readings(utterance: str, spans: Sequence[tuple[int, int]], vocabulary: frozenset[str],
+                         wordnet: WordNet | None) -> list[str]:
+    """What each utterance token reads as (see ``FeaturizerConfig.instruction_words``): itself, or for a word
+    outside quotes that the training instructions never used, the instruction words WordNet relates it to, those
+    sharing a sense with it if any, else those one step away. Quoted text is a value to match or type, not an
+    instruction, so it always reads as itself."""
+    out, quotes = [], 0
+    for a, b in spans:
+        token = unit_token(utterance, a, b)
+        if token in QUOTE_CHARS:
+            quotes += 1
+        reading = token
+        if vocabulary and wordnet is not None and not quotes % 2 and token.isalpha():
+            reading = _read_as(token.lower(), vocabulary, wordnet) or token
+        out.append(reading)
+    return out
+
+
+def _read_as(word: str, vocabulary: frozenset[str], wordnet: WordNet) -> str | None:
+    if word in vocabulary or len(word) < SIMILAR_MIN_CHARS:
+        return None
+    return _related_words(word, vocabulary, wordnet)
+
+
+@lru_cache(maxsize=65536)
+def _related_words(word: str, vocabulary: frozenset[str], wordnet: WordNet) -> str | None:
+    # Verb senses only: an instruction's kind is in its verbs ("erase", "tick"), and nouns and adjectives relate
+    # title words to instruction words by accident ("old" and "complete" share an adjective sense).
+    senses = _verb_senses(word, wordnet)
+    if not senses:
+        return None
+    candidates = sorted(v for v in vocabulary if len(v) >= SIMILAR_MIN_CHARS)
+    words = [v for v in candidates if not senses.isdisjoint(_verb_senses(v, wordnet))]
+    if not words:
+        near = frozenset(s for s in wordnet.near(word) if s[0] == "v")
+        words = [v for v in candidates if not near.isdisjoint(_verb_senses(v, wordnet))]
+    return " ".join(words) or None
+
+
+def _verb_senses(word: str, wordnet: WordNet) -> frozenset[tuple[str, int]]:
+    return frozenset(s for s in wordnet.senses(word) if s[0] == "v")
+
+
+def instruction_vocabulary(goals: Iterable[Goal]) -> tuple[str, ...]:
+    """The words of ``goals``' utterances outside their field values and quotes, lower-cased, sorted."""
+    words: set[str] = set()
+    for goal in goals:
+        utterance = goal.utterance or ""
+        for value in sorted(goal.fields.values(), key=len, reverse=True):
+            if value.strip():
+                utterance = utterance.replace(value, " ")
+        spans = token_spans(utterance)
+        quoted = [token in QUOTE_CHARS for token in (unit_token(utterance, a, b) for a, b in spans)]
+        inside = 0
+        for (a, b), is_quote in zip(spans, quoted, strict=True):
+            inside += is_quote
+            token = utterance[a:b].lower()
+            if not is_quote and not inside % 2 and token.isalpha():
+                words.add(token)
+    return tuple(sorted(words))
 
 
 def match_features(leaves: Sequence[DOMElement], unit_texts: Sequence[str], wordnet: WordNet | None = None,

@@ -87,9 +87,11 @@ class _LoadedPolicy:
         return self.policy.decide(obs).action
 
     def _prepare(self, goal: GoalLike, options: RunOptions, log: Path | None, console: Console | None,
-                 site: bool = False) -> tuple[Goal, RunOptions, StepLog]:
+                 site: bool = False, fields: dict[str, str] | None = None) -> tuple[Goal, RunOptions, StepLog]:
+        """``fields``: the goal's fields as its task drew or parsed them, which ground it (``goals.ground_goal``).
+        On a site the goal is grounded once the spec has parsed its words (``_set_up_site``)."""
         checked = check_goal(as_goal(goal), self.policy, can_parse=site or options.fields is not None,
-                             ground=options.check_goal)
+                             ground=options.check_goal and not site, fields=fields)
         step_log = StepLog(console, log)
         user_hook = options.on_step
 
@@ -149,7 +151,9 @@ class AsyncAgent(_LoadedPolicy):
     async def _run(self, goal: GoalLike, page: AsyncBrowserPage | AsyncPage | None, url: str | None,
                    task: Task | None, site: SiteLike | None, options: RunOptions, trace_path: Path | None,
                    log_path: Path | None, console: Console | None, headed: bool) -> RunResult:
-        checked, run_options, step_log = self._prepare(goal, options, log_path, console, site=site is not None)
+        parsed = dict(goal.fields) if task is not None and isinstance(goal, Goal) and goal.fields else None
+        checked, run_options, step_log = self._prepare(goal, options, log_path, console, site=site is not None,
+                                                       fields=parsed)
         if site is not None and task is not None:
             raise RunSetupError("run: give a site or a task, not both")
         if page is None and url is None and site is None:
@@ -161,7 +165,7 @@ class AsyncAgent(_LoadedPolicy):
             browser_page = (await own_browser.new_page() if own_browser is not None
                             else page if isinstance(page, AsyncBrowserPage) else wrap_async_page(page))
             if site is not None:
-                task, checked = await self._set_up_site(site, browser_page, checked, url, run_options)
+                task, checked, parsed = await self._set_up_site(site, browser_page, checked, url, run_options)
                 url = url if url is not None else browser_page.url  # the spec's page, where the set-up left it
             if run_options.learned_stop is None:  # a check of the run's own knows better when it is done
                 run_options = dataclasses.replace(run_options,
@@ -174,7 +178,7 @@ class AsyncAgent(_LoadedPolicy):
             try:
                 # The lock is anchored on the URL given, not on wherever the start page's scripts took the browser.
                 start_url = url if url is not None else browser_page.url
-                result = await async_drive(episode(self.policy, checked, run_options, start_url), driver)
+                result = await async_drive(episode(self.policy, checked, run_options, start_url, parsed), driver)
             finally:
                 if trace_path is not None:
                     await driver.stop_trace(trace_path)
@@ -186,13 +190,15 @@ class AsyncAgent(_LoadedPolicy):
         return self._finish(result, step_log, trace_path, log_path)
 
     async def _set_up_site(self, site: SiteLike, page: AsyncBrowserPage, goal: Goal, url: str | None,
-                           options: RunOptions) -> tuple[Task, Goal]:
+                           options: RunOptions) -> tuple[Task, Goal, dict[str, str] | None]:
         """The site task of a run on ``page``: reset on the goal (its fields parsed from the words by the spec,
-        its set-up done), and the goal as the policy takes it."""
+        its set-up done), the goal as the policy takes it, and the parsed fields it is grounded by."""
         ref = os.fspath(site)
         the_task = make_task(ref if ref.startswith(SITE_PREFIX) else SITE_PREFIX + ref, page, goal=goal, url=url)
         drawn = await the_task.reset(None)
-        return the_task, check_goal(drawn, self.policy, can_parse=True, ground=options.check_goal)
+        parsed = dict(drawn.fields) or None
+        return the_task, check_goal(drawn, self.policy, can_parse=True, ground=options.check_goal,
+                                    fields=parsed), parsed
 
 
 class Agent(_LoadedPolicy):

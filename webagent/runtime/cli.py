@@ -39,8 +39,9 @@ def run_cli(
         raise RunSetupError("a site spec brings its own task and success check: leave out --task and --success")
     agent = Agent.load(policy)
     if goal is not None:  # an empty or malformed goal, or one the policy refuses: said before a browser starts
-        check_goal_fits(as_goal(goal), agent.policy,
-                        can_parse=fields is not None or task is not None or site is not None, ground=check_goal)
+        check_goal_fits(as_goal(goal), agent.policy,  # on a site, grounded by the spec's parse (Agent.run)
+                        can_parse=fields is not None or task is not None or site is not None,
+                        ground=check_goal and site is None)
     console.print(f"policy [bold]{markup_safe(agent.name)}[/bold] ({agent.manifest.goal_kind} goals)", highlight=False)
     options = dict(max_steps=max_steps, max_seconds=max_seconds, dry_run=dry_run, allowed_origins=allowed_origins,
                    success=success, fields=fields, screenshots=screenshots, check_goal=check_goal,

@@ -160,8 +160,10 @@ def repeated_block(done: list[tuple[str, ...]], candidate: tuple[str, ...]) -> i
 
 
 def episode(
-    policy: OnnxPolicy, goal: Goal, options: RunOptions, start_url: str
+    policy: OnnxPolicy, goal: Goal, options: RunOptions, start_url: str, fields: dict[str, str] | None = None
 ) -> Generator[Request, Any, RunResult]:
+    """One run of ``policy`` on ``goal`` from ``start_url``, as requests for a driver. ``fields``: what a site spec
+    parsed the goal's words into (``goals.ground_goal``)."""
     started = time.perf_counter()
     limits = policy.manifest.limits
     max_steps = options.max_steps if options.max_steps is not None else limits.max_steps
@@ -171,7 +173,7 @@ def episode(
     yield LockOrigins(frozenset(allowed))
     if goal.kind == "language" and policy.manifest.goal_kind == "structured":
         goal = yield from _parse_fields(goal, policy, options.fields, options.check_goal)
-    grounding = ground_goal(goal, policy) if options.check_goal else None
+    grounding = ground_goal(goal, policy, fields) if options.check_goal else None
     steps: list[StepRecord] = []
     signatures: list[tuple[str, ...]] = []
     seen: Counter[tuple[int, str]] = Counter()

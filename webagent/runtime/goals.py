@@ -37,13 +37,19 @@ def as_goal(goal: str | dict[str, str] | Goal) -> Goal:
         raise GoalNotSupportedError(f"empty goal {goal!r}: give an instruction or at least one field") from error
 
 
-def ground_goal(goal: Goal, policy: OnnxPolicy) -> Grounding | None:
+def ground_goal(goal: Goal, policy: OnnxPolicy, fields: dict[str, str] | None = None) -> Grounding | None:
     """How ``goal`` fits the policy's training goals (None when the manifest has no goal profile);
-    GoalRefusedError when it does not."""
+    GoalRefusedError when it does not. ``fields``: what a site spec's phrasings parsed the words into. The spec is
+    its author's word on what a phrasing means, so the goal is then judged by those fields (the field names and
+    closed values of a training goal, such as its kind) rather than by how much its wording resembles the
+    training phrasings."""
     profile = policy.manifest.goal_profile
     if profile is None:
         return None
-    view = Goal(utterance=goal.utterance) if policy.manifest.goal_kind == "language" and goal.utterance else goal
+    if fields:
+        view = Goal(fields=fields)
+    else:
+        view = Goal(utterance=goal.utterance) if policy.manifest.goal_kind == "language" and goal.utterance else goal
     try:
         return check_words(view, profile)
     except GoalRefused as error:
@@ -54,9 +60,10 @@ def refused_by(policy: OnnxPolicy, error: GoalRefused) -> GoalRefusedError:
     return GoalRefusedError(f"policy {policy.manifest.name!r} refuses the goal: {error}")
 
 
-def check_goal(goal: Goal, policy: OnnxPolicy, can_parse: bool, ground: bool = True) -> Goal:
+def check_goal(goal: Goal, policy: OnnxPolicy, can_parse: bool, ground: bool = True,
+               fields: dict[str, str] | None = None) -> Goal:
     """The goal in the form the policy takes; GoalNotSupportedError when it cannot take it, GoalRefusedError when
-    it is unlike the goals the policy was trained on (nothing acted yet)."""
+    it is unlike the goals the policy was trained on (nothing acted yet). ``fields``: see ``ground_goal``."""
     kind = policy.manifest.goal_kind
     if kind == "language" and goal.kind == "structured":
         if not goal.utterance:
@@ -71,8 +78,8 @@ def check_goal(goal: Goal, policy: OnnxPolicy, can_parse: bool, ground: bool = T
         goal_units(goal, policy.featurizer.config)
     except FeaturizationError as error:
         raise GoalNotSupportedError(f"policy {policy.manifest.name!r}: {error}") from error
-    if ground and (kind == "language" or goal.kind == "structured"):  # a structured goal waits for its fields
-        ground_goal(goal, policy)
+    if ground and (kind == "language" or goal.kind == "structured" or fields):  # a structured goal waits for
+        ground_goal(goal, policy, fields)                                         # its fields
     return goal
 
 

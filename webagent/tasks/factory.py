@@ -18,6 +18,12 @@ class TaskSpecError(WebAgentError, ValueError):
     """A task spec that is neither ``miniwob:<name>`` nor an http(s)/file URL."""
 
 
+def pages_end_episodes(spec: str) -> bool:
+    """Whether the task's own pages say when an episode is over. MiniWoB++ pages do (their reward ends it); an app
+    a user brings does not, so a policy run there must judge by itself when the task is done."""
+    return spec.startswith(MINIWOB_PREFIX)
+
+
 def make_task(spec: str, page: AsyncBrowserPage, **kwargs: Any) -> Task:
     """``make_task("miniwob:click-button", page)``, ``make_task("site:examples/webmail/task.json", page)``,
     ``make_task("site:examples/todomvc/todomvc.json#react,vue", page)`` (pages of a family) or

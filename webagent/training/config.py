@@ -16,6 +16,7 @@ from webagent.policies.featurizer_config import FeaturizerConfig
 from webagent.workflows.induction_config import InductionConfig, WorkflowPolicyConfig
 
 Mode = Literal["wge", "bc_rl", "workflow_only"]
+SelectBy = Literal["auto", "success", "stopped"]  # TrainConfig.select_by
 
 
 class SeedConfig(BaseModel):
@@ -81,6 +82,9 @@ class TrainConfig(BaseModel):
                                  "training episodes (pi_w's and DOMnet's own) as not done yet: an environment ends "
                                  "an episode once its task is done, so none of them was (docs/real-apps.md: why "
                                  "it is off by default)")
+    instruction_backoff: bool = Field(default=True, description="a network that reads goals in words also reads "
+                                      "a word the training instructions never used as the ones WordNet relates "
+                                      "it to (FeaturizerConfig.instruction_words, filled from the task's goals)")
     word_dropout: float = Field(default=0.0, ge=0.0, lt=1.0, description="in DOMnet updates, the chance that an "
                                 "utterance token's word pieces are hidden (its shape, position and page matches "
                                 "stay), so the network cannot lean on one word of the phrasings it trains on")
@@ -91,6 +95,11 @@ class TrainConfig(BaseModel):
     # evaluation and checkpoints
     eval_every: int = 20
     eval_episodes: int = 50
+    select_by: SelectBy = Field(
+        default="auto", description="what validation scores to pick the best network: 'success' = task success; "
+        "'stopped' = success only where the stop head also says done on the page where the task got done (what a "
+        "run without a success check of its own does); 'auto' = 'stopped' for tasks whose pages do not end their "
+        "own episodes (a site spec or a URL), 'success' for MiniWoB++, whose pages do")
     early_stop_success: float = 1.0
     plateau_patience: int | None = Field(default=25, ge=1, description="stop when this many validations in a "
                                          "row have not beaten the best one (None: only the budgets and "

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 from webagent.core.goal import Goal
 from webagent.demos.format import Demo
+from webagent.policies.goal_units import instruction_vocabulary
 from webagent.tasks.env import AsyncWebEnv
 from webagent.training.config import SeedConfig, TrainConfig
 
@@ -67,6 +68,18 @@ async def resolve_goal_view(config: TrainConfig, goals: TaskGoals | None = None)
         goals = goals or await draw_goals(config.task, config.seeds, train=0)
         view = "as_given" if goals.test_goals_carry_fields else "language"
     return config.model_copy(update={"featurizer": config.featurizer.model_copy(update={"goal_view": view})})
+
+
+def with_instruction_words(config: TrainConfig, goals: TaskGoals | None, demos: Sequence[Demo]) -> TrainConfig:
+    """``config`` with ``featurizer.instruction_words`` read from the task's train goals and the demos' goals, for
+    a network that reads goals in words (``TrainConfig.instruction_backoff``); unchanged when it is off, set by
+    hand, or the run has no such network."""
+    featurizer = config.featurizer
+    if (not config.instruction_backoff or config.mode == "workflow_only" or featurizer.goal_view != "language"
+            or featurizer.instruction_words or featurizer.synonyms == "none"):
+        return config
+    words = instruction_vocabulary([*(goals.train if goals is not None else ()), *(demo.goal for demo in demos)])
+    return config.model_copy(update={"featurizer": featurizer.model_copy(update={"instruction_words": words})})
 
 
 def goal_kinds(goals: Sequence[Goal], categorical: Sequence[str]) -> list[str]:

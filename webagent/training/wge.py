@@ -51,7 +51,8 @@ from webagent.training.harness import Counters, Run
 from webagent.training.metrics import plot_curve
 from webagent.training.progress import Progress
 from webagent.training.rollouts import EnvPoolBackend, RolloutBackend
-from webagent.training.task_probe import TaskGoals, draw_goals, resolve_goal_view
+from webagent.tasks.factory import pages_end_episodes
+from webagent.training.task_probe import TaskGoals, draw_goals, resolve_goal_view, with_instruction_words
 from webagent.workflows.buffer import ReplayBuffer
 from webagent.workflows.policy import WorkflowPolicy
 
@@ -138,9 +139,10 @@ async def async_train(
     torch.set_num_threads(config.torch_threads)
     if not demos:
         raise TrainError(f"mode {config.mode!r} needs at least one demo")
-    if goals is None and (config.featurizer.goal_view == "auto" or config.max_steps is None):
+    if goals is None and (config.featurizer.goal_view == "auto" or config.max_steps is None
+                          or config.instruction_backoff and config.featurizer.goal_view == "language"):
         goals = await draw_goals(config.task, config.seeds)
-    config = await resolve_goal_view(config, goals)
+    config = with_instruction_words(await resolve_goal_view(config, goals), goals, demos)
     run = Run.prepare(config, demos, out, goals.most_fields if goals is not None else None)
     _restore(run, resume)
     run.backend = backend or await EnvPoolBackend.create(config.task, config.pages, run.step_limit, config.seed)
@@ -199,10 +201,11 @@ async def _validate(run: Run, policy: Policy, progress: Progress,
     result = await evaluate_on(run.backend, policy, c.task, c.eval_episodes, c.seeds.validation0,
                                stop_scorer=_stop_scorer(policy))
     n.eval_episodes += result.episodes
-    n.last_validation = result.success_rate
-    improved = result.success_rate > n.best_validation
-    if result.success_rate >= n.best_validation:
-        n.best_validation, n.best_step = result.success_rate, n.step
+    score = selection_score(c, result)
+    n.last_validation = score
+    improved = score > n.best_validation
+    if score >= n.best_validation:
+        n.best_validation, n.best_step = score, n.step
         if run.neural is not None:
             run.neural.save(run.out / "best.pt")
         run.workflows.save_scores(run.out / "best_workflow_scores.json")
@@ -214,10 +217,24 @@ async def _validate(run: Run, policy: Policy, progress: Progress,
               "mean_reward": result.mean_reward, "best": n.best_validation, "improved": improved}
     if result.termination is not None:
         record["stop_exact"] = result.termination.exact_rate
+    if score != result.success_rate:
+        record["stopped_rate"] = score
     run.metrics.write(record)
     if on_step is not None:
         on_step(record)
-    progress.update(force_line=True, validation=result.success_rate, best=n.best_validation)
+    progress.update(force_line=True, validation=score, best=n.best_validation)
+
+
+def selection_score(config: TrainConfig, result: EvalResult) -> float:
+    """What validation ranks networks by (``TrainConfig.select_by``). A run on an app without a done signal ends
+    when the stop head says so, and task success alone picked networks whose stop head had not learned "done"
+    yet (docs/real-apps.md), so there a success counts only when the stop came exactly where the task got done."""
+    by = config.select_by
+    if by == "auto":
+        by = "success" if pages_end_episodes(config.task) else "stopped"
+    if by == "success" or result.termination is None or not result.episodes:
+        return result.success_rate
+    return result.termination.exact / result.episodes
 
 
 def _checkpoint_state(run: Run) -> dict[str, Any]:
