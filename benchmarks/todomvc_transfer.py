@@ -37,6 +37,7 @@ from webagent.core import Click, DoubleClick, Goal, Hover, Observation, Press, T
 from webagent.demos import Demo
 from webagent.runtime import AsyncAgent
 from webagent.runtime.episode import check_goal
+from webagent.runtime.goals import ParsedGoal
 from webagent.runtime.errors import GoalRefusedError
 from webagent.tasks import AsyncWebEnv, rollout
 from webagent.tasks.provision import load_or_skip
@@ -87,7 +88,8 @@ async def run_policy(agent: AsyncAgent, page: AsyncBrowserPage, task: SiteTask, 
     refused = _refused(words, agent, None)
     parsed = task.spec.goals.parse(goal.utterance or "") if task.spec.goals is not None else None
     refused_on_site = _refused(words, agent, None if parsed is None else
-                               {task.spec.goals.kind_field: parsed[0], **parsed[1]})
+                               ParsedGoal({task.spec.goals.kind_field: parsed[0], **parsed[1]},
+                                          (task.spec.goals.kind_field,)))
     result = await agent.run(words, page, task=task, check_goal=False, learned_stop=True)
     done = bool(result.success)
     # would it have stopped here by itself, after the actions it took?
@@ -99,9 +101,9 @@ async def run_policy(agent: AsyncAgent, page: AsyncBrowserPage, task: SiteTask, 
             "refused_on_site": refused_on_site}
 
 
-def _refused(words: Goal, agent: AsyncAgent, fields: dict[str, str] | None) -> bool:
+def _refused(words: Goal, agent: AsyncAgent, parsed: ParsedGoal | None) -> bool:
     try:
-        check_goal(words, agent.policy, can_parse=fields is not None, fields=fields)
+        check_goal(words, agent.policy, can_parse=parsed is not None, parsed=parsed)
         return False
     except GoalRefusedError:
         return True

@@ -85,6 +85,7 @@ def test_on_the_site_a_goal_is_grounded_by_the_fields_the_spec_parses(run, page:
     from webagent.core.goal import Goal
     from webagent.runtime.episode import check_goal
     from webagent.runtime.errors import GoalRefusedError
+    from webagent.runtime.goals import ParsedGoal
 
     agent = AsyncAgent.load(Path(__file__).parents[1] / "policies" / "todomvc.json")  # the shipped policy
     words = "Reword 'buy milk' as 'call mom'"
@@ -94,4 +95,8 @@ def test_on_the_site_a_goal_is_grounded_by_the_fields_the_spec_parses(run, page:
     assert result.stop == "dry_run"
     assert result.goal.utterance == words and not result.goal.fields  # the network still reads the words
     with pytest.raises(GoalRefusedError, match="fields"):  # fields no training goal had are refused
-        check_goal(Goal(utterance=words), agent.policy, can_parse=True, fields={"kind": "rename", "colour": "red"})
+        check_goal(Goal(utterance=words), agent.policy, can_parse=True,
+                   parsed=ParsedGoal({"kind": "rename", "colour": "red"}, ("kind",)))
+    with pytest.raises(GoalRefusedError, match="none of the trained"):  # a kind it was not trained on
+        check_goal(Goal(utterance=words), agent.policy, can_parse=True,
+                   parsed=ParsedGoal({"kind": "archive", "title": "buy milk"}, ("kind",)))

@@ -33,12 +33,13 @@ from webagent.core.observation import Observation
 from webagent.policies.manifest import PolicyManifest
 from webagent.runtime.drivers import AsyncDriver, Driver, async_drive, drive, wrap_async_page
 from webagent.runtime.episode import FieldParser, RunOptions, as_goal, check_goal, episode
+from webagent.runtime.goals import ParsedGoal
 from webagent.runtime.inference import OnnxPolicy
 from webagent.runtime.log import StepLog
 from webagent.runtime.result import RunResult, StepRecord
 from webagent.tasks.base import Task
 from webagent.tasks.factory import make_task
-from webagent.tasks.site import SITE_PREFIX
+from webagent.tasks.site import SITE_PREFIX, SiteTask
 
 GoalLike = str | dict[str, str] | Goal
 SiteLike = str | os.PathLike[str]
@@ -87,11 +88,11 @@ class _LoadedPolicy:
         return self.policy.decide(obs).action
 
     def _prepare(self, goal: GoalLike, options: RunOptions, log: Path | None, console: Console | None,
-                 site: bool = False, fields: dict[str, str] | None = None) -> tuple[Goal, RunOptions, StepLog]:
-        """``fields``: the goal's fields as its task drew or parsed them, which ground it (``goals.ground_goal``).
+                 site: bool = False, parsed: ParsedGoal | None = None) -> tuple[Goal, RunOptions, StepLog]:
+        """``parsed``: the goal's fields as its task drew or parsed them, which ground it (``goals.ground_goal``).
         On a site the goal is grounded once the spec has parsed its words (``_set_up_site``)."""
         checked = check_goal(as_goal(goal), self.policy, can_parse=site or options.fields is not None,
-                             ground=options.check_goal and not site, fields=fields)
+                             ground=options.check_goal and not site, parsed=parsed)
         step_log = StepLog(console, log)
         user_hook = options.on_step
 
@@ -108,6 +109,15 @@ class _LoadedPolicy:
                                            "log": None if log is None else str(log)})
         step_log.end(result)
         return result
+
+
+def parsed_goal(task: Task, goal: Goal) -> ParsedGoal | None:
+    """The fields ``task`` drew or parsed ``goal`` into, as they ground it; a site spec with a goal sampler names
+    its kind field as the one whose value must be a trained one (see ``ParsedGoal``)."""
+    if not goal.fields:
+        return None
+    sampler = task.spec.goals if isinstance(task, SiteTask) else None
+    return ParsedGoal(dict(goal.fields), None if sampler is None else (sampler.kind_field,))
 
 
 class AsyncAgent(_LoadedPolicy):
@@ -151,9 +161,9 @@ class AsyncAgent(_LoadedPolicy):
     async def _run(self, goal: GoalLike, page: AsyncBrowserPage | AsyncPage | None, url: str | None,
                    task: Task | None, site: SiteLike | None, options: RunOptions, trace_path: Path | None,
                    log_path: Path | None, console: Console | None, headed: bool) -> RunResult:
-        parsed = dict(goal.fields) if task is not None and isinstance(goal, Goal) and goal.fields else None
+        parsed = parsed_goal(task, goal) if task is not None and isinstance(goal, Goal) else None
         checked, run_options, step_log = self._prepare(goal, options, log_path, console, site=site is not None,
-                                                       fields=parsed)
+                                                       parsed=parsed)
         if site is not None and task is not None:
             raise RunSetupError("run: give a site or a task, not both")
         if page is None and url is None and site is None:
@@ -190,15 +200,15 @@ class AsyncAgent(_LoadedPolicy):
         return self._finish(result, step_log, trace_path, log_path)
 
     async def _set_up_site(self, site: SiteLike, page: AsyncBrowserPage, goal: Goal, url: str | None,
-                           options: RunOptions) -> tuple[Task, Goal, dict[str, str] | None]:
+                           options: RunOptions) -> tuple[Task, Goal, ParsedGoal | None]:
         """The site task of a run on ``page``: reset on the goal (its fields parsed from the words by the spec,
         its set-up done), the goal as the policy takes it, and the parsed fields it is grounded by."""
         ref = os.fspath(site)
         the_task = make_task(ref if ref.startswith(SITE_PREFIX) else SITE_PREFIX + ref, page, goal=goal, url=url)
         drawn = await the_task.reset(None)
-        parsed = dict(drawn.fields) or None
+        parsed = parsed_goal(the_task, drawn)
         return the_task, check_goal(drawn, self.policy, can_parse=True, ground=options.check_goal,
-                                    fields=parsed), parsed
+                                    parsed=parsed), parsed
 
 
 class Agent(_LoadedPolicy):

@@ -31,7 +31,7 @@ from webagent.core.goal import Goal
 from webagent.core.observation import Observation
 from webagent.policies.goal_profile import GoalRefused, Grounding, check_page
 from webagent.runtime.errors import GoalNotSupportedError
-from webagent.runtime.goals import as_goal, check_goal, check_typed_text, ground_goal, refused_by
+from webagent.runtime.goals import ParsedGoal, as_goal, check_goal, check_typed_text, ground_goal, refused_by
 from webagent.runtime.inference import Decision, OnnxPolicy
 from webagent.core.limits import MAX_SECONDS_LIMIT, MAX_STEPS_LIMIT
 from webagent.runtime.result import RunResult, StepRecord, StepTimings, StopReason
@@ -160,10 +160,10 @@ def repeated_block(done: list[tuple[str, ...]], candidate: tuple[str, ...]) -> i
 
 
 def episode(
-    policy: OnnxPolicy, goal: Goal, options: RunOptions, start_url: str, fields: dict[str, str] | None = None
+    policy: OnnxPolicy, goal: Goal, options: RunOptions, start_url: str, parsed: ParsedGoal | None = None
 ) -> Generator[Request, Any, RunResult]:
-    """One run of ``policy`` on ``goal`` from ``start_url``, as requests for a driver. ``fields``: what a site spec
-    parsed the goal's words into (``goals.ground_goal``)."""
+    """One run of ``policy`` on ``goal`` from ``start_url``, as requests for a driver. ``parsed``: the fields its
+    task or site spec read the goal as (``goals.ground_goal``)."""
     started = time.perf_counter()
     limits = policy.manifest.limits
     max_steps = options.max_steps if options.max_steps is not None else limits.max_steps
@@ -173,7 +173,7 @@ def episode(
     yield LockOrigins(frozenset(allowed))
     if goal.kind == "language" and policy.manifest.goal_kind == "structured":
         goal = yield from _parse_fields(goal, policy, options.fields, options.check_goal)
-    grounding = ground_goal(goal, policy, fields) if options.check_goal else None
+    grounding = ground_goal(goal, policy, parsed) if options.check_goal else None
     steps: list[StepRecord] = []
     signatures: list[tuple[str, ...]] = []
     seen: Counter[tuple[int, str]] = Counter()

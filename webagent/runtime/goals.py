@@ -4,6 +4,8 @@ the policy's training goals; and the rule that typed text comes from the goal. A
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 from webagent.core.actions import Action, Type
 from webagent.core.goal import Goal
 from webagent.policies.featurizer_config import FeaturizationError
@@ -37,17 +39,31 @@ def as_goal(goal: str | dict[str, str] | Goal) -> Goal:
         raise GoalNotSupportedError(f"empty goal {goal!r}: give an instruction or at least one field") from error
 
 
-def ground_goal(goal: Goal, policy: OnnxPolicy, fields: dict[str, str] | None = None) -> Grounding | None:
+@dataclass(frozen=True)
+class ParsedGoal:
+    """A goal's fields as its task drew them or its site spec parsed them from the words, and which fields must
+    hold a value the training goals had (None: every field the training goals had few values of). A spec's value
+    lists say which values a slot takes (its test titles are not the training titles), so a spec with a goal
+    sampler names only its kind field."""
+
+    fields: dict[str, str]
+    closed: tuple[str, ...] | None = None
+
+
+def ground_goal(goal: Goal, policy: OnnxPolicy, parsed: ParsedGoal | None = None) -> Grounding | None:
     """How ``goal`` fits the policy's training goals (None when the manifest has no goal profile);
-    GoalRefusedError when it does not. ``fields``: what a site spec's phrasings parsed the words into. The spec is
-    its author's word on what a phrasing means, so the goal is then judged by those fields (the field names and
-    closed values of a training goal, such as its kind) rather than by how much its wording resembles the
-    training phrasings."""
+    GoalRefusedError when it does not. ``parsed``: the fields the task or site spec read the words as. The spec is
+    its author's word on what a phrasing means, so the goal is then judged by those fields (the field names of a
+    training goal, and a kind it was trained on) rather than by how much its wording resembles the training
+    phrasings."""
     profile = policy.manifest.goal_profile
     if profile is None:
         return None
-    if fields:
-        view = Goal(fields=fields)
+    if parsed is not None and parsed.fields:
+        view = Goal(fields=parsed.fields)
+        if parsed.closed is not None:
+            profile = profile.model_copy(update={"closed_fields": {
+                k: v for k, v in profile.closed_fields.items() if k in parsed.closed}})
     else:
         view = Goal(utterance=goal.utterance) if policy.manifest.goal_kind == "language" and goal.utterance else goal
     try:
@@ -61,9 +77,9 @@ def refused_by(policy: OnnxPolicy, error: GoalRefused) -> GoalRefusedError:
 
 
 def check_goal(goal: Goal, policy: OnnxPolicy, can_parse: bool, ground: bool = True,
-               fields: dict[str, str] | None = None) -> Goal:
+               parsed: ParsedGoal | None = None) -> Goal:
     """The goal in the form the policy takes; GoalNotSupportedError when it cannot take it, GoalRefusedError when
-    it is unlike the goals the policy was trained on (nothing acted yet). ``fields``: see ``ground_goal``."""
+    it is unlike the goals the policy was trained on (nothing acted yet). ``parsed``: see ``ground_goal``."""
     kind = policy.manifest.goal_kind
     if kind == "language" and goal.kind == "structured":
         if not goal.utterance:
@@ -78,8 +94,8 @@ def check_goal(goal: Goal, policy: OnnxPolicy, can_parse: bool, ground: bool = T
         goal_units(goal, policy.featurizer.config)
     except FeaturizationError as error:
         raise GoalNotSupportedError(f"policy {policy.manifest.name!r}: {error}") from error
-    if ground and (kind == "language" or goal.kind == "structured" or fields):  # a structured goal waits for
-        ground_goal(goal, policy, fields)                                         # its fields
+    if ground and (kind == "language" or goal.kind == "structured" or parsed):  # a structured goal waits for
+        ground_goal(goal, policy, parsed)                                         # its fields
     return goal
 
 

@@ -2,8 +2,8 @@
 
 from webagent.workflows.buffer import ReplayBuffer
 from webagent.workflows.constraints import (
-    After, And, AnyField, ClickStep, DoubleClickStep, Field, HoverStep, InGroup, Like, Lit, Near, PressStep, SameCol,
-    SameRow, Tag, Text, TypeStep, WorkflowStep,
+    After, And, AnyField, ClickStep, Day, DoubleClickStep, Field, HoverStep, InGroup, Key, Like, Lit, Near, PressStep,
+    SameCol, SameRow, Tag, Text, TypeStep, WorkflowStep,
 )
 from webagent.workflows.explore import ExploreStats, explore
 from webagent.workflows.induction import InductionConfig, induce_lattice
@@ -13,8 +13,8 @@ from webagent.workflows.policy import WorkflowPolicy, WorkflowPolicyConfig
 from webagent.workflows.render import render_workflows
 
 __all__ = [
-    "After", "And", "AnyField", "ClickStep", "ConstraintSyntaxError", "DoubleClickStep", "Edge", "ExploreStats",
-    "Field", "HoverStep", "InductionConfig", "InGroup", "Like", "Lit", "Near", "PressStep", "ReplayBuffer", "SameCol", "SameRow",
-    "Tag", "Text", "TypeStep", "WorkflowLattice", "WorkflowPolicy", "WorkflowPolicyConfig", "WorkflowStep", "explore",
-    "induce_lattice", "parse_element_set", "parse_step", "render_workflows",
+    "After", "And", "AnyField", "ClickStep", "ConstraintSyntaxError", "Day", "DoubleClickStep", "Edge", "ExploreStats",
+    "Field", "HoverStep", "InductionConfig", "InGroup", "Key", "Like", "Lit", "Near", "PressStep", "ReplayBuffer", "SameCol",
+    "SameRow", "Tag", "Text", "TypeStep", "WorkflowLattice", "WorkflowPolicy", "WorkflowPolicyConfig", "WorkflowStep",
+    "explore", "induce_lattice", "parse_element_set", "parse_step", "render_workflows",
 ]

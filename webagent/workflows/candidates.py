@@ -24,11 +24,13 @@ from webagent.workflows.constraints import (
     And,
     AnyField,
     ClickStep,
+    Day,
     DoubleClickStep,
     ElementSet,
     Field,
     HoverStep,
     InGroup,
+    Key,
     Like,
     Lit,
     Near,
@@ -41,6 +43,7 @@ from webagent.workflows.constraints import (
     Text,
     TypeStep,
     WorkflowStep,
+    calendar_date,
     goal_reads,
     utterance_tokens,
 )
@@ -72,9 +75,11 @@ def _utterance_spans(goal: Goal, text: str, max_len: int) -> list[After]:
 
 
 def string_pool(scene: Scene, config: InductionConfig) -> list[StringExpr]:
-    """Goal fields, then 1..3-grams of page text; for language goals, utterance spans that occur on the page."""
+    """Goal fields (and the day of those that hold a date), then 1..3-grams of page text; for language goals,
+    utterance spans that occur on the page."""
     goal = scene.goal
     pool: list[StringExpr] = [Field(k) for k, v in goal.fields.items() if normalize_text(v)]
+    pool += [Day(k) for k, v in goal.fields.items() if calendar_date(v) is not None]
     literals: dict[str, None] = {}
     for element in scene.elements:
         tokens = text_tokens(element.text)
@@ -82,8 +87,10 @@ def string_pool(scene: Scene, config: InductionConfig) -> list[StringExpr]:
             for k in range(len(tokens) - n + 1):
                 literals[" ".join(tokens[k : k + n])] = None
     # A page literal that spells a goal value ("lIGSrIb" when the goal says "Select lIGSrIb") is that goal value, not
-    # a fixed part of the page: Field(k) already expresses it and the literal would only match the demo's goal.
+    # a fixed part of the page: Field(k) already expresses it and the literal would only match the demo's goal. So
+    # is the day cell "12" of a date picker when the goal's date is 11/12/2016: Day(Field(k)).
     goal_values = {normalize_text(v) for v in goal.fields.values()}
+    goal_values |= {normalize_text(day.resolve(goal) or "") for day in pool if isinstance(day, Day)}
     pool += [Lit(s) for s in literals if normalize_text(s) not in goal_values]
     if goal.kind == "language":
         page_text = "\n".join(scene.norm_text)
@@ -121,22 +128,6 @@ def time_of_day(text: str) -> tuple[int, int] | None:
     return None
 
 
-_DATE_ISO = re.compile(r"^\s*(\d{4})-(\d{2})-(\d{2})\s*$")
-_DATE_US = re.compile(r"^\s*(\d{1,2})/(\d{1,2})/(\d{4})\s*$")
-
-
-def calendar_date(text: str) -> tuple[int, int, int] | None:
-    """(year, month, day) of "2019-02-08" (what an <input type=date> holds) or "02/08/2019" (the US order that
-    MiniWoB's goals and Chromium's en-US date input use); else None."""
-    if m := _DATE_ISO.match(text):
-        year, month, day = int(m[1]), int(m[2]), int(m[3])
-    elif m := _DATE_US.match(text):
-        year, month, day = int(m[3]), int(m[1]), int(m[2])
-    else:
-        return None
-    return (year, month, day) if 1 <= month <= 12 and 1 <= day <= 31 else None
-
-
 # Inputs whose value is stored in the browser's own format, and how to read both that and a goal's phrasing.
 _FORMATTED_VALUE_READERS = {"input_time": time_of_day, "input_date": calendar_date}
 
@@ -158,6 +149,23 @@ def goal_value_for_typed(goal: Goal, text: str, tag: str) -> str | None:
     return next((v for v in goal.fields.values() if read(v) == wanted), None)
 
 
+# The shortest typed text taken for the start of a goal value (one letter is too often a coincidence).
+MIN_TYPED_PREFIX = 2
+
+
+def goal_value_begun(goal: Goal, text: str) -> str | None:
+    """The goal field value a demo's Type began: people type the first letters into an autocomplete and pick the
+    suggestion ("Bull" for "Bullhead City/Laughlin, AZ", "New York" for "New York, NY - La Guardia"). A literal
+    "Bull" types the demo's city on every goal; the whole value brings up the goal's own suggestion. None unless
+    ``text`` (case aside) begins exactly one distinct goal value and is shorter than it."""
+    wanted = text.strip().casefold()
+    if len(wanted) < MIN_TYPED_PREFIX or text in goal.fields.values():
+        return None
+    begun = {v for v in goal.fields.values()
+             if v.strip().casefold().startswith(wanted) and len(v.strip()) > len(wanted)}
+    return begun.pop() if len(begun) == 1 else None
+
+
 def typed_strings(goal: Goal, text: str, config: InductionConfig) -> list[Lit | Field | After | AnyField]:
     """Every string constraint that types exactly ``text`` under ``goal``."""
     out: list[Lit | Field | After | AnyField] = [Field(k) for k, v in goal.fields.items() if v == text]
@@ -177,6 +185,10 @@ def _consistent_sets(scene: Scene, target_mask: np.ndarray, config: InductionCon
     # goal fields whose words a target's classes carry: Class(Field(...)) names the button the goal asks for
     named_fields = [Field(name) for name, value in scene.goal.fields.items()
                     if (words := frozenset(class_words(value))) and words <= target_words]
+    # goal fields a target's id is named after: Key("from") is the From input, where nothing else tells it from To
+    target_ids = frozenset().union(*(scene.id_words[k] for k in np.flatnonzero(target_mask)))
+    named_keys = [Key(name) for name in scene.goal.fields
+                  if (words := frozenset(class_words(name))) and words <= target_ids]
     relations: tuple[type[Near | SameRow | SameCol | InGroup], ...] = (Near, SameRow, SameCol)
     if config.group_relation:
         relations += (InGroup,)
@@ -187,6 +199,7 @@ def _consistent_sets(scene: Scene, target_mask: np.ndarray, config: InductionCon
             continue
         if (mask & target_mask).any():
             out.append(base)
+            out += [And(base, key) for key in named_keys]
         for make in relations:
             spatial = make(base)
             if not (spatial.mask(scene) & target_mask).any():  # the mask is memoised on the scene
@@ -195,6 +208,7 @@ def _consistent_sets(scene: Scene, target_mask: np.ndarray, config: InductionCon
             if target_classes:
                 out.append(And(spatial, tuple(target_classes)))
             out += [And(spatial, field) for field in named_fields]
+            out += [And(spatial, key) for key in named_keys]
     return out
 
 
@@ -234,7 +248,7 @@ def candidate_steps(obs: Observation, actions: Sequence[ElementAction],
         k = scene.index_of.get(a.ref) if isinstance(a, Type) else None
         if k is None or not scene.typeable[k]:
             continue
-        meant = goal_value_for_typed(scene.goal, a.text, scene.elements[k].tag)
+        meant = goal_value_for_typed(scene.goal, a.text, scene.elements[k].tag) or goal_value_begun(scene.goal, a.text)
         a = a if meant is None else Type(ref=a.ref, text=meant)
         target = scene.empty_mask()
         target[k] = True

@@ -5,14 +5,22 @@
     key        ::= "Enter" | "Escape" | "Tab" | "ArrowDown" | "ArrowUp"
     elementSet ::= Tag(tag) | Text(string) | Like(string) | Near(elementSet) | SameRow(elementSet)
                  | SameCol(elementSet) | InGroup(elementSet) | And(elementSet, Class(classes))
-                 | And(elementSet, Class(Field(name)))
-    string     ::= "literal" | Field(name) | After(anchor[, n])
+                 | And(elementSet, Class(Field(name))) | And(elementSet, Key(name))
+    string     ::= "literal" | Field(name) | After(anchor[, n]) | Day(Field(name))
 
 ``After("to", 2)`` is our string constraint for natural-language goals that have no structured fields: the
 ``n`` utterance tokens right after the first token ``anchor`` ("Forward Bob's email to Alice" ->
 ``After("to")`` = "Alice"). An anchor word survives paraphrase-free template changes in a way a token position
 would not, and it needs no field extractor. It is resolved on the original utterance so case and inner
 punctuation ("a.b@c.com") are kept.
+
+``Key("from")`` is ours too: the elements whose id names the goal field ``from`` (``id="flight-from"``: its words,
+split like class names, contain the field name's words). Two inputs that look alike and sit side by side
+(From and To) differ by nothing the paper's sets can say, so ``Type(.., Field("from"))`` typed into either.
+
+``Day(Field("date"))`` is ours too: the day of the month ("1", "12") of a goal field that holds a calendar date
+("12/01/2016"), the number a date picker's day cell shows. Without it the click on that cell can only name the
+demo's own day (``Text("12")``), right for one goal in thirty.
 
 ``InGroup(es)`` is our tree relation (the paper has only spatial ones): the elements in the same group as an
 element of ``es``, a group being the subtree two levels above it (``scene.GROUP_LEVELS``). It says "the Retweet
@@ -38,6 +46,7 @@ that asks for another one.
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any, ClassVar, Union
@@ -105,6 +114,49 @@ class After:
         return f"After({_quote(self.anchor)})" if self.length == 1 else f"After({_quote(self.anchor)},{self.length})"
 
 
+_DATE_ISO = re.compile(r"^\s*(\d{4})-(\d{2})-(\d{2})\s*$")
+_DATE_US = re.compile(r"^\s*(\d{1,2})/(\d{1,2})/(\d{4})\s*$")
+
+
+def calendar_date(text: str) -> tuple[int, int, int] | None:
+    """(year, month, day) of "2019-02-08" (what an <input type=date> holds) or "02/08/2019" (the US order that
+    MiniWoB's goals and Chromium's en-US date input use); else None."""
+    if m := _DATE_ISO.match(text):
+        year, month, day = int(m[1]), int(m[2]), int(m[3])
+    elif m := _DATE_US.match(text):
+        year, month, day = int(m[3]), int(m[1]), int(m[2])
+    else:
+        return None
+    return (year, month, day) if 1 <= month <= 12 and 1 <= day <= 31 else None
+
+
+@dataclass(frozen=True)
+class Day:
+    """``Day(Field(name))``: the day of the month, without a leading zero, of goal field ``name`` when its value is
+    a calendar date ("12/01/2016" -> "1"); unresolvable (None) otherwise."""
+
+    name: str
+
+    def resolve(self, goal: Goal) -> str | None:
+        value = goal.fields.get(self.name)
+        date = calendar_date(value) if value is not None else None
+        return None if date is None else str(date[2])
+
+    def __str__(self) -> str:
+        return f"Day({Field(self.name)})"
+
+
+@dataclass(frozen=True)
+class Key:
+    """``Key(name)`` in ``And(elementSet, Key(name))``: the elements whose id names goal field ``name`` (the id's
+    words contain the name's words); none when the goal has no field ``name``."""
+
+    name: str
+
+    def __str__(self) -> str:
+        return f"Key({_quote(self.name)})"
+
+
 @dataclass(frozen=True)
 class AnyField:
     """``Field(*)``: any goal field value (only as the string of a Type step)."""
@@ -116,7 +168,7 @@ class AnyField:
         return "Field(*)"
 
 
-StringExpr = Union[Lit, Field, After]
+StringExpr = Union[Lit, Field, After, Day]
 
 
 def utterance_tokens(goal: Goal) -> list[str]:
@@ -239,16 +291,22 @@ class InGroup(_Related):
 @dataclass(frozen=True, eq=True)
 class And(ElementSetBase):
     """``And(inner, Class(classes))``: elements of ``inner`` that carry at least one of ``classes``;
-    ``And(inner, Class(Field(name)))``: those whose class words contain the words of goal field ``name``."""
+    ``And(inner, Class(Field(name)))``: those whose class words contain the words of goal field ``name``;
+    ``And(inner, Key(name))``: those whose id words contain the words of the goal field's name."""
 
     inner: ElementSet
-    classes: tuple[str, ...] | Field
+    classes: tuple[str, ...] | Field | Key
 
     def __post_init__(self) -> None:
         if not self.classes:
             raise ValueError("And(..., Class(...)) needs at least one class name")
 
     def compute(self, scene: Scene) -> np.ndarray:
+        if isinstance(self.classes, Key):
+            name = self.classes.name
+            wanted = frozenset(class_words(name)) if name in scene.goal.fields else frozenset()
+            named = np.array([bool(wanted) and wanted <= words for words in scene.id_words], dtype=bool)
+            return self.inner.mask(scene) & named
         if isinstance(self.classes, Field):
             value = self.classes.resolve(scene.goal)
             wanted = frozenset(class_words(value)) if value else frozenset()
@@ -257,6 +315,8 @@ class And(ElementSetBase):
         return self.inner.mask(scene) & scene.class_mask(frozenset(self.classes))
 
     def __str__(self) -> str:
+        if isinstance(self.classes, Key):
+            return f"And({self.inner},{self.classes})"
         if isinstance(self.classes, Field):
             classes = str(self.classes)
         elif len(self.classes) == 1:
@@ -390,9 +450,9 @@ WorkflowStep = Union[ClickStep, TypeStep, DoubleClickStep, HoverStep, PressStep]
 
 
 def goal_reads(node: object) -> int:
-    """How many places of a step/set/string read the goal (Field, Field(*), After): steps that read it transfer
+    """How many places of a step/set/string read the goal (Field, Field(*), After, Day): steps that read it transfer
     across goals, and more reads pin the step to the goal more tightly."""
-    if isinstance(node, (Field, AnyField, After)):
+    if isinstance(node, (Field, AnyField, After, Day)):  # not Key: it names a field, it does not read its value
         return 1
     return sum(goal_reads(getattr(node, name)) for name in ("elements", "string", "inner", "classes")
                if hasattr(node, name))

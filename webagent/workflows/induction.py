@@ -87,6 +87,18 @@ def _action_from_diff(before: Observation, after: Observation, ref: int) -> Elem
     return None
 
 
+def set_by_picker(obs: Observation, action: ElementAction, span: Sequence[ElementAction | Unresolved]) -> bool:
+    """A value that a pop-up wrote into a field: no key went to the field in the span, and a click in it chose
+    an element that was not on the page when the span began (a date picker's day cell, a suggestion). The demo
+    shows that choosing sets it; typing it is a guess that a read-only, picker-owned input ignores. A field set
+    by clicks on controls that were there all along (a spinner's arrows) keeps its shortcut."""
+    if not isinstance(action, Type):
+        return False
+    if any(getattr(a, "ref", None) == action.ref and isinstance(a, (Type, Press, Unresolved)) for a in span):
+        return False
+    return any(isinstance(a, (Click, DoubleClick)) and obs.element(a.ref) is None for a in span)
+
+
 def _edges(obs: Observation, actions: Sequence[ElementAction], target: int, kind: EdgeKind,
            config: InductionConfig) -> list[Edge]:
     ranked = candidate_steps(obs, actions, config)
@@ -138,7 +150,7 @@ def induce_lattice(demo: Demo, config: InductionConfig = InductionConfig()) -> W
                 out.append(Edge(j, None, config.skip_logit, "skip"))
             elif len(changed) == 1:
                 single = _action_from_diff(obs, states[j], changed[0])
-                if single is not None:
+                if single is not None and not set_by_picker(obs, single, span):
                     out += _edges(obs, [single], j, "shortcut", config)
         if not out:  # nothing expresses this action: let the policy move past it rather than stop here
             out.append(Edge(i + 1, None, config.skip_logit, "skip"))

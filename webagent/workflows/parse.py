@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from webagent.core.actions import PRESS_KEYS
 from webagent.core.errors import WebAgentError
 from webagent.workflows.constraints import (
-    After, And, AnyField, ClickStep, DoubleClickStep, ElementSet, Field, HoverStep, InGroup, Like, Lit, Near,
+    After, And, AnyField, ClickStep, Day, DoubleClickStep, ElementSet, Field, HoverStep, InGroup, Key, Like, Lit, Near,
     PressStep, SameCol, SameRow, StringExpr, Tag, Text, TypeStep, WorkflowStep,
 )
 
@@ -127,12 +127,23 @@ class _Parser:
                 self.take(",")
                 length = int(self.take(kind="int").text)
             out = After(anchor, length)
+        elif name == "Day":  # Day(Field("date"))
+            self.take("Field")
+            self.take("(")
+            out = Day(self.string_literal())
+            self.take(")")
         else:
             raise ConstraintSyntaxError(f"unknown string constraint {name!r} in {self.source!r}")
         self.take(")")
         return out
 
-    def classes(self) -> tuple[str, ...] | Field:
+    def classes(self) -> tuple[str, ...] | Field | Key:
+        if self.peek("Key"):  # Key("from"): the elements whose id names the goal field
+            self.take("Key")
+            self.take("(")
+            key = Key(self.string_literal())
+            self.take(")")
+            return key
         self.take("Class")
         self.take("(")
         if self.peek("Field"):  # Class(Field("button")): the classes that name the goal field's value
@@ -155,7 +166,7 @@ class _Parser:
         return tuple(names)
 
     def element_set(self) -> ElementSet:
-        if self.peek(kind="str") or self.peek("Field") or self.peek("After"):
+        if self.peek(kind="str") or self.peek("Field") or self.peek("After") or self.peek("Day"):
             return Like(self.string())  # paper shorthand: a bare string means Like(string)
         name = self.take(kind="name").text
         self.take("(")

@@ -54,6 +54,13 @@ def near_pairs(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return ((v_gap <= 0) & (h_gap <= NEAR_PIXELS)) | ((h_gap <= 0) & (NEAR_VERTICAL_SCALE * v_gap <= NEAR_PIXELS))
 
 
+def visually_hidden(element: DOMElement) -> bool:
+    """Screen-reader text: a box one pixel wide or high (the "visually hidden" pattern, e.g. jQuery UI's live region
+    "1 result is available, use up and down arrow keys"). A mouse cannot hit it, and a click step that picks it
+    ends the episode with a failed action. A box with no size at all is one nobody measured, not a hidden one."""
+    return 0 < min(element.width, element.height) <= 1
+
+
 def boxes_of(elements: Sequence[DOMElement]) -> np.ndarray:
     """[N, 4] float64 left, top, right, bottom."""
     return np.array([[e.left, e.top, e.right, e.bottom] for e in elements], dtype=float).reshape(-1, 4)
@@ -75,7 +82,8 @@ class Scene:
         self.index_of: dict[int, int] = {e.ref: k for k, e in enumerate(self.elements)}
         self.norm_text: list[str] = [normalize_text(e.text) for e in self.elements]
         self.has_text = np.array([bool(t) for t in self.norm_text], dtype=bool)
-        self.clickable = np.array([e.is_leaf and not e.is_text for e in self.elements], dtype=bool)
+        self.clickable = np.array([e.is_leaf and not e.is_text and not visually_hidden(e) for e in self.elements],
+                                  dtype=bool)
         self.targetable = np.array([not e.is_text for e in self.elements], dtype=bool)  # Hover and Press targets
         self.typeable = np.array([e.is_leaf and e.is_typeable for e in self.elements], dtype=bool)
         self.class_sets: list[frozenset[str]] = [frozenset(e.classes) for e in self.elements]
@@ -97,6 +105,11 @@ class Scene:
     def class_words(self) -> list[frozenset[str]]:
         """Per element, the words of its class names (for Class(Field(...)); only scenes that ask pay for it)."""
         return [frozenset(w for c in e.classes for w in class_words(c)) for e in self.elements]
+
+    @cached_property
+    def id_words(self) -> list[frozenset[str]]:
+        """Per element, the words of its id (for Key(...): the input a goal field is named after)."""
+        return [frozenset(class_words(e.id)) for e in self.elements]
 
     @cached_property
     def _row_overlap(self) -> np.ndarray:
