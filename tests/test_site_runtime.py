@@ -88,7 +88,7 @@ def test_on_the_site_a_goal_is_grounded_by_the_fields_the_spec_parses(run, page:
     from webagent.runtime.goals import ParsedGoal
 
     agent = AsyncAgent.load(Path(__file__).parents[1] / "policies" / "todomvc.json")  # the shipped policy
-    words = "Reword 'buy milk' as 'call mom'"
+    words = "Reword 'buy fresh bread' as 'sort old photos'"  # a test phrasing, with test titles
     with pytest.raises(GoalRefusedError, match="unlike the goals"):
         check_goal(Goal(utterance=words), agent.policy, can_parse=False)
     result = run(agent.run(words, page, site=f"{SPEC}#vanillajs", dry_run=True))
@@ -99,4 +99,4 @@ def test_on_the_site_a_goal_is_grounded_by_the_fields_the_spec_parses(run, page:
                    parsed=ParsedGoal({"kind": "rename", "colour": "red"}, ("kind",)))
     with pytest.raises(GoalRefusedError, match="none of the trained"):  # a kind it was not trained on
         check_goal(Goal(utterance=words), agent.policy, can_parse=True,
-                   parsed=ParsedGoal({"kind": "archive", "title": "buy milk"}, ("kind",)))
+                   parsed=ParsedGoal({"kind": "archive", "title": "buy fresh bread"}, ("kind",)))
