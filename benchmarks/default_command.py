@@ -20,20 +20,15 @@ from pathlib import Path
 from typing import Any
 
 try:  # `python benchmarks/X.py` puts benchmarks/ on sys.path; `python -m benchmarks.X` puts the repo root there
-    from results_io import write_results_markdown
+    from results_io import HUMAN_DEMOS, PUBLISHED, RESULTS, ROOT, write_results_markdown
 except ModuleNotFoundError:
-    from benchmarks.results_io import write_results_markdown
+    from benchmarks.results_io import HUMAN_DEMOS, PUBLISHED, RESULTS, ROOT, write_results_markdown
 
-ROOT = Path(__file__).resolve().parents[1]
-SHARED = Path(os.environ.get("WEBAGENT_SHARED", ROOT.parent / "shared"))
-DEMO_DIR = SHARED / "demos" / "miniwob" / "2017-10-16_second-turk"
-PUBLISHED = SHARED / "reference" / "published-results.json"
-RESULTS = ROOT / "benchmarks" / "results"
 TUNED = RESULTS / "miniwob_success.json"
 
 
 def command(task: str, minutes: float, out: Path) -> list[str]:
-    return ["webagent", "train", "--demos", os.path.relpath(DEMO_DIR / task, ROOT), "--demos-limit", "10",
+    return ["webagent", "train", "--demos", os.path.relpath(HUMAN_DEMOS / task, ROOT), "--demos-limit", "10",
             "--minutes", f"{minutes:g}", "--out", str(out)]
 
 

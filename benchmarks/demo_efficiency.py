@@ -37,19 +37,15 @@ from webagent.core.files import atomic_write_text
 from webagent.demos.errors import DemoLoadError
 from webagent.demos.format import Demo
 from webagent.demos.io import scan_demo_files
-from webagent.training.demo_source import TrainingDemosError, load_one, select_demos
+from webagent.training.demo_source import TrainingDemosError, load_one, select_demos, unsuccessful
 from webagent.training.wge import TrainConfig, train
 
 try:  # `python benchmarks/X.py` puts benchmarks/ on sys.path; `python -m benchmarks.X` puts the repo root there
-    from results_io import write_results_markdown
+    from results_io import HUMAN_DEMOS, MINIWOB_DEMOS, RESULTS, ROOT, write_results_markdown
 except ModuleNotFoundError:
-    from benchmarks.results_io import write_results_markdown
+    from benchmarks.results_io import HUMAN_DEMOS, MINIWOB_DEMOS, RESULTS, ROOT, write_results_markdown
 
-ROOT = Path(__file__).resolve().parents[1]
-MINIWOB_DEMOS = Path(os.environ.get("WEBAGENT_SHARED", ROOT.parent / "shared")) / "demos" / "miniwob"
-HUMAN_DEMOS = MINIWOB_DEMOS / "2017-10-16_second-turk"  # wge's demos
 COLLECTIONS = ("2017-10-16_second-turk", "2017-10-26_third-turk", "2017-11-05_fourth-turk")  # bc_rl's, in order
-RESULTS = ROOT / "benchmarks" / "results"
 TASKS = "click-checkboxes-large,click-checkboxes-soft,email-inbox-nl-turk,social-media,enter-time,choose-date-nodelay"
 MIN_REWARD = 1.0
 METHODS = {"wge": "WGE", "bc_rl": "BC+RL"}
@@ -173,7 +169,7 @@ def count_collection(folder: Path) -> dict[str, Any]:
             counts["text_links"] += is_text_link(path)
             continue
         counts["imported"] += 1
-        if demo.reward is not None and (demo.reward <= 0 or demo.reward < MIN_REWARD):  # partial scores: one group
+        if unsuccessful(demo, MIN_REWARD):  # partial scores: one group
             band = "reward <= 0" if demo.reward <= 0 else f"0 < reward < {MIN_REWARD}"
             reasons[f"unsuccessful demo ({band})"] += 1
         else:

@@ -33,15 +33,10 @@ from webagent.policies.featurizer_config import FeaturizerConfig, UtteranceKeys
 from webagent.training.demo_source import select_demos
 from webagent.training.wge import TrainConfig, train
 try:  # `python benchmarks/X.py` puts benchmarks/ on sys.path; `python -m benchmarks.X` puts the repo root there
-    from results_io import write_results_markdown
+    from results_io import HUMAN_DEMOS as DEMO_DIR, PUBLISHED, RESULTS, SHARED, write_results_markdown
 except ModuleNotFoundError:
-    from benchmarks.results_io import write_results_markdown
+    from benchmarks.results_io import HUMAN_DEMOS as DEMO_DIR, PUBLISHED, RESULTS, SHARED, write_results_markdown
 
-ROOT = Path(__file__).resolve().parents[1]
-SHARED = Path(os.environ.get("WEBAGENT_SHARED", ROOT.parent / "shared"))
-DEMO_DIR = SHARED / "demos" / "miniwob" / "2017-10-16_second-turk"
-PUBLISHED = SHARED / "reference" / "published-results.json"
-RESULTS = ROOT / "benchmarks" / "results"
 EXTRA_TASKS = ["login-user", "enter-text", "click-button", "click-link", "click-dialog", "click-option", "choose-list",
                "click-tab", "focus-text", "enter-date", "enter-time", "choose-date-nodelay", "use-autocomplete-nodelay",
                "book-flight-nodelay", "email-inbox-forward-nl", "email-inbox-forward-nl-turk"]

@@ -1,4 +1,5 @@
-"""Writing a benchmark's results markdown without losing the hand-written notes in it.
+"""Where the benchmarks read and write (the shared demos and published numbers, ``benchmarks/results/``), and
+writing a benchmark's results markdown without losing the hand-written notes in it.
 
 Each script under ``benchmarks/`` regenerates ``benchmarks/results/<name>.md`` from its measurements, but some of
 those files also carry hand-written notes (what the numbers mean, runs summarised by hand). Rewriting the file
@@ -12,6 +13,13 @@ import os
 from pathlib import Path
 
 from webagent.core.files import atomic_write_text
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results"
+SHARED = Path(os.environ.get("WEBAGENT_SHARED", ROOT.parent / "shared"))  # ../shared unless WEBAGENT_SHARED says
+MINIWOB_DEMOS = SHARED / "demos" / "miniwob"
+HUMAN_DEMOS = MINIWOB_DEMOS / "2017-10-16_second-turk"  # about 32 human demos per task: the suite's source
+PUBLISHED = SHARED / "reference" / "published-results.json"
 
 MARKER = "<!-- notes: hand-written below this line; benchmarks/*.py keep it when they rewrite the file -->"
 

@@ -26,13 +26,10 @@ from webagent.training.wge import TrainConfig, train
 from webagent.workflows.induction import induce_lattice
 
 try:  # `python benchmarks/X.py` puts benchmarks/ on sys.path; `python -m benchmarks.X` puts the repo root there
-    from results_io import write_results_markdown
+    from results_io import HUMAN_DEMOS as DEMO_DIR, RESULTS, ROOT, write_results_markdown
 except ModuleNotFoundError:
-    from benchmarks.results_io import write_results_markdown
+    from benchmarks.results_io import HUMAN_DEMOS as DEMO_DIR, RESULTS, ROOT, write_results_markdown
 
-ROOT = Path(__file__).resolve().parents[1]
-DEMO_DIR = Path(os.environ.get("WEBAGENT_SHARED", ROOT.parent / "shared")) / "demos" / "miniwob" / "2017-10-16_second-turk"
-RESULTS = ROOT / "benchmarks" / "results"
 # The baseline: the authors' per-task step limits (their configs), 10 for every other task.
 AUTHORS_LIMITS = {
     "click-checkboxes": 7, "click-checkboxes-soft": 7, "click-tab-2-hard": 7, "click-checkboxes-large": 18,

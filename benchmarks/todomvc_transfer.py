@@ -37,6 +37,7 @@ from webagent.core import Click, DoubleClick, Goal, Hover, Observation, Press, T
 from webagent.demos import Demo
 from webagent.runtime import AsyncAgent
 from webagent.runtime.episode import check_goal
+from webagent.runtime.agent import parsed_goal
 from webagent.runtime.goals import ParsedGoal
 from webagent.runtime.errors import GoalRefusedError
 from webagent.tasks import AsyncWebEnv, rollout
@@ -86,10 +87,10 @@ async def run_policy(agent: AsyncAgent, page: AsyncBrowserPage, task: SiteTask, 
     # The goal check on its own (measured, not applied: this table is about acting): on a bare URL the words are
     # all the runtime has; on the site (`webagent run --site`) the spec's phrasings parse them into fields first.
     refused = _refused(words, agent, None)
-    parsed = task.spec.goals.parse(goal.utterance or "") if task.spec.goals is not None else None
-    refused_on_site = _refused(words, agent, None if parsed is None else
-                               ParsedGoal({task.spec.goals.kind_field: parsed[0], **parsed[1]},
-                                          (task.spec.goals.kind_field,)))
+    sampler = task.spec.goals
+    parsed = sampler.parse(goal.utterance or "") if sampler is not None else None
+    refused_on_site = _refused(words, agent, None if parsed is None or sampler is None else parsed_goal(
+        task, Goal(utterance=goal.utterance, fields={sampler.kind_field: parsed[0], **parsed[1]})))
     result = await agent.run(words, page, task=task, check_goal=False, learned_stop=True)
     done = bool(result.success)
     # would it have stopped here by itself, after the actions it took?

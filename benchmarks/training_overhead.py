@@ -31,14 +31,11 @@ from webagent.policies.featurize import Featurizer
 from webagent.policies.neural_policy import NeuralPolicy
 from webagent.workflows.buffer import ReplayBuffer
 try:  # `python benchmarks/X.py` puts benchmarks/ on sys.path; `python -m benchmarks.X` puts the repo root there
-    from results_io import write_results_markdown
+    from results_io import HUMAN_DEMOS, RESULTS, write_results_markdown
 except ModuleNotFoundError:
-    from benchmarks.results_io import write_results_markdown
+    from benchmarks.results_io import HUMAN_DEMOS, RESULTS, write_results_markdown
 
-ROOT = Path(__file__).resolve().parents[1]
-RESULTS = ROOT / "benchmarks" / "results"
-SHARED = Path(os.environ.get("WEBAGENT_SHARED", ROOT.parent / "shared"))
-DEMOS = SHARED / "demos" / "miniwob" / "2017-10-16_second-turk" / "email-inbox"
+DEMOS = HUMAN_DEMOS / "email-inbox"
 
 
 def build_buffer(n_episodes: int) -> ReplayBuffer:

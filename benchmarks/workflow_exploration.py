@@ -22,7 +22,6 @@ import os
 import platform
 import sys
 import time
-from pathlib import Path
 
 from webagent.core.errors import WebAgentError
 from webagent.demos.format import Demo
@@ -35,9 +34,9 @@ from webagent.workflows.induction import InductionConfig, induce_lattice
 from webagent.workflows.policy import WorkflowPolicy
 from webagent.workflows.render import best_workflow
 try:  # `python benchmarks/X.py` puts benchmarks/ on sys.path; `python -m benchmarks.X` puts the repo root there
-    from results_io import write_results_markdown
+    from results_io import HUMAN_DEMOS as DEMO_DIR, PUBLISHED, RESULTS, write_results_markdown
 except ModuleNotFoundError:
-    from benchmarks.results_io import write_results_markdown
+    from benchmarks.results_io import HUMAN_DEMOS as DEMO_DIR, PUBLISHED, RESULTS, write_results_markdown
 
 TASKS = ["login-user", "enter-text", "click-checkboxes", "click-checkboxes-soft", "click-checkboxes-large",
          "multi-orderings", "social-media", "social-media-all", "email-inbox", "enter-time",
@@ -45,10 +44,6 @@ TASKS = ["login-user", "enter-text", "click-checkboxes", "click-checkboxes-soft"
 # Episode step limits of the authors' configs (default 10).
 STEP_LIMITS = {"click-checkboxes": 7, "click-checkboxes-soft": 7, "click-checkboxes-large": 18,
                "choose-date-nodelay": 15, "social-media": 3}
-ROOT = Path(__file__).resolve().parents[1]
-SHARED = Path(os.environ.get("WEBAGENT_SHARED", ROOT.parent / "shared"))
-DEMO_DIR = SHARED / "demos" / "miniwob" / "2017-10-16_second-turk"
-RESULTS = ROOT / "benchmarks" / "results"
 BUFFER_TARGET = 100
 
 
@@ -155,7 +150,7 @@ async def main() -> None:
     args = parser.parse_args()
     if not DEMO_DIR.is_dir():
         sys.exit(f"demos not found at {DEMO_DIR} (set WEBAGENT_SHARED)")
-    paper = json.loads((SHARED / "reference" / "published-results.json").read_text())["wge_paper"]
+    paper = json.loads(PUBLISHED.read_text())["wge_paper"]
     rows: list[dict] = []
     for task in args.tasks.split(","):
         rows.append(await run_task(task, args, paper))

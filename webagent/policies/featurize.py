@@ -160,11 +160,11 @@ class Featurizer:
     def _pieces(self, text: str) -> tuple[int, ...]:
         return text_pieces(text, self.config.text_buckets, self.config.max_text_pieces)
 
-    def _readings(self, goal: Goal, unit_texts: list[str], spans: list[tuple[int, int]]) -> list[str]:
+    def _readings(self, goal: Goal, unit_texts: list[str]) -> Sequence[str]:
         """What each goal unit's word pieces are made of (``FeaturizerConfig.instruction_words``)."""
         if goal.kind == "structured" or not self._vocabulary or self.wordnet is None:
             return unit_texts
-        return instruction_readings(goal.utterance or "", spans, self._vocabulary, self.wordnet)
+        return instruction_readings(goal.utterance or "", self._vocabulary, self.wordnet)[: len(unit_texts)]
 
     def _key_pieces(self, goal: Goal, keys: list[str], spans: list[tuple[int, int]], match: np.ndarray
                     ) -> list[tuple[int, ...]]:
@@ -212,7 +212,7 @@ class Featurizer:
             "spatial_mask": spatial_mask,
             "tree_spans": tree_spans(leaves, obs),
             "unit_key_pieces": _pad_rows(self._key_pieces(goal, keys, spans, match)),
-            "unit_value_pieces": _pad_rows([self._pieces(t) for t in self._readings(goal, unit_texts, spans)]),
+            "unit_value_pieces": _pad_rows([self._pieces(t) for t in self._readings(goal, unit_texts)]),
             "unit_mask": np.ones(len(unit_texts), dtype=bool),
             "match": match,
             "goal_is_language": np.array(goal.kind == "language"),

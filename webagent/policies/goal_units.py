@@ -124,22 +124,22 @@ def utterance_shapes(utterance: str, spans: Sequence[tuple[int, int]], on_page: 
     return out
 
 
-def instruction_readings(utterance: str, spans: Sequence[tuple[int, int]], vocabulary: frozenset[str],
-                         wordnet: WordNet | None) -> list[str]:
-    """What each utterance token reads as (see ``FeaturizerConfig.instruction_words``): itself, or for a word
-    outside quotes that the training instructions never used, the instruction words WordNet relates it to, those
-    sharing a sense with it if any, else those one step away. Quoted text is a value to match or type, not an
-    instruction, so it always reads as itself."""
+@lru_cache(maxsize=4096)
+def instruction_readings(utterance: str, vocabulary: frozenset[str], wordnet: WordNet) -> tuple[str, ...]:
+    """What each token of ``utterance`` reads as (see ``FeaturizerConfig.instruction_words``): itself, or for a
+    word outside quotes that the training instructions never used, the instruction words WordNet relates it to,
+    those sharing a sense with it if any, else those one step away. Quoted text is a value to match or type, not
+    an instruction, so it always reads as itself. Cached: every step of an episode reads the same goal."""
     out, quotes = [], 0
-    for a, b in spans:
+    for a, b in token_spans(utterance):
         token = unit_token(utterance, a, b)
         if token in QUOTE_CHARS:
             quotes += 1
         reading = token
-        if vocabulary and wordnet is not None and not quotes % 2 and token.isalpha():
+        if not quotes % 2 and token.isalpha():
             reading = _read_as(token.lower(), vocabulary, wordnet) or token
         out.append(reading)
-    return out
+    return tuple(out)
 
 
 def _read_as(word: str, vocabulary: frozenset[str], wordnet: WordNet) -> str | None:

@@ -49,6 +49,11 @@ def load_one(path: Path) -> Demo:
     return demo_from_json(data, path)
 
 
+def unsuccessful(demo: Demo, min_reward: float = 0.0) -> bool:
+    """A demo whose recorded reward says it failed: not above 0, or below ``min_reward`` (none recorded: kept)."""
+    return demo.reward is not None and (demo.reward <= 0 or demo.reward < min_reward)
+
+
 def select_demos(directory: str | Path, limit: int | None = None, min_reward: float = 0.0) -> DemoSelection:
     """The first ``limit`` successful demos under ``directory`` (sorted by file name; reward > 0 and >= ``min_reward``,
     or no reward recorded); bad files are skipped with their reason. Raises TrainingDemosError when none is usable."""
@@ -65,7 +70,7 @@ def select_demos(directory: str | Path, limit: int | None = None, min_reward: fl
         except DemoLoadError as error:
             selection.skipped.append(f"{display_path(path.name)}: {error.reason}")
             continue
-        if demo.reward is not None and (demo.reward <= 0 or demo.reward < min_reward):
+        if unsuccessful(demo, min_reward):
             selection.skipped.append(f"{display_path(path.name)}: unsuccessful demo (reward {demo.reward})")
             continue
         selection.demos.append(demo)
