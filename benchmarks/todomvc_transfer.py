@@ -43,6 +43,7 @@ from webagent.runtime.errors import GoalRefusedError
 from webagent.tasks import AsyncWebEnv, rollout
 from webagent.tasks.provision import load_or_skip
 from webagent.tasks.site import SiteTask
+from webagent.tasks.site_goals import PLACEHOLDER
 from webagent.training.demo_source import select_demos
 from webagent.training.evaluate import wilson_interval
 from webagent.workflows.induction import induce_lattice
@@ -75,11 +76,20 @@ def balanced_seeds(spec: Any, impl: str, n: int) -> list[int]:
     return seeds
 
 
-async def fresh_task(browser: AsyncBrowser, spec: Any, impl: str, seed: int) -> tuple[AsyncBrowserPage, SiteTask, Goal]:
+async def fresh_task(browser: AsyncBrowser, spec: Any, impl: str, seed: int, phrasings: str = "test"
+                     ) -> tuple[AsyncBrowserPage, SiteTask, Goal]:
     page = await browser.new_page()
     task = SiteTask(spec, page, pages=[impl])
     goal = await task.reset(seed, "test")
-    return page, task, goal
+    return page, task, (goal if phrasings == "test" else reworded(spec, goal, seed))
+
+
+def reworded(spec: Any, goal: Goal, seed: int) -> Goal:
+    """``goal`` said in one of its kind's training phrasings (drawn by ``seed``): the same test titles and set-up,
+    so the implementation transfer is measured apart from the phrasing transfer."""
+    kind = spec.goals.kinds[goal.fields[spec.goals.kind_field]]
+    template = random.Random(seed).choice(kind.phrasings.train)
+    return Goal(utterance=PLACEHOLDER.sub(lambda m: goal.fields[m.group(1)], template), fields=goal.fields)
 
 
 async def run_policy(agent: AsyncAgent, page: AsyncBrowserPage, task: SiteTask, goal: Goal) -> dict[str, Any]:
@@ -274,6 +284,9 @@ async def main() -> None:
     parser.add_argument("--episodes", type=int, default=60, help="per implementation not trained on")
     parser.add_argument("--trained-episodes", type=int, default=200, help="per trained implementation")
     parser.add_argument("--methods", default=",".join(METHODS))
+    parser.add_argument("--phrasings", choices=("test", "train"), default="test", help="the goals' words: their "
+                        "test phrasings, or the same goals in training phrasings (implementation transfer alone; "
+                        "policy and macro only)")
     parser.add_argument("--pages", default=None, help="implementations to run (default: all the spec lists)")
     parser.add_argument("--out", type=Path, default=RESULTS / "todomvc_transfer.json")
     parser.add_argument("--merge", type=Path, nargs="*", default=None, help="only merge these result files (runs "
@@ -323,7 +336,7 @@ async def main() -> None:
                         if method == "workflow":  # the env resets the page itself and keeps the goal it drew
                             result, goal = await run_workflow(workflow, browser, spec, impl, seed)
                         else:
-                            page, task, goal = await fresh_task(browser, spec, impl, seed)
+                            page, task, goal = await fresh_task(browser, spec, impl, seed, args.phrasings)
                             try:
                                 result = (await run_policy(agent, page, task, goal) if method == "policy"
                                           else await run_macro(macros[goal.fields["kind"]], page, task, goal))

@@ -17,7 +17,7 @@ import pytest
 import torch
 
 from test_domnet_pages import click_checkboxes_page, email_forward_page, email_inbox_page, login_user_page
-from webagent.browser import PageSnapshot
+from webagent.browser import PageSnapshot, StaleRefError
 from webagent.core import (
     PRESS_KEYS,
     Click,
@@ -32,6 +32,7 @@ from webagent.core import (
     Type,
     validate_action,
 )
+from webagent.core.actions import history_of
 from webagent.demos.format import Demo, DemoStep, Provenance
 from webagent.export import ExportError, check_parity, export_policy
 from webagent.export.onnx_export import onnx_bytes
@@ -50,8 +51,8 @@ from webagent.policies.domnet import DOMNET_VERSION, action_log_probs
 from webagent.policies.featurize import DECODE_OUTPUTS, Features, Featurizer
 from webagent.policies.manifest import MANIFEST_VERSION, ManifestError, load_manifest, sha256_of
 from webagent.policies.neural_policy import CHECKPOINT_FORMAT, NeuralPolicy, PolicyLoadError
-from webagent.runtime.episode import Act, AskOutcome, Evaluate, LockOrigins, Observe, RunOptions, Screenshot, \
-    episode
+from webagent.runtime.episode import MAX_STALE_RETRIES, Act, ActFailed, AskOutcome, Evaluate, LockOrigins, Observe, \
+    RunOptions, Screenshot, episode
 from webagent.runtime.errors import ModelLoadError
 from webagent.runtime.inference import OnnxPolicy
 from webagent.training.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
@@ -334,13 +335,17 @@ def _drive(gen, page: Observation, success: bool = False) -> tuple:
         return stop.value, acted
 
 
-def test_the_runtime_stops_before_acting_when_the_policy_judges_the_goal_done(tmp_path: Path) -> None:
+def test_the_runtime_stops_before_acting_again_when_the_policy_judges_the_goal_done(tmp_path: Path) -> None:
     page = login_user_page().model_copy(update={"url": "http://127.0.0.1:9/login"})
     goal = page.goal
     stops = _forced_stop_policy(tmp_path / "stops", 5.0)
     result, acted = _drive(episode(stops, goal, RunOptions(), page.url), page)
-    assert result.stop == "policy_done" and not acted and not result.steps and result.success is None
+    # the stop head is not asked before the first action (it never learned "done" on a page nothing was done to)
+    assert result.stop == "policy_done" and len(acted) == 1 and len(result.steps) == 1 and result.success is None
     assert "judged the goal done (p(stop) = 0.99)" in result.reason
+    first = stops.decide(page)
+    assert first.stop_p == 0.0 and not first.stop
+    assert stops.decide(page.model_copy(update={"history": history_of([acted[0]])})).stop
     # with a success check, the check decides: it did not pass on this page, so the run failed
     checked, _ = _drive(episode(stops, goal, RunOptions(success="false"), page.url), page)
     assert checked.stop == "policy_done" and checked.success is False
@@ -459,3 +464,33 @@ def test_episodes_keep_their_final_observation() -> None:
     again = Episode.model_validate_json(episode_.model_dump_json())
     assert again.final_observation == demo.final_observation and again.states() == demo.states()
     assert Episode.model_validate({"task": "t", "goal": {"fields": {"a": "b"}}}).final_observation is None
+
+
+def test_a_target_gone_stale_before_the_action_landed_is_looked_at_again(tmp_path: Path) -> None:
+    """The page changed between the observation and the action (a framework rendering the last event late): the
+    run observes again and decides again, and ends with action_failed only when that keeps happening."""
+    page = login_user_page().model_copy(update={"url": "http://127.0.0.1:9/login"})
+    goes_on = _forced_stop_policy(tmp_path / "goes-on", -5.0)
+
+    def drive(stale_answers: int, max_steps: int):
+        gen, acts, answer = episode(goes_on, page.goal, RunOptions(max_steps=max_steps), page.url), 0, None
+        try:
+            request = next(gen)
+            while True:
+                if isinstance(request, Observe):  # the page re-rendered: one more line of text each time
+                    line = DOMElement(ref=900 + acts, parent=page.elements[0].ref, tag="t", text=f"render {acts}")
+                    answer = PageSnapshot(elements=(*page.elements, line), url=page.url, doc_id="doc")
+                elif isinstance(request, Act):
+                    acts += 1
+                    answer = ActFailed(StaleRefError("ref is stale")) if acts <= stale_answers else None
+                else:
+                    answer = None
+                request = gen.send(answer)
+        except StopIteration as stop:
+            return stop.value
+
+    once = drive(stale_answers=1, max_steps=3)
+    assert once.stop == "step_limit" and [s.acted for s in once.steps] == [False, True, True]
+    always = drive(stale_answers=99, max_steps=9)
+    assert always.stop == "action_failed" and "stale" in always.reason
+    assert len(always.steps) == MAX_STALE_RETRIES + 1 and not any(s.acted for s in always.steps)

@@ -32,14 +32,17 @@ def _episode(reward: float) -> Episode:
     return Episode(task="t", goal=GOAL, steps=steps, final_observation=final, reward=reward)
 
 
-def test_every_state_of_a_failed_episode_is_not_done_and_learns_so() -> None:
+def test_the_states_of_a_failed_episode_it_judges_done_are_not_done_and_it_learns_so() -> None:
     torch.manual_seed(0)
     policy = NeuralPolicy()
     failed, won = _episode(-1.0), _episode(1.0)
     assert policy.unfinished_stop_log_probs([won]).numel() == 0  # a success says where it was done instead
-    assert policy.unfinished_stop_log_probs([failed]).numel() == len(failed.states()) == 3
-    with torch.no_grad():  # an untrained head that wrongly says "done" everywhere
+    # an untrained head (p(stop) ~ STOP_PRIOR) gets these right: no hard negatives, nothing to learn
+    assert policy.unfinished_stop_log_probs([failed]).numel() == 0
+    with torch.no_grad():  # a head that wrongly says "done" everywhere
         policy.model.stop.bias[STOP] += 6.0
+    # every state after an action is now one it gets wrong (the first page is never asked)
+    assert policy.unfinished_stop_log_probs([failed]).numel() == len(failed.states()) - 1 == 2
     before = policy.stop_probabilities(failed.states())
     optimizer = torch.optim.Adam(policy.model.parameters(), lr=1e-2)
     for _ in range(20):
@@ -47,5 +50,6 @@ def test_every_state_of_a_failed_episode_is_not_done_and_learns_so() -> None:
         assert loss is not None
         gradient_step(loss, optimizer, policy, None)
     after = policy.stop_probabilities(failed.states())
-    assert (after < before).all() and after.max() < 0.5, (before, after)
+    assert before[0] == after[0] == 0.0  # the first page: nothing was done yet, so it is never judged done
+    assert (after[1:] < before[1:]).all() and after.max() < 0.5, (before, after)
     assert policy.stop_probabilities([won.states()[-1]])[0] > 0.5  # where the todo is gone, it is done

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from tests.todomvc_solver import NEW_TODO, row, solve
-from webagent.core import Click, Goal
+from webagent.core import Click, Goal, Press, Type
 from webagent.tasks import AsyncWebEnv, rollout
 from webagent.tasks.provision import load_or_skip
 from webagent.tasks.site import SiteSpec
@@ -207,6 +207,21 @@ def test_a_link_off_the_app_fails_the_episode_and_the_next_one_runs(run, env_on,
     assert first.reward == -1.0 and first.reason.startswith("left the site"), first.reason
     second = run(rollout(env, LeaveThenStay(), seed=_seed_for(loaded, "complete", start=seed + 1)))
     assert second.reward == 1.0, second.reason
+
+
+@pytest.mark.parametrize("page_name", ["vue", "mithril"])
+def test_an_app_that_renders_on_a_later_tick_is_observed_after_it_has(run, env_on, loaded, page_name: str) -> None:
+    """vue and mithril draw what Enter did on a later tick: the step after the Press observes the new todo, and
+    the episode ends as a success there."""
+    env = env_on(page_name)
+    obs, _ = run(env.reset(_seed_for(loaded, "add")))
+    title = obs.goal.fields["title"]
+    field = next(e for e in obs.elements if e.tag == "input_text" and not e.value and e.height > 0)
+    obs, reward, terminated, _, _ = run(env.step(Type(ref=field.ref, text=title)))
+    assert not terminated
+    obs, reward, terminated, _, _ = run(env.step(Press(ref=field.ref, key="Enter")))
+    assert terminated and reward == 1.0
+    assert title in [e.text for e in obs.elements], [e.text for e in obs.elements if e.text]
 
 
 def test_a_goal_in_words_gets_its_fields_and_its_set_up(run, env_on, loaded) -> None:

@@ -15,6 +15,15 @@ from webagent.core import Click, DoubleClick, ElementAction, Hover, InvalidActio
 
 # Typing time grows with the text: a Type gets this much per character on top of the per-call timeout.
 TYPE_S_PER_CHAR = 0.05
+# After an action, wait until the page has drawn what it did: the next animation frame, then a task after it.
+# Frameworks that batch their DOM updates (a microtask, setTimeout 0, requestAnimationFrame) have rendered by then,
+# so the next observation shows the result rather than the page between the event and its render. A page whose
+# frames do not come (a hidden one) waits at most SETTLE_CAP_MS.
+SETTLE_CAP_MS = 100
+SETTLE_JS = f"""() => new Promise(done => {{
+    const cap = setTimeout(done, {SETTLE_CAP_MS});
+    requestAnimationFrame(() => setTimeout(() => {{ clearTimeout(cap); done(); }}, 0));
+}})"""
 
 
 def locate_mode(action: ElementAction) -> str:
@@ -82,6 +91,16 @@ class Acting(Tab):
             yield self._guarded(what, lambda: send_input(self.raw, action, target), timeout_s)
         if self._windows_opened != opened:
             yield from self._settle_windows_steps(opened)
+        yield from self._settle_render_steps(what)
+
+    def _settle_render_steps(self, what: str) -> Steps[None]:
+        """Wait for the page to render the action (SETTLE_JS). A navigation the action started is not an error of
+        the action: the next observation finds the new document."""
+        try:
+            yield self._guarded(f"{what} (waiting for the page to render it)", lambda: self.raw.evaluate(SETTLE_JS),
+                                SETTLE_CAP_MS / 1000 + self.timeout_s)
+        except NavigationError:
+            pass
 
     def _type_steps(self, text: str) -> Steps[None]:
         cdp = yield from self._devtools_steps()

@@ -161,7 +161,15 @@ def decode_action(
     return Type(ref=ref, text=span_text(features, s, t)), ActionIndex(e, k, start=s, end=t)
 
 
-def stop_probability(outputs: dict[str, np.ndarray]) -> float | None:
-    """p(the task is done) from one page's ``stop_logp`` (no batch axis); None for a network without a stop head."""
+def stop_probability(outputs: dict[str, np.ndarray], acted: bool) -> float | None:
+    """p(the task is done) from one page's ``stop_logp`` (no batch axis), 0 before the episode has ``acted``; None
+    for a network without a stop head.
+
+    Why 0 before any action: the stop head's "done" labels are the pages after the last action of a demo or of a
+    successful episode, so on a page where nothing was done yet it was only ever told "continue". A "done" there
+    is a guess about a page unlike the ones it learned from (the first page of an implementation it never saw),
+    and stopping on it gives the task up without trying."""
     stop_logp = outputs.get("stop_logp")
-    return None if stop_logp is None else float(np.exp(stop_logp[STOP]))
+    if stop_logp is None:
+        return None
+    return float(np.exp(stop_logp[STOP])) if acted else 0.0

@@ -24,6 +24,7 @@ from webagent.policies.domnet import DOMNET_VERSION, DOMnet, DOMnetConfig, DOMne
 from webagent.policies.action_coding import (
     CONTINUE,
     STOP,
+    STOP_THRESHOLD,
     ActionIndex,
     ActionNotRepresentableError,
     decode_action,
@@ -221,21 +222,28 @@ class NeuralPolicy:
         return EpisodeLogProbs(totals, [owner.count(i) for i in range(len(episodes))], skipped, scores.stop)
 
     def unfinished_stop_log_probs(self, episodes: Sequence[Episode]) -> Tensor:
-        """[S] log p(CONTINUE | s) of the stop head on every state of each failed episode (its final page
-        included): environments end an episode once its task is done, so none of a failed episode's states was
-        done. These are the pages where a policy that stops early would stop."""
-        pages = [self.features_of(obs) for episode in episodes if not episode.success for obs in episode.states()]
+        """[S] log p(CONTINUE | s) of the stop head on the states of failed episodes (final pages included) where
+        it would stop now: environments end an episode once its task is done, so none of a failed episode's
+        states was done, and these are the pages where a run stops early (after a wrong first click, when one
+        click is how several goals end). Only the states it gets wrong count (hard negatives): failed episodes
+        far outnumber successes, and every one of their states as "continue" would teach the head never to stop.
+        Pages before the first action are left out, as the head is never asked there (``stop_probability``)."""
+        pages = [self.features_of(obs) for episode in episodes if not episode.success
+                 for obs in episode.states() if obs.history]
         if not pages:
             return torch.zeros(0)
-        return self.score_states(pages, [None] * len(pages), [CONTINUE] * len(pages)).stop
+        scores = self.score_states(pages, [None] * len(pages), [CONTINUE] * len(pages)).stop
+        return scores[scores < float(np.log(1.0 - STOP_THRESHOLD))]
 
     def stop_probabilities(self, observations: Sequence[Observation]) -> np.ndarray:
-        """[N] p(the goal is done) of the stop head on each observation (no gradient; batched)."""
+        """[N] p(the goal is done) of the stop head on each observation (no gradient; batched), 0 on a page before
+        the episode's first action as ``action_coding.stop_probability`` says."""
         if not observations:
             return np.zeros(0)
         with torch.no_grad():
             stop_logp = self.model.run(to_tensors(collate(self.featurize(observations)))).stop_logp
-        return stop_logp[:, STOP].exp().numpy().astype(np.float64)
+        acted = np.array([bool(obs.history) for obs in observations])
+        return stop_logp[:, STOP].exp().numpy().astype(np.float64) * acted
 
     def values(self, observations: Sequence[Observation]) -> Tensor:
         """[N] critic V(s) (differentiable)."""

@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 from urllib.parse import urlsplit
 
-from webagent.browser import InvalidOriginError, PageSnapshot, origin_of, parse_origin
+from webagent.browser import InvalidOriginError, PageSnapshot, StaleRefError, origin_of, parse_origin
 from webagent.core.actions import ElementAction, Press, Terminate, Type, history_of
 from webagent.core.errors import WebAgentError
 from webagent.core.failures import target_of
@@ -37,8 +37,10 @@ from webagent.core.limits import MAX_SECONDS_LIMIT, MAX_STEPS_LIMIT
 from webagent.runtime.result import RunResult, StepRecord, StepTimings, StopReason
 
 FieldParser = str | Callable[[str], dict[str, str]]
-
-
+# Tries in a row whose target went stale between observing and acting before the run ends with "action_failed".
+# Frameworks that render an event's result on a later tick (an editor opening after a double-click) leave the
+# observed ref behind once; a page that keeps doing it is not settling.
+MAX_STALE_RETRIES = 2
 
 
 @dataclass(frozen=True)
@@ -178,6 +180,7 @@ def episode(
     signatures: list[tuple[str, ...]] = []
     seen: Counter[tuple[int, str]] = Counter()
     url = start_url
+    stale = 0  # actions in a row whose target went stale before they landed
 
     def finish(stop: StopReason, reason: str, success: bool | None = None) -> RunResult:
         return RunResult(policy=policy.manifest.name, goal=goal, success=success, stop=stop, reason=reason,
@@ -213,7 +216,11 @@ def episode(
         if options.dry_run:
             return finish("dry_run", "dry run: the action above was chosen, nothing was done")
         if isinstance(failed, ActFailed):
-            return finish("action_failed", str(failed.error), _unmet(options))
+            if not isinstance(failed.error, StaleRefError) or stale >= MAX_STALE_RETRIES:
+                return finish("action_failed", str(failed.error), _unmet(options))
+            stale += 1  # the page changed after it was observed (a framework rendering the last action late):
+            continue  # look again and decide again; the failed try still counts as a step
+        stale = 0
 
 
 # --- the loop's steps -----------------------------------------------------------------------------------------

@@ -200,7 +200,7 @@ class OnnxPolicy:
         featurized = time.perf_counter()
         outputs = self.infer(features, self.output_names(features.is_language))
         action, _ = decode_action(outputs, features, kinds=self.action_kinds)
-        stop_p = stop_probability(outputs)
+        stop_p = stop_probability(outputs, acted=bool(obs.history))
         stop = learned_stop and stop_p is not None and stop_p > STOP_THRESHOLD
         return Decision(action, features, featurized - start, time.perf_counter() - featurized, stop_p, stop)
 
