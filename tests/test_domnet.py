@@ -443,3 +443,26 @@ def test_word_dropout_hides_utterance_words_in_training_forwards_only() -> None:
     assert policy.start(language.goal, np.random.default_rng(1)).act(language) == actor_before
     policy.word_dropout = None
     torch.testing.assert_close(policy.forward(pages).element_logp.detach(), before)
+
+
+def test_a_typed_span_never_reaches_across_a_quotation_mark() -> None:
+    """Whatever the network scores highest, a language goal's typed text is one quoted value or words outside the
+    quotes: never 'buy milk" to "call mom' from one quoted title to the next."""
+    obs = email_forward_page('Rename "buy milk" to "call mom"')
+    page = Featurizer().featurize(obs)
+    u, element = page.n_units, int(np.flatnonzero(page.arrays["typeable_mask"])[0])
+    texts = list(page.unit_texts)
+    first, last = texts.index("buy"), len(texts) - 1 - texts[::-1].index("mom")
+    span_logp = np.full((page.n_elements, u, u), -np.inf)
+    for s in range(u):
+        span_logp[:, s, s:] = -5.0
+    span_logp[:, first, last] = 0.0  # the network's favourite: across the quotes
+    span_logp[:, texts.index("call"), last] = -1.0  # its second: the new title
+    outputs = {"element_logp": np.where(np.arange(page.n_elements) == element, 0.0, -np.inf),
+               "type_logp": np.tile(np.where(np.arange(len(ACTION_KINDS)) == TYPE, 0.0, -np.inf), (page.n_elements, 1)),
+               "span_logp": span_logp}
+    action, _ = decode_action(outputs, page)
+    assert action == Type(ref=int(page.refs[element]), text="call mom")
+    for seed in range(20):  # sampling keeps to the same spans
+        sampled, _ = decode_action(outputs, page, np.random.default_rng(seed))
+        assert '"' not in sampled.text, sampled

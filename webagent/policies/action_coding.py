@@ -16,6 +16,7 @@ from webagent.core.actions import PRESS_KEYS, Action, Click, DoubleClick, Elemen
 from webagent.core.errors import WebAgentError
 from webagent.core.goal import token_spans
 from webagent.policies.featurize import Features
+from webagent.policies.goal_units import QUOTE_CHARS
 
 # The columns of DOMnet's per-element action-type head (``type_logp``), in order. Only ever appended to: a network
 # trained with an older tuple scores a prefix of this one, so its outputs still decode by column.
@@ -122,6 +123,17 @@ def stack_action_indices(indices: Sequence[ActionIndex], features: Sequence[Feat
     return out
 
 
+def _within_quotes(span_logp: np.ndarray, features: Features) -> np.ndarray:
+    """``span_logp`` [U, U] without the spans that hold a quotation mark: a quoted value is typed from inside its
+    quotes, and words outside them from outside, never a stretch across a quote from one to the next. Unchanged
+    when no other span is possible."""
+    quotes = np.array([text in QUOTE_CHARS for text in features.unit_texts[: span_logp.shape[0]]], dtype=np.int64)
+    before = np.concatenate([[0], np.cumsum(quotes)])  # quotes among the first i tokens
+    crossing = (before[1:][None, :] - before[:-1][:, None]) > 0  # [start, end] holds one
+    kept = np.where(crossing, -np.inf, span_logp)
+    return kept if np.isfinite(kept).any() else span_logp
+
+
 def _pick(logp: np.ndarray, rng: np.random.Generator | None) -> int:
     """argmax (rng None) or a sample from log-probabilities that may contain -inf."""
     flat = logp.reshape(-1)
@@ -157,7 +169,7 @@ def decode_action(
     if not features.is_language:
         f = _pick(outputs["field_logp"][e, :u], rng)
         return Type(ref=ref, text=features.unit_texts[f]), ActionIndex(e, k, field=f)
-    s, t = divmod(_pick(outputs["span_logp"][e, :u, :u], rng), u)
+    s, t = divmod(_pick(_within_quotes(outputs["span_logp"][e, :u, :u], features), rng), u)
     return Type(ref=ref, text=span_text(features, s, t)), ActionIndex(e, k, start=s, end=t)
 
 
