@@ -113,3 +113,29 @@ def test_typing_sends_the_key_events_playwright_sends(run, page, local_url):
     assert len(ours) > 3 * len(text)  # keydown, keypress, input, keyup for (nearly) every character
     values = run(page.evaluate("() => [document.querySelector('#a').value, document.querySelector('#b').value]"))
     assert values[0] == values[1] == text.rstrip("\n")
+
+
+def test_a_button_or_link_is_one_target_with_its_whole_text(run, page, local_url):
+    """Off MiniWoB, a button or link that wraps its words in markup ("Clear completed (<span>2</span>)", an icon
+    beside a label) is observed as one leaf: its rendered text and its classes followed by those inside it. One
+    that holds a control of its own stays a container."""
+    run(page.goto(local_url("atomic.html")))
+    elements = run(page.observe())
+    by_id = {e.id: e for e in elements if e.id}
+    clear = by_id["clear"]
+    assert clear.is_leaf and clear.text == "Clear completed (2)" and clear.classes == ("footer-button", "count")
+    assert not any(e.parent == clear.ref for e in elements)
+    trash = by_id["trash"]
+    assert trash.is_leaf and trash.text == "" and "icon-trash" in trash.classes
+    assert by_id["more"].is_leaf and by_id["more"].text == "Read more"
+    wrapper = by_id["wrapper"]
+    assert not wrapper.is_leaf and any(e.parent == wrapper.ref and e.tag == "input_checkbox" for e in elements)
+
+
+def test_what_a_box_of_no_size_holds_is_still_seen(run, page, local_url):
+    """A zero-height wrapper around an absolutely positioned checkbox shows that checkbox; one that clips its
+    overflow, or is not displayed, shows nothing."""
+    run(page.goto(local_url("atomic.html")))
+    ids = {e.id for e in run(page.observe()) if e.id}
+    assert "toggle-all" in ids
+    assert "clipped" not in ids and "undisplayed" not in ids

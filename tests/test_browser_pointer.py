@@ -37,7 +37,7 @@ def test_a_covered_or_unreachable_button_is_not_clicked_and_the_error_says_why(r
 
 def test_clicks_through_a_label_or_a_target_that_takes_no_clicks_still_count(run, page, local_url):
     """A checkbox under its own label's drawn box is clicked through the label (which toggles it), and a span
-    with pointer-events none is clicked on its button, as a person's click there would be."""
+    with pointer-events none is clicked on the element under it, as a person's click there would be."""
     run(page.goto(local_url("covered.html")))
     elements = run(page.observe())
     run(page.act(Click(ref=_ref(elements, "agree"))))

@@ -9,7 +9,9 @@
 // splitting of mixed text into per-line "t" pseudo-elements with negative refs. Differences, on purpose:
 // elements with visibility hidden/collapse are skipped (with their subtree), boxes are page coordinates
 // (viewport + scroll), text refs restart at -1 on every observation (so one page state has one numbering),
-// and the result is a flat list of arrays (cheap to serialise) instead of a nested tree.
+// and the result is a flat list of arrays (cheap to serialise) instead of a nested tree. Off MiniWoB pages two
+// more: a box of no size is still looked into (what it holds may show), and a button or link that wraps its
+// words in markup is one leaf with its whole text (see isAtomic).
 //
 // Beyond getDOMInfo, the traversal follows what the browser renders: into open shadow roots (a host's children
 // are its shadow tree's, a <slot> stands for the nodes assigned to it) and into same-origin <iframe> documents
@@ -198,10 +200,18 @@
   function visit(el, parentRef, depth, ctx) {
     if (ctx.wob && SKIP_IDS_MINIWOB.has(el.id)) return false;
     const rect = el.getBoundingClientRect();
-    if (rect.width === 0 || rect.height === 0) return false;
+    // A box of no size shows nothing itself, but off MiniWoB (whose getDOMInfo skips it, subtree and all) what
+    // it holds may still show: a zero-height wrapper around an absolutely positioned checkbox (TodoMVC's
+    // toggle-all in some apps) renders that checkbox, unless the wrapper clips its overflow or is not displayed.
+    const empty = rect.width === 0 || rect.height === 0;
+    if (empty && ctx.wob) return false;
     const win = ctx.win;
     const style = win.getComputedStyle(el);
     if (style.visibility !== 'visible') return false;
+    if (empty && (style.display === 'none' || style.overflowX !== 'visible' || style.overflowY !== 'visible')) {
+      return false;
+    }
+    const start = ctx.out.length;
     const ref = assignRef(el, ctx.wob, ctx.eps, ctx.seen);
     ctx.seen.add(ref);
     state.byRef.set(ref, el);
@@ -224,11 +234,18 @@
 
     const doc = tag === 'iframe' ? frameDocument(el) : null;
     if (doc !== null) {
+      if (empty) return dropRow(ctx, start, ref);
       row[16] = !visitFrame(el, doc, rect, style, ref, depth, ctx);
+      return true;
+    }
+    if (!ctx.wob && !empty && isAtomic(el)) {
+      row[3] = (el.innerText || '').replace(/\s+/g, ' ').trim();
+      row[7] = atomicClasses(el);
       return true;
     }
     const kids = [];
     if (!gather(el.shadowRoot ? el.shadowRoot.childNodes : el.childNodes, kids)) {
+      if (empty) return dropRow(ctx, start, ref);
       row[3] = kids.map((t) => t.data.trim()).join(' ');
       return true;
     }
@@ -242,8 +259,40 @@
         hasChildren = true;
       }
     }
+    if (empty && !hasChildren) return dropRow(ctx, start, ref);
     row[16] = !hasChildren;
     return true;
+  }
+
+  // A button or link is one thing to click, whatever markup it wraps its words in: "Clear completed (<span>1
+  // </span>)" is one target with its whole text, not a count to click beside two loose pieces of text. So off
+  // MiniWoB (getDOMInfo splits them) a button, link or summary, or an element with such a role, that holds no
+  // control of its own is observed as one leaf: its rendered text, and its own classes followed by those of the
+  // elements inside it (an icon's "icon-trash" says what an icon-only button does).
+  const ATOMIC_TAGS = new Set(['button', 'a', 'summary']);
+  const ATOMIC_ROLES = new Set(['button', 'link', 'menuitem', 'tab', 'option']);
+  const CONTROLS = 'input, select, textarea, button, a, iframe, object, embed, [contenteditable], [role]';
+  function isAtomic(el) {
+    if (el.shadowRoot || el.namespaceURI !== 'http://www.w3.org/1999/xhtml') return false;
+    if (!ATOMIC_TAGS.has(el.localName) && !ATOMIC_ROLES.has(el.getAttribute('role'))) return false;
+    return el.firstElementChild !== null && el.querySelector(CONTROLS) === null;
+  }
+
+  function atomicClasses(el) {
+    const names = [];
+    for (const node of [el, ...el.querySelectorAll('*')]) {
+      const cls = typeof node.className === 'string' ? node.className : (node.getAttribute('class') || '');
+      for (const name of cls.split(/\s+/)) if (name && !names.includes(name)) names.push(name);
+    }
+    return names.join(' ');
+  }
+
+  // Take back an element of no size whose subtree showed nothing: it was never on the page.
+  function dropRow(ctx, start, ref) {
+    ctx.out.length = start;
+    ctx.seen.delete(ref);
+    state.byRef.delete(ref);
+    return false;
   }
 
   function miniwobStatus() {
