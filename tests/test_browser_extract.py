@@ -139,3 +139,10 @@ def test_what_a_box_of_no_size_holds_is_still_seen(run, page, local_url):
     ids = {e.id for e in run(page.observe()) if e.id}
     assert "toggle-all" in ids
     assert "clipped" not in ids and "undisplayed" not in ids
+
+
+def test_script_markers_inside_an_element_leave_its_text_its_own(run, page, local_url):
+    """emberjs brackets each bound value with <script> markers: the label is still one leaf reading "buy milk"."""
+    run(page.goto(local_url("atomic.html")))
+    bound = next(e for e in run(page.observe()) if e.id == "bound")
+    assert bound.is_leaf and bound.text == "buy milk"

@@ -158,6 +158,8 @@
     }
   }
 
+  const NEVER_RENDERED = new Set(['script', 'style', 'template', 'noscript']);
+
   // The nodes `nodes` render as children, pushed onto `kids`: text with more than white space, and elements,
   // where a <slot> stands for the nodes assigned to it (or its fallback content when none are). Whether any
   // of them is an element.
@@ -167,8 +169,9 @@
       const type = child.nodeType;
       if (type === 3 || type === 4) {
         if (!/^\s*$/.test(child.data)) kids.push(child);
-      } else if (type !== 1) {
-        // comments, processing instructions
+      } else if (type !== 1 || NEVER_RENDERED.has(child.localName)) {
+        // comments, processing instructions; scripts and templates (emberjs brackets every bound value with
+        // <script> markers, which must not turn a label's text into loose text beside them)
       } else if (child.localName === 'slot' && typeof child.assignedNodes === 'function') {
         const assigned = child.assignedNodes();
         if (gather(assigned.length ? assigned : child.childNodes, kids)) elements = true;
