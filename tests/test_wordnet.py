@@ -79,3 +79,17 @@ def test_an_instruction_word_training_never_used_reads_as_the_verbs_wordnet_rela
     assert pieces(plain, 'Erase "erase me"')[0] != delete[0]  # without the words, every word is itself
     assert pieces(backoff, "Tick it")[0] == pieces(backoff, "check")[0] != pieces(plain, "Tick it")[0]
     assert pieces(backoff, "zxqv it")[0] == pieces(plain, "zxqv it")[0]  # unknown to WordNet: itself
+
+
+@needs_wordnet
+def test_of_an_unknown_verbs_senses_the_most_common_one_that_reaches_an_instruction_word_decides() -> None:
+    """"drop" reaches "remove" by a more common sense (shed, throw away) than the one that reaches "change", so it
+    reads as "remove" alone; "erase" still reads as "delete"."""
+    from webagent.policies.goal_units import instruction_readings
+    from webagent.policies.wordnet import find_wordnet, open_wordnet
+
+    wordnet = open_wordnet(find_wordnet())
+    vocabulary = frozenset({"change", "remove", "delete", "rename", "mark", "done", "from", "the", "list"})
+    assert instruction_readings('Drop "buy milk"', vocabulary, wordnet)[0] == "remove"
+    assert instruction_readings('Erase "buy milk"', vocabulary, wordnet)[0] == "delete"
+    assert instruction_readings("Remove it from the list", vocabulary, wordnet)[0] == "Remove"  # known: itself

@@ -151,20 +151,37 @@ def _read_as(word: str, vocabulary: frozenset[str], wordnet: WordNet) -> str | N
 @lru_cache(maxsize=65536)
 def _related_words(word: str, vocabulary: frozenset[str], wordnet: WordNet) -> str | None:
     # Verb senses only: an instruction's kind is in its verbs ("erase", "tick"), and nouns and adjectives relate
-    # title words to instruction words by accident ("old" and "complete" share an adjective sense).
-    senses = _verb_senses(word, wordnet)
+    # title words to instruction words by accident ("old" and "complete" share an adjective sense). Of a verb's
+    # senses, the most common one that reaches an instruction word decides (WordNet lists a word's senses most
+    # frequent first): "drop" reaches "remove" by its fifth sense (shed, throw away) and "change" only by its
+    # twelfth, and reading it as both sends a delete down a rename's path. At the same sense, a word that shares
+    # it beats one a step away.
+    senses = _ranked_verb_senses(word, wordnet)
     if not senses:
         return None
     candidates = sorted(v for v in vocabulary if len(v) >= SIMILAR_MIN_CHARS)
-    words = [v for v in candidates if not senses.isdisjoint(_verb_senses(v, wordnet))]
-    if not words:
-        near = frozenset(s for s in wordnet.near(word) if s[0] == "v")
-        words = [v for v in candidates if not near.isdisjoint(_verb_senses(v, wordnet))]
-    return " ".join(words) or None
+    known = {v: _verb_senses(v, wordnet) for v in candidates}
+    for sense in senses:
+        words = [v for v in candidates if sense in known[v]]
+        if not words:
+            near = set(wordnet.pointers_of(sense))
+            words = [v for v in candidates if not near.isdisjoint(known[v])]
+        if words:
+            return " ".join(words)
+    return None
 
 
 def _verb_senses(word: str, wordnet: WordNet) -> frozenset[tuple[str, int]]:
     return frozenset(s for s in wordnet.senses(word) if s[0] == "v")
+
+
+def _ranked_verb_senses(word: str, wordnet: WordNet) -> list[tuple[str, int]]:
+    """``word``'s verb senses, most frequent first (over its base forms, in order)."""
+    ranked: dict[tuple[str, int], None] = {}
+    for base in wordnet.base_forms(word.lower(), "v"):
+        for offset in wordnet.synsets(base, "v"):
+            ranked.setdefault(("v", offset), None)
+    return list(ranked)
 
 
 def instruction_vocabulary(goals: Iterable[Goal]) -> tuple[str, ...]:

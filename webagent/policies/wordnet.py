@@ -138,6 +138,10 @@ class WordNet:
             found.update(self._pointers(pos, offset, NEAR_POINTERS))
         return frozenset(found)
 
+    def pointers_of(self, sense: tuple[str, int]) -> list[tuple[str, int]]:
+        """The senses one ``_near`` step from ``sense`` (also-see, verb group, hypernym, similar to)."""
+        return self._pointers(sense[0], sense[1], NEAR_POINTERS)
+
     def _pointers(self, pos: str, offset: int, symbols: tuple[str, ...]) -> list[tuple[str, int]]:
         # synset_offset lex_filenum ss_type w_cnt (word lex_id){w_cnt} p_cnt (symbol offset pos source_target)*
         fields = self._synset_line(pos, offset)
