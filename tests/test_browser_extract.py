@@ -116,20 +116,20 @@ def test_typing_sends_the_key_events_playwright_sends(run, page, local_url):
 
 
 def test_a_button_or_link_is_one_target_with_its_whole_text(run, page, local_url):
-    """Off MiniWoB, a button or link that wraps its words in markup ("Clear completed (<span>2</span>)", an icon
-    beside a label) is observed as one leaf: its rendered text and its classes followed by those inside it. One
-    that holds a control of its own stays a container."""
+    """Off MiniWoB, a button or link whose markup only styles its words ("Clear completed (<span>2</span>)") is
+    observed as one leaf with its rendered text. One whose parts are named (an icon's class, a sender and a subject)
+    or that holds a control stays a container of those targets."""
     run(page.goto(local_url("atomic.html")))
     elements = run(page.observe())
     by_id = {e.id: e for e in elements if e.id}
     clear = by_id["clear"]
-    assert clear.is_leaf and clear.text == "Clear completed (2)" and clear.classes == ("footer-button", "count")
+    assert clear.is_leaf and clear.text == "Clear completed (2)" and clear.classes == ("footer-button",)
     assert not any(e.parent == clear.ref for e in elements)
-    trash = by_id["trash"]
-    assert trash.is_leaf and trash.text == "" and "icon-trash" in trash.classes
     assert by_id["more"].is_leaf and by_id["more"].text == "Read more"
-    wrapper = by_id["wrapper"]
-    assert not wrapper.is_leaf and any(e.parent == wrapper.ref and e.tag == "input_checkbox" for e in elements)
+    for container in ("trash", "row", "wrapper"):
+        assert not by_id[container].is_leaf, container
+    assert [e.text for e in elements if e.parent == by_id["row"].ref] == ["Bob", "Lunch"]
+    assert any("icon-trash" in e.classes and e.parent == by_id["trash"].ref for e in elements)
 
 
 def test_what_a_box_of_no_size_holds_is_still_seen(run, page, local_url):

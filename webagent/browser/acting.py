@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from webagent.browser.errors import NavigationError, StaleRefError
+from webagent.browser.errors import BrowserTimeoutError, NavigationError, StaleRefError
 from webagent.browser.keys import key_events
 from webagent.browser.observing import LOCATE_JS
 from webagent.browser.snapshot import check_located
@@ -20,6 +20,7 @@ TYPE_S_PER_CHAR = 0.05
 # so the next observation shows the result rather than the page between the event and its render. A page whose
 # frames do not come (a hidden one) waits at most SETTLE_CAP_MS.
 SETTLE_CAP_MS = 100
+SETTLE_SLACK_S = 0.5  # on top of the cap, for the call itself on a busy machine
 SETTLE_JS = f"""() => new Promise(done => {{
     const cap = setTimeout(done, {SETTLE_CAP_MS});
     requestAnimationFrame(() => setTimeout(() => {{ clearTimeout(cap); done(); }}, 0));
@@ -94,12 +95,13 @@ class Acting(Tab):
         yield from self._settle_render_steps(what)
 
     def _settle_render_steps(self, what: str) -> Steps[None]:
-        """Wait for the page to render the action (SETTLE_JS). A navigation the action started is not an error of
-        the action: the next observation finds the new document."""
+        """Wait for the page to render the action (SETTLE_JS), as far as it will say. The action has happened: a
+        navigation it started, or a page that holds every call back while one is pending, is no error of the
+        action, and the next observation finds out where the page is."""
         try:
             yield self._guarded(f"{what} (waiting for the page to render it)", lambda: self.raw.evaluate(SETTLE_JS),
-                                SETTLE_CAP_MS / 1000 + self.timeout_s)
-        except NavigationError:
+                                SETTLE_CAP_MS / 1000 + SETTLE_SLACK_S)
+        except (NavigationError, BrowserTimeoutError):
             pass
 
     def _type_steps(self, text: str) -> Steps[None]:

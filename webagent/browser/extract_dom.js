@@ -243,7 +243,6 @@
     }
     if (!ctx.wob && !empty && isAtomic(el)) {
       row[3] = (el.innerText || '').replace(/\s+/g, ' ').trim();
-      row[7] = atomicClasses(el);
       return true;
     }
     const kids = [];
@@ -267,27 +266,20 @@
     return true;
   }
 
-  // A button or link is one thing to click, whatever markup it wraps its words in: "Clear completed (<span>1
-  // </span>)" is one target with its whole text, not a count to click beside two loose pieces of text. So off
-  // MiniWoB (getDOMInfo splits them) a button, link or summary, or an element with such a role, that holds no
-  // control of its own is observed as one leaf: its rendered text, and its own classes followed by those of the
-  // elements inside it (an icon's "icon-trash" says what an icon-only button does).
+  // A button or link is one thing to click, whatever markup styles its words: "Clear completed (<span>1</span>)"
+  // is one target with its whole text, not a count to click beside two loose pieces of text. So off MiniWoB
+  // (getDOMInfo splits them) a button, link or summary, or an element with such a role, is observed as one leaf
+  // with its rendered text when what it holds is only that markup: no control, and no element with an id or a
+  // class. Named parts (a sender and a subject in a row, an icon) stay targets of their own, as a page that names
+  // them means them to be seen.
   const ATOMIC_TAGS = new Set(['button', 'a', 'summary']);
   const ATOMIC_ROLES = new Set(['button', 'link', 'menuitem', 'tab', 'option']);
-  const CONTROLS = 'input, select, textarea, button, a, iframe, object, embed, [contenteditable], [role]';
+  const NOT_JUST_MARKUP = 'input, select, textarea, button, a, iframe, object, embed, [contenteditable], [role], ' +
+                          '[id], [class]';
   function isAtomic(el) {
     if (el.shadowRoot || el.namespaceURI !== 'http://www.w3.org/1999/xhtml') return false;
     if (!ATOMIC_TAGS.has(el.localName) && !ATOMIC_ROLES.has(el.getAttribute('role'))) return false;
-    return el.firstElementChild !== null && el.querySelector(CONTROLS) === null;
-  }
-
-  function atomicClasses(el) {
-    const names = [];
-    for (const node of [el, ...el.querySelectorAll('*')]) {
-      const cls = typeof node.className === 'string' ? node.className : (node.getAttribute('class') || '');
-      for (const name of cls.split(/\s+/)) if (name && !names.includes(name)) names.push(name);
-    }
-    return names.join(' ');
+    return el.firstElementChild !== null && el.querySelector(NOT_JUST_MARKUP) === null;
   }
 
   // Take back an element of no size whose subtree showed nothing: it was never on the page.
