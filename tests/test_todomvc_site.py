@@ -216,7 +216,7 @@ def test_an_app_that_renders_on_a_later_tick_is_observed_after_it_has(run, env_o
     env = env_on(page_name)
     obs, _ = run(env.reset(_seed_for(loaded, "add")))
     title = obs.goal.fields["title"]
-    field = next(e for e in obs.elements if e.tag == "input_text" and not e.value and e.height > 0)
+    field = next(e for e in obs.elements if e.tag == "input_text" and "new-todo" in (e.id, *e.classes))
     obs, reward, terminated, _, _ = run(env.step(Type(ref=field.ref, text=title)))
     assert not terminated
     obs, reward, terminated, _, _ = run(env.step(Press(ref=field.ref, key="Enter")))
