@@ -10,8 +10,8 @@
 // elements with visibility hidden/collapse are skipped (with their subtree), boxes are page coordinates
 // (viewport + scroll), text refs restart at -1 on every observation (so one page state has one numbering),
 // and the result is a flat list of arrays (cheap to serialise) instead of a nested tree. Off MiniWoB pages two
-// more: a box of no size is still looked into (what it holds may show), and a button or link that wraps its
-// words in markup is one leaf with its whole text (see isAtomic).
+// more: a box of no size is still looked into (what it holds may show), and a button or link whose inner markup
+// only styles its words is one leaf with its whole text (see isAtomic).
 //
 // Beyond getDOMInfo, the traversal follows what the browser renders: into open shadow roots (a host's children
 // are its shadow tree's, a <slot> stands for the nodes assigned to it) and into same-origin <iframe> documents
@@ -170,8 +170,8 @@
       if (type === 3 || type === 4) {
         if (!/^\s*$/.test(child.data)) kids.push(child);
       } else if (type !== 1 || NEVER_RENDERED.has(child.localName)) {
-        // comments, processing instructions; scripts and templates (emberjs brackets every bound value with
-        // <script> markers, which must not turn a label's text into loose text beside them)
+        // comments, processing instructions; scripts and templates (some frameworks bracket every bound value
+        // with <script> markers, which must not turn a label's text into loose text beside them)
       } else if (child.localName === 'slot' && typeof child.assignedNodes === 'function') {
         const assigned = child.assignedNodes();
         if (gather(assigned.length ? assigned : child.childNodes, kids)) elements = true;
@@ -204,8 +204,8 @@
     if (ctx.wob && SKIP_IDS_MINIWOB.has(el.id)) return false;
     const rect = el.getBoundingClientRect();
     // A box of no size shows nothing itself, but off MiniWoB (whose getDOMInfo skips it, subtree and all) what
-    // it holds may still show: a zero-height wrapper around an absolutely positioned checkbox (TodoMVC's
-    // toggle-all in some apps) renders that checkbox, unless the wrapper clips its overflow or is not displayed.
+    // it holds may still show: a zero-height wrapper around an absolutely positioned checkbox renders that
+    // checkbox, unless the wrapper clips its overflow or is not displayed.
     const empty = rect.width === 0 || rect.height === 0;
     if (empty && ctx.wob) return false;
     const win = ctx.win;
