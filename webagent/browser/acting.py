@@ -18,10 +18,12 @@ TYPE_S_PER_CHAR = 0.05
 # After an action, wait until the page has drawn what it did: the next animation frame, then a task after it.
 # Frameworks that batch their DOM updates (a microtask, setTimeout 0, requestAnimationFrame) have rendered by then,
 # so the next observation shows the result rather than the page between the event and its render. A page whose
-# frames do not come (a hidden one) waits at most SETTLE_CAP_MS.
+# frames do not come (a hidden one) waits at most SETTLE_CAP_MS. A MiniWoB++ page renders in its event handlers
+# and reports its own episode state, so it is not waited for: a frame per action would only slow its episodes.
 SETTLE_CAP_MS = 100
 SETTLE_SLACK_S = 0.5  # on top of the cap, for the call itself on a busy machine
 SETTLE_JS = f"""() => new Promise(done => {{
+    if (typeof window.WOB_EPISODE_ID !== 'undefined' && window.core) return done();
     const cap = setTimeout(done, {SETTLE_CAP_MS});
     requestAnimationFrame(() => setTimeout(() => {{ clearTimeout(cap); done(); }}, 0));
 }})"""
