@@ -6,10 +6,12 @@ the goal kinds, and each episode starts from a fresh browser context with the to
 the UI. Three methods run on the same seeds:
 
 - ``policy``: the exported policy through the torch-free runtime (ONNX + Playwright, ``AsyncAgent.run``) with only the
-  goal's words. It must also stop by itself: an episode counts as a success only when the spec's success
-  predicate holds on the page where the policy's stop head said "done" (``stop exact``). The run is ended by
-  the predicate as soon as it holds (so it cannot undo the task), and the stop head is then asked about that page;
-  ``done`` is the share where the task got done at all, stop or no stop.
+  goal's words. It runs as a user's run on a bare URL does: the spec's success predicate is watched, not obeyed,
+  and only the policy's own stop head or a limit ends the run. An episode counts as a success when the policy
+  stopped by itself and the predicate holds on the page where it stopped. Stops are ``exact`` (on the first page
+  where the predicate held), ``late`` (after more actions, the task still done), ``undone`` (a later action undid
+  it), ``early`` (before the task was done) or ``never`` (a limit ended the run); ``done`` is the share where the
+  predicate held at some point.
 - ``workflow``: pi_w alone (the run's learned workflow scores, greedy), which ends when its workflow does.
 - ``macro``: what record-and-replay tools do: the first demo of the goal's kind, replayed by its elements' selectors
   (id, else tag and classes, with the element's text where it has some), the demo's field values in typed text and
@@ -58,6 +60,7 @@ RESULTS = ROOT / "benchmarks" / "results"
 SPEC = ROOT / "examples" / "todomvc" / "todomvc.json"
 TEST_SEED0 = 2_000_000
 METHODS = ("policy", "workflow", "macro")
+STOP_KINDS = ("exact", "late", "undone", "early", "never")  # where the policy's runs ended (``run_policy``)
 
 
 def balanced_seeds(spec: Any, impl: str, n: int) -> list[int]:
@@ -92,6 +95,29 @@ def reworded(spec: Any, goal: Goal, seed: int) -> Goal:
     return Goal(utterance=PLACEHOLDER.sub(lambda m: goal.fields[m.group(1)], template), fields=goal.fields)
 
 
+class Watched:
+    """A site task whose success predicate is watched, not obeyed: its outcome never ends a run with success (a
+    failure, such as leaving the site, still does), so the run goes on until the policy stops by itself. Notes the
+    number of actions taken when the predicate first held (``on_step`` counts them)."""
+
+    def __init__(self, task: SiteTask) -> None:
+        self._task, self.actions, self.done_at = task, 0, None
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._task, name)
+
+    def on_step(self, _record: Any) -> None:
+        self.actions += 1
+
+    async def outcome(self) -> Any:
+        outcome = await self._task.outcome()
+        if outcome is not None and outcome.reward > 0:
+            if self.done_at is None:
+                self.done_at = self.actions
+            return None
+        return outcome
+
+
 async def run_policy(agent: AsyncAgent, page: AsyncBrowserPage, task: SiteTask, goal: Goal) -> dict[str, Any]:
     words = Goal(utterance=goal.utterance)  # what a user types: no fields
     # The goal check on its own (measured, not applied: this table is about acting): on a bare URL the words are
@@ -101,14 +127,20 @@ async def run_policy(agent: AsyncAgent, page: AsyncBrowserPage, task: SiteTask, 
     parsed = sampler.parse(goal.utterance or "") if sampler is not None else None
     refused_on_site = _refused(words, agent, None if parsed is None or sampler is None else parsed_goal(
         task, Goal(utterance=goal.utterance, fields={sampler.kind_field: parsed[0], **parsed[1]})))
-    result = await agent.run(words, page, task=task, check_goal=False, learned_stop=True)
-    done = bool(result.success)
-    # would it have stopped here by itself, after the actions it took?
-    stop_p = await agent.judges_done(words, page, [s.action for s in result.steps]) if done else None
-    stopped_early = result.stop == "policy_done"
-    exact = done and stop_p is not None and stop_p > 0.5
-    return {"success": exact, "done": done, "stop": "exact" if exact else "early" if stopped_early else
-            "late" if done else "never", "steps": len(result.steps), "reason": result.reason[:160], "refused": refused,
+    watched = Watched(task)
+    result = await agent.run(words, page, task=watched, check_goal=False, learned_stop=True,  # type: ignore[arg-type]
+                             on_step=watched.on_step)
+    final = await task.outcome()
+    done_now = final is not None and final.reward > 0
+    stopped = result.stop == "policy_done"
+    if watched.done_at is None:
+        stop = "early" if stopped else "never"
+    elif not stopped:
+        stop = "never"
+    else:
+        stop = "undone" if not done_now else "exact" if watched.done_at == len(result.steps) else "late"
+    return {"success": stopped and done_now, "done": watched.done_at is not None, "stop": stop,
+            "steps": len(result.steps), "reason": result.reason[:160], "refused": refused,
             "refused_on_site": refused_on_site}
 
 
@@ -243,7 +275,7 @@ def markdown(data: dict[str, Any]) -> str:
              f"Command: `{data['command']}`", f"Machine: {data['machine']}", "",
              "Success on test goals (unseen phrasings and titles); trained implementations marked *. `policy` "
              "counts an episode only when the policy also stopped by itself on the done page.", "",
-             "| implementation | " + " | ".join(data["methods"]) + " | policy: task done | policy stops (exact/early/late/never) |",
+             "| implementation | " + " | ".join(data["methods"]) + " | policy: task done | policy stops (" + "/".join(STOP_KINDS) + ") |",
              "|---|" + "---|" * (len(data["methods"]) + 2)]
     means: dict[str, list[float]] = defaultdict(list)
     for impl, row in sorted(data["pages"].items()):
@@ -259,7 +291,7 @@ def markdown(data: dict[str, Any]) -> str:
         p = row.get("policy") or {}
         stops = p.get("stops", {})
         lines.append(f"| {impl}{'*' if impl in trained else ''} | " + " | ".join(cells)
-                     + f" | {p.get('done', 0):.2f} | " + "/".join(str(stops.get(k, 0)) for k in ("exact", "early", "late", "never")) + " |")
+                     + f" | {p.get('done', 0):.2f} | " + "/".join(str(stops.get(k, 0)) for k in STOP_KINDS) + " |")
     lines += ["", "Mean over the implementations not trained on: "
               + ", ".join(f"{m} {sum(v) / len(v):.3f} ({len(v)} implementations)" for m, v in means.items() if v), ""]
     policy_rows = [row["policy"] for row in data["pages"].values() if "policy" in row]

@@ -100,6 +100,32 @@ def test_hover_reveals_a_button_that_a_click_then_reaches(run, page, local_url):
     assert "row-dog" not in ids and "row-milk" in ids
 
 
+def test_a_hover_on_a_row_is_scored_as_the_same_hover_on_the_leaf_under_its_centre(run, page, local_url):
+    # pi_w hovers the container its demos hovered; DOMnet scores leaves only, so it learns the hover on the leaf the
+    # mouse lands on, and that hover reveals the same button.
+    from webagent.core import Goal, Observation
+    from webagent.policies.action_coding import ActionNotRepresentableError, encode_action, on_target_leaf
+    from webagent.policies.featurize import Featurizer
+    from webagent.policies.featurizer_config import FeaturizerConfig
+
+    run(page.goto(local_url("actions_todo.html")))
+    elements = run(page.observe())
+    obs = Observation(goal=Goal(utterance='Delete "Walk the dog"'), elements=tuple(elements))
+    ids = _ids(elements)
+    row = Hover(ref=ids["row-dog"].ref)
+    leaf = on_target_leaf(row, obs)
+    assert leaf == Hover(ref=ids["title-dog"].ref)
+    assert on_target_leaf(Click(ref=ids["title-dog"].ref), obs) == Click(ref=ids["title-dog"].ref)  # a leaf stays
+    assert on_target_leaf(Type(ref=ids["row-dog"].ref, text="x"), obs).ref == ids["row-dog"].ref  # not a pointer
+    features = Featurizer(FeaturizerConfig()).featurize(obs)
+    with pytest.raises(ActionNotRepresentableError):
+        encode_action(row, features)
+    assert features.refs[encode_action(leaf, features).element] == ids["title-dog"].ref
+    run(page.act(leaf))
+    assert run(page.evaluate("() => window.entered")) == ["row-dog"]
+    assert "destroy-dog" in _ids(run(page.observe()))
+
+
 # --- shadow roots and frames ------------------------------------------------------------------------------------
 
 

@@ -18,6 +18,7 @@ from test_domnet_pages import (
     email_inbox_page,
     large_form_page,
     login_user_page,
+    todo_rows_page,
 )
 from webagent.core import (
     Action,
@@ -34,6 +35,7 @@ from webagent.core import (
 )
 from webagent.policies.domnet import (
     DYNAMIC_AXES,
+    DOMnetConfig,
     ONNX_OPSET,
     OUTPUT_NAMES,
     DOMnet,
@@ -198,9 +200,14 @@ def test_factored_projections_equal_the_direct_formulas(pages: list[Features]) -
         assert rows.any()
 
 
-def test_gradients_reach_every_parameter() -> None:
+# The default network, and one that reads the whole instruction by a learned attention (``instruction_query``).
+NETWORK_CONFIGS = [DOMnetConfig(), DOMnetConfig(read_instruction=True, instruction_query=True)]
+
+
+@pytest.mark.parametrize("config", NETWORK_CONFIGS, ids=["default", "instruction_query"])
+def test_gradients_reach_every_parameter(config: DOMnetConfig) -> None:
     torch.manual_seed(0)
-    policy = NeuralPolicy()
+    policy = NeuralPolicy(model_config=config)
     observations = [o for o, _ in DEMO_PAIRS]
     features = policy.featurize(observations)
     loss = -policy.log_probs(observations, [a for _, a in DEMO_PAIRS]).sum() + policy.values(observations).pow(2).sum()
@@ -233,6 +240,32 @@ def test_supervised_sanity_run_fits_demonstrations() -> None:
         assert policy.start(obs.goal, rng).act(obs) == action
 
 
+def test_the_instruction_steers_which_element_is_acted_on() -> None:
+    """One page, one title, two verbs: "Complete X" clicks X's checkbox, "Delete X" hovers X's label (which shows
+    its delete button). A network reading the instruction by its learned attention fits both, and carries the verb
+    over to a title it was not fitted on."""
+    torch.manual_seed(0)
+    policy = NeuralPolicy(model_config=DOMnetConfig(read_instruction=True, instruction_query=True), greedy=True)
+    pairs = [(todo_rows_page(f'{verb} "{title}"'), action(ref=ref))
+             for title, checkbox in (("Walk the dog", 9), ("Call mom", 12))
+             for verb, action, ref in (("Complete", Click, checkbox), ("Delete", Hover, checkbox + 1))]
+    features = policy.featurize([obs for obs, _ in pairs])
+    indices = [encode_action(a, f) for (_, a), f in zip(pairs, features)]
+    batch = to_tensors(collate(features))
+    targets = {k: torch.as_tensor(v) for k, v in stack_action_indices(indices, features).items()}
+    optimizer = torch.optim.Adam(policy.model.parameters(), lr=3e-3)
+    for _ in range(80):
+        loss = -action_log_probs(policy.model.run(batch), targets, batch["goal_is_language"]).mean()
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+    rng = np.random.default_rng(0)
+    assert [policy.start(obs.goal, rng).act(obs) for obs, _ in pairs] == [action for _, action in pairs]
+    for verb, action in (("Delete", Hover(ref=7)), ("Complete", Click(ref=6))):  # a title it was not fitted on
+        held_out = todo_rows_page(f'{verb} "Buy milk"')
+        assert policy.start(held_out.goal, rng).act(held_out) == action
+
+
 def test_typed_text_at_several_spans_counts_every_span() -> None:
     """"Kiley" occurs twice in the utterance: log pi(Type "Kiley") is the log of the summed probability of both
     spans, so a policy typing it from the second place is not scored as if it typed something else."""
@@ -254,10 +287,11 @@ def test_typed_text_at_several_spans_counts_every_span() -> None:
     assert all(p.grad is None or torch.isfinite(p.grad).all() for p in policy.model.parameters())
 
 
-def test_onnx_export_matches_torch(tmp_path: Path, pages: list[Features]) -> None:
+@pytest.mark.parametrize("config", NETWORK_CONFIGS, ids=["default", "instruction_query"])
+def test_onnx_export_matches_torch(tmp_path: Path, pages: list[Features], config: DOMnetConfig) -> None:
     ort = pytest.importorskip("onnxruntime")
     torch.manual_seed(0)
-    model = DOMnet().eval()
+    model = DOMnet(config=config).eval()
     example = to_tensors(collate(pages[:2]))
     path = tmp_path / "domnet.onnx"
     with warnings.catch_warnings():

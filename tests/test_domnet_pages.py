@@ -112,6 +112,19 @@ def large_form_page(n_leaves: int) -> Observation:
     return Observation(goal=Goal(fields=fields), elements=tuple(elements), url="large-form")
 
 
+def todo_rows_page(utterance: str, titles: tuple[str, ...] = ("Buy milk", "Walk the dog", "Call mom")) -> Observation:
+    """A TodoMVC-shaped list: per row a div holding a checkbox and a label (its delete button shows on hover)."""
+    elements = _frame() + [_el(4, 3, 4, "ul", (0, 50, 160, 30 * len(titles)), leaf=False, classes=("todo-list",))]
+    for row, title in enumerate(titles):
+        ref, top = 5 + 3 * row, 50 + 30 * row
+        elements += [
+            _el(ref, 4, 5, "div", (0, top, 160, 30), leaf=False, classes=("view",)),
+            _el(ref + 1, ref, 6, "input_checkbox", (4, top + 7, 16, 16), classes=("toggle",), checked=False),
+            _el(ref + 2, ref, 6, "label", (24, top + 4, 130, 22), text=title),
+        ]
+    return Observation(goal=Goal(utterance=utterance), elements=tuple(elements), url="todo-rows")
+
+
 ALL_PAGES = (login_user_page, click_checkboxes_page, email_inbox_page, email_forward_page)
 
 

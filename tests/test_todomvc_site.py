@@ -224,6 +224,19 @@ def test_an_app_that_renders_on_a_later_tick_is_observed_after_it_has(run, env_o
     assert title in [e.text for e in obs.elements], [e.text for e in obs.elements if e.text]
 
 
+@pytest.mark.parametrize("page_name", ["vue", "mithril"])
+def test_the_first_observation_shows_the_page_the_set_up_left(run, env_on, loaded, page_name: str) -> None:
+    """The set-up types each todo into the new-todo field and presses Enter; an app that clears the field a frame
+    later must not show the agent the last title still in it."""
+    env = env_on(page_name)
+    for kind in ("complete", "clear_completed"):
+        obs, _ = run(env.reset(_seed_for(loaded, kind)))
+        field = next(e for e in obs.elements if e.tag == "input_text" and "new-todo" in (e.id, *e.classes))
+        assert field.value == "", (kind, field.value)
+        titles = [e.text for e in obs.elements if e.tag == "label"]
+        assert [i["title"] for i in env.task.items if i["title"] not in titles] == []
+
+
 def test_a_goal_in_words_gets_its_fields_and_its_set_up(run, env_on, loaded) -> None:
     env = env_on("react", goal=Goal(utterance="Tick off 'water the plants' please"))
     with pytest.raises(SiteGoalError, match="none of its goals"):

@@ -60,6 +60,10 @@ class DOMElement(BaseModel):
     def center(self) -> tuple[float, float]:
         return (self.left + self.width / 2, self.top + self.height / 2)
 
+    def contains(self, x: float, y: float) -> bool:
+        """Whether the page point (x, y) lies in the element's box (edges included)."""
+        return self.left <= x <= self.right and self.top <= y <= self.bottom
+
     @property
     def right(self) -> float:
         return self.left + self.width

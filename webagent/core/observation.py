@@ -78,3 +78,9 @@ class Observation(BaseModel):
             return []
         # pre-order lists a subtree contiguously: the element, then everything below it up to its subtree_end
         return [self.elements[i] for i in order[order.index(index) + 1 : end[index]]]
+
+    def target_under(self, ref: int, x: float, y: float) -> DOMElement | None:
+        """The innermost non-text leaf below ``ref`` whose box holds the page point (x, y): what a mouse event there
+        lands on when ``ref`` is a container. None when no such leaf holds the point."""
+        under = [e for e in self.descendants(ref) if e.is_leaf and not e.is_text and e.contains(x, y)]
+        return under[-1] if under else None  # document order: the last is the innermost

@@ -63,10 +63,6 @@ class RecordedEvent(BaseModel):
         return None if self.before_rows is None else tuple(row_to_element(row) for row in self.before_rows)
 
 
-def _contains(element: DOMElement, x: float, y: float) -> bool:
-    return element.left <= x <= element.right and element.top <= y <= element.bottom
-
-
 def click_action(obs: Observation, ref: int | None, x: float | None, y: float | None) -> DemoAction:
     """The Click a mousedown on ``ref`` at page point (x, y) means.
 
@@ -80,9 +76,9 @@ def click_action(obs: Observation, ref: int | None, x: float | None, y: float | 
     if element.is_leaf and not element.is_text:
         return Click(ref=element.ref)
     if x is not None and y is not None:
-        under = [e for e in obs.descendants(element.ref) if e.is_leaf and not e.is_text and _contains(e, x, y)]
-        if under:  # in document order: the last is the innermost
-            return Click(ref=under[-1].ref)
+        under = obs.target_under(element.ref, x, y)
+        if under is not None:
+            return Click(ref=under.ref)
     return Click(ref=element.ref)
 
 
@@ -113,7 +109,7 @@ def hover_action(before: Observation, now: Observation, clicked: DemoAction, x: 
     while element is not None and element.parent is not None:
         element = now.element(element.parent)
         was = before.element(element.ref) if element is not None else None
-        if was is not None and not was.is_text and _contains(was, x, y):
+        if was is not None and not was.is_text and was.contains(x, y):
             return Hover(ref=was.ref) if was.parent is not None else None  # the page's root reveals nothing
     return None
 

@@ -15,6 +15,7 @@ import numpy as np
 from webagent.core.actions import PRESS_KEYS, Action, Click, DoubleClick, ElementAction, Hover, Press, Terminate, Type
 from webagent.core.errors import WebAgentError
 from webagent.core.goal import token_spans
+from webagent.core.observation import Observation
 from webagent.policies.featurize import Features
 from webagent.policies.goal_units import QUOTE_CHARS
 
@@ -78,6 +79,20 @@ def _typed_target(text: str, features: Features) -> tuple[int, int, int]:
     if fallback is None:
         raise ActionNotRepresentableError(f"typed text {text!r} is no token span of the utterance {utterance!r}")
     return fallback
+
+
+def on_target_leaf(action: Action, obs: Observation) -> Action:
+    """A pointer action (click, double click, hover) on a container as DOMnet can express it: the same action on the
+    innermost target leaf under the container's centre. The mouse goes to that centre (``Acting.act_steps``), so the
+    page gets the same events. pi_w hovers the rows its demos hovered (a row's hover reveals its delete button), and
+    a network that only scores leaves could otherwise never learn those steps. Anything else is returned as is."""
+    if not isinstance(action, (Click, DoubleClick, Hover)):
+        return action
+    element = obs.element(action.ref)
+    if element is None or element.is_leaf:
+        return action
+    leaf = obs.target_under(element.ref, *element.center)
+    return action if leaf is None else type(action)(ref=leaf.ref)
 
 
 def encode_action(action: Action, features: Features) -> ActionIndex:

@@ -199,7 +199,11 @@ class DOMnet(nn.Module):
         self.goal_queries = nn.Linear(c.hidden_dim, 2 * c.goal_dim, bias=False)  # two heads, one MatMul
         self.episode = nn.Linear(HISTORY_WIDTH, c.history_dim)
         query_dim = 2 * c.goal_dim + c.hidden_dim + c.history_dim
-        situation_dim = 2 * c.goal_dim + c.history_dim + (c.goal_dim if c.read_instruction else 0)
+        instruction_dim = c.goal_dim if c.read_instruction else 0
+        situation_dim = 2 * c.goal_dim + c.history_dim + instruction_dim
+        if c.read_instruction and c.instruction_query:
+            self.instruction_score = nn.Linear(c.goal_dim, 1)  # the learned, page-independent query
+            query_dim += instruction_dim
         # 7. element selection
         self.select_queries = nn.Linear(query_dim, 2 * c.hidden_dim, bias=False)  # two heads, one MatMul
         self.select_mix = nn.Linear(2 * c.goal_dim, 2)
@@ -289,10 +293,15 @@ class DOMnet(nn.Module):
         goal_both = masked_attention(memory, scores_of(memory, goal_queries), memory_mask).reshape(batch, -1)
         episode = F.relu(self.episode(history))
         situation = torch.cat([goal_both, episode], -1)  # goal contexts; episode; (the whole instruction)
-        if c.read_instruction:
+        query = torch.cat([goal_both, dom_ctx, episode], -1)
+        if c.read_instruction and c.instruction_query:
+            weights = masked_log_softmax(self.instruction_score(units)[..., 0], unit_mask).exp()
+            instruction = torch.matmul(weights.unsqueeze(1), units)[:, 0]
+            situation = torch.cat([situation, instruction], -1)
+            query = torch.cat([query, instruction], -1)
+        elif c.read_instruction:
             count = unit_mask.sum(1, keepdim=True).clamp(min=1).to(units.dtype)
             situation = torch.cat([situation, units.sum(1) / count], -1)
-        query = torch.cat([goal_both, dom_ctx, episode], -1)
 
         # 7. element selection: mixture of two attention heads over targets
         select_queries = self.select_queries(query).reshape(batch, 2, c.hidden_dim)

@@ -33,6 +33,10 @@ class DOMnetConfig(BaseModel):
     read_instruction: bool = Field(default=False, description="the kind and stop heads also read the mean of "
                                    "all goal units, whatever the page-queried goal attention settles on (the verb "
                                    "of 'Delete X' as well as X)")
+    instruction_query: bool = Field(default=False, description="with read_instruction: the instruction is the goal "
+                                    "units weighted by one learned, page-independent attention (it can settle on "
+                                    "the verb rather than average it with the title), and element selection reads "
+                                    "it too: 'Delete X' and 'Complete X' act on different parts of X's row")
 
 
 # Named width presets for `webagent train --network`: the defaults, and DOMnet 2's wider ones (docs/training-modes.md

@@ -29,6 +29,7 @@ from webagent.policies.action_coding import (
     ActionNotRepresentableError,
     decode_action,
     encode_action,
+    on_target_leaf,
     stack_action_indices,
 )
 from webagent.policies.featurize import Features, Featurizer, collate
@@ -189,7 +190,7 @@ class NeuralPolicy:
         for k, obs in enumerate(observations):
             page = self.features_of(obs)
             try:
-                index = encode_action(actions[k], page) if k < len(actions) else None  # type: ignore[arg-type]
+                index = encode_action(on_target_leaf(actions[k], obs), page) if k < len(actions) else None  # type: ignore[arg-type]
             except ActionNotRepresentableError:
                 index = None
             out.append((page, index))

@@ -33,6 +33,7 @@ from playwright.async_api import Locator, Page
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from webagent.browser import AsyncBrowserPage, origin_of
+from webagent.browser.acting import SETTLE_CAP_MS, SETTLE_JS, SETTLE_SLACK_S
 from webagent.core.errors import WebAgentError
 from webagent.tasks.site_goals import PLACEHOLDER, Item
 
@@ -129,6 +130,28 @@ async def run_setup(page: AsyncBrowserPage, setup: SiteSetup, items: list[Item],
                 # The page changed, but not into what was entered: give it the rest of its time, then fail.
                 await _wait_for_check(page, check, prelude, items[:done], setup.timeout_s)
                 break
+    if items:
+        await _leave_fields_empty(page, setup)
+
+
+async def _leave_fields_empty(page: AsyncBrowserPage, setup: SiteSetup) -> None:
+    """What the set-up typed is in the app once its check holds; text still in a field it typed into (an app that
+    kept it, an entry repeated after a slow first one) is no part of the state the goal needs, and a policy would
+    read it as such ("buy milk" already in the new-todo field). Then wait for the page to draw it: the agent's first
+    observation shows the page the set-up left, not one in between."""
+    for step in setup.item_steps:
+        if step.action != "type" or step.within is not None:
+            continue
+        where = page.raw.locator(step.target).filter(visible=True).first
+        try:
+            if await asyncio.wait_for(where.input_value(timeout=setup.timeout_s * 1000), setup.timeout_s + 1):
+                await asyncio.wait_for(where.fill("", timeout=setup.timeout_s * 1000), setup.timeout_s + 1)
+        except (asyncio.TimeoutError, PlaywrightError):
+            pass  # the entries are in and checked; a field that cannot be read or emptied is observed as it is
+    try:
+        await asyncio.wait_for(page.raw.evaluate(SETTLE_JS), SETTLE_CAP_MS / 1000 + SETTLE_SLACK_S)
+    except (asyncio.TimeoutError, PlaywrightError):
+        pass  # a page that will not say when it has drawn is observed as it is
 
 
 async def _act(page: AsyncBrowserPage, raw: Page, step: SetupStep, item: Item, timeout_s: float) -> None:
