@@ -8,7 +8,10 @@ import pytest
 from pydantic import ValidationError
 
 from webagent.browser.sync import BrowserPage, shared_loop
-from webagent.core import Click, DoubleClick, Hover, Press, Type
+from webagent.core import Click, DoubleClick, Goal, Hover, Observation, Press, Type
+from webagent.policies.action_coding import ActionNotRepresentableError, encode_action, on_target_leaf
+from webagent.policies.featurize import Featurizer
+from webagent.policies.featurizer_config import FeaturizerConfig
 
 pytestmark = pytest.mark.browser
 
@@ -103,11 +106,6 @@ def test_hover_reveals_a_button_that_a_click_then_reaches(run, page, local_url):
 def test_a_hover_on_a_row_is_scored_as_the_same_hover_on_the_leaf_under_its_centre(run, page, local_url):
     # pi_w hovers the container its demos hovered; DOMnet scores leaves only, so it learns the hover on the leaf the
     # mouse lands on, and that hover reveals the same button.
-    from webagent.core import Goal, Observation
-    from webagent.policies.action_coding import ActionNotRepresentableError, encode_action, on_target_leaf
-    from webagent.policies.featurize import Featurizer
-    from webagent.policies.featurizer_config import FeaturizerConfig
-
     run(page.goto(local_url("actions_todo.html")))
     elements = run(page.observe())
     obs = Observation(goal=Goal(utterance='Delete "Walk the dog"'), elements=tuple(elements))

@@ -160,7 +160,7 @@ def _related_words(word: str, vocabulary: frozenset[str], wordnet: WordNet) -> s
     if not senses:
         return None
     candidates = sorted(v for v in vocabulary if len(v) >= SIMILAR_MIN_CHARS)
-    known = {v: _verb_senses(v, wordnet) for v in candidates}
+    known = {v: frozenset(_ranked_verb_senses(v, wordnet)) for v in candidates}
     for sense in senses:
         words = [v for v in candidates if sense in known[v]]
         if not words:
@@ -169,10 +169,6 @@ def _related_words(word: str, vocabulary: frozenset[str], wordnet: WordNet) -> s
         if words:
             return " ".join(words)
     return None
-
-
-def _verb_senses(word: str, wordnet: WordNet) -> frozenset[tuple[str, int]]:
-    return frozenset(s for s in wordnet.senses(word) if s[0] == "v")
 
 
 def _ranked_verb_senses(word: str, wordnet: WordNet) -> list[tuple[str, int]]:

@@ -140,9 +140,9 @@ async def _leave_fields_empty(page: AsyncBrowserPage, setup: SiteSetup) -> None:
     read it as such ("buy milk" already in the new-todo field). Then wait for the page to draw it: the agent's first
     observation shows the page the set-up left, not one in between."""
     for step in setup.item_steps:
-        if step.action != "type" or step.within is not None:
+        if step.action != "type" or step.within is not None:  # a field in an item's row is the item's own
             continue
-        where = page.raw.locator(step.target).filter(visible=True).first
+        where = _locate(page.raw, step, {})
         try:
             if await asyncio.wait_for(where.input_value(timeout=setup.timeout_s * 1000), setup.timeout_s + 1):
                 await asyncio.wait_for(where.fill("", timeout=setup.timeout_s * 1000), setup.timeout_s + 1)
