@@ -27,25 +27,45 @@ except ModuleNotFoundError:
 TUNED = RESULTS / "miniwob_success.json"
 
 
-def command(task: str, minutes: float, out: Path) -> list[str]:
-    return ["webagent", "train", "--demos", os.path.relpath(HUMAN_DEMOS / task, ROOT), "--demos-limit", "10",
-            "--minutes", f"{minutes:g}", "--out", str(out)]
+def command(demos: Path, minutes: float, out: Path, test_episodes: int | None = None) -> list[str]:
+    """The plain default command on a folder of demos; ``test_episodes`` None keeps the CLI's default."""
+    argv = ["webagent", "train", "--demos", os.path.relpath(demos, ROOT), "--demos-limit", "10",
+            "--minutes", f"{minutes:g}", "--out", os.path.relpath(out, ROOT)]
+    return argv + (["--test-episodes", str(test_episodes)] if test_episodes is not None else [])
 
 
-def run_task(task: str, minutes: float) -> dict[str, Any]:
-    out = ROOT / "runs" / "default" / task
+def run_default(demos: Path, minutes: float, out: Path, test_episodes: int | None = None) -> dict[str, Any]:
+    """Run ``command(...)`` as a user would (a subprocess) unless ``out`` already holds its summary, then read the
+    run folder: test success, the derived step limit and goal view, training time and episodes, and when validation
+    first reached 0.95. A run that leaves no summary gives {"error": the tail of its output}."""
+    argv = command(demos, minutes, out, test_episodes)
     if not (out / "summary.json").exists():
-        argv = command(task, minutes, out)
         done = subprocess.run([sys.executable, "-m", "webagent.cli.main", *argv[1:]], cwd=ROOT, check=False,
                               capture_output=True, text=True)
         if not (out / "summary.json").exists():
-            return {"error": (done.stdout + done.stderr)[-500:]}
+            return {"error": (done.stdout + done.stderr)[-500:], "command": " ".join(argv)}
     summary = json.loads((out / "summary.json").read_text())
     test, counters, config = summary["test"], summary["counters"], summary["config"]
     return {"success": test["success_rate"], "ci95": [test["ci_low"], test["ci_high"]], "test_episodes": test["episodes"],
             "step_limit": summary.get("step_limit"), "goal_view": config["featurizer"]["goal_view"],
             "training_seconds": counters["seconds"], "training_episodes": counters["episodes"],
-            "best_validation": counters["best_validation"], "command": " ".join(command(task, minutes, out.relative_to(ROOT)))}
+            "best_validation": counters["best_validation"], "first_095": first_validation_at(out, 0.95),
+            "command": " ".join(argv)}
+
+
+def first_validation_at(run: Path, level: float) -> dict[str, float] | None:
+    """Seconds and training episodes at the run's first validation scoring ``level`` or more (the score validation
+    ranks networks by), or None when none did."""
+    metrics = run / "metrics.jsonl"
+    for line in metrics.read_text().splitlines() if metrics.exists() else []:
+        record = json.loads(line)
+        if record.get("kind") == "eval" and record.get("stopped_rate", record["success_rate"]) >= level:
+            return {"seconds": record["seconds"], "episodes": record["episodes"]}
+    return None
+
+
+def run_task(task: str, minutes: float) -> dict[str, Any]:
+    return run_default(HUMAN_DEMOS / task, minutes, ROOT / "runs" / "default" / task)
 
 
 def tuned_row(task: str) -> str:

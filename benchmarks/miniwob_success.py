@@ -8,6 +8,15 @@ Resumable: (task, mode) pairs already in the results file are skipped unless --f
 
     python benchmarks/miniwob_success.py                                   # every task, 10 minutes per mode
     python benchmarks/miniwob_success.py --tasks login-user,click-button --minutes 1 --test-episodes 500
+
+--suite runs the plain default command (`webagent train --demos DIR --demos-limit 10 --minutes 10
+--test-episodes 500`, a subprocess as a user would run it) on every task with human demos in SUITE_COLLECTIONS
+(the first collection holding the task gives its demos) into runs/suite/<task>, and writes
+benchmarks/results/miniwob_suite.{json,md}: success with its interval, training time and episodes, when
+validation first reached 0.95, the code version, and the paper's WGE, human and CC-Net beside it. Resumable: a task
+already in the results (or whose run folder has a summary) is not rerun unless --force.
+
+    python benchmarks/miniwob_success.py --suite
 """
 
 from __future__ import annotations
@@ -17,6 +26,9 @@ import fcntl
 import json
 import os
 import platform
+import shutil
+import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -33,14 +45,21 @@ from webagent.policies.featurizer_config import FeaturizerConfig, UtteranceKeys
 from webagent.training.demo_source import select_demos
 from webagent.training.wge import TrainConfig, train
 try:  # `python benchmarks/X.py` puts benchmarks/ on sys.path; `python -m benchmarks.X` puts the repo root there
-    from results_io import HUMAN_DEMOS as DEMO_DIR, PUBLISHED, RESULTS, SHARED, write_results_markdown
+    from default_command import run_default
+    from results_io import HUMAN_DEMOS as DEMO_DIR, MINIWOB_DEMOS, PUBLISHED, RESULTS, ROOT, SHARED, write_results_markdown
 except ModuleNotFoundError:
-    from benchmarks.results_io import HUMAN_DEMOS as DEMO_DIR, PUBLISHED, RESULTS, SHARED, write_results_markdown
+    from benchmarks.default_command import run_default
+    from benchmarks.results_io import (HUMAN_DEMOS as DEMO_DIR, MINIWOB_DEMOS, PUBLISHED, RESULTS, ROOT, SHARED,
+                                       write_results_markdown)
 
 EXTRA_TASKS = ["login-user", "enter-text", "click-button", "click-link", "click-dialog", "click-option", "choose-list",
                "click-tab", "focus-text", "enter-date", "enter-time", "choose-date-nodelay", "use-autocomplete-nodelay",
                "book-flight-nodelay", "email-inbox-forward-nl", "email-inbox-forward-nl-turk"]
 
+# The human recordings the suite draws on, in order of preference (the paper's own collection first).
+SUITE_COLLECTIONS = ("2017-10-16_second-turk", "2017-09-29_first-turk", "clean-demos")
+SUITE_MINUTES = 10.0
+SUITE_TEST_EPISODES = 500
 MODES = {"bc_rl": "BC+RL", "workflow_only": "pi_w only", "wge": "WGE (ours)"}
 
 
@@ -125,12 +144,125 @@ def markdown(results: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def suite_tasks() -> dict[str, Path]:
+    """Every task with human demos in SUITE_COLLECTIONS, sorted, each with the folder of the first collection that
+    holds it."""
+    found: dict[str, Path] = {}
+    for collection in SUITE_COLLECTIONS:
+        for folder in sorted((MINIWOB_DEMOS / collection).glob("*")):
+            if folder.is_dir():
+                found.setdefault(folder.name, folder)
+    return dict(sorted(found.items()))
+
+
+def code_version() -> str:
+    """The commit the suite runs (with "+changes" when webagent/ differs from it): the issue asks for every row from
+    one version, so each row says which it came from."""
+    if shutil.which("git") is None:
+        return "unknown"
+    head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout
+    dirty = subprocess.run(["git", "status", "--porcelain", "--", "webagent"], cwd=ROOT, capture_output=True,
+                           text=True).stdout
+    return (head.strip() or "unknown") + ("+changes" if dirty.strip() else "")
+
+
+def reference(task: str) -> dict[str, tuple[float, str]]:
+    """The published numbers beside a task: the paper's WGE, human and CC-Net. A -nodelay task (MiniWoB++'s variant
+    without the animation delay) is compared with its delayed original, marked "*"; flight.Alaska-auto's paper number
+    is an average reward, marked "r"."""
+    published = json.loads(PUBLISHED.read_text()) if PUBLISHED.exists() else {}
+    found: dict[str, tuple[float, str]] = {}
+    for name, mark in ((task, ""), (task.removesuffix("-nodelay"), "*")):
+        for column, table in (("human", "human"), ("ccnet", "ccnet_bc_rl")):
+            if column not in found and name in published.get(table, {}):
+                found[column] = (published[table][name], mark)
+        if "wge" not in found and "wge" in published.get("wge_paper", {}).get(name, {}):
+            found["wge"] = (published["wge_paper"][name]["wge"], mark)
+    for label, numbers in published.get("wge_paper_alaska", {}).items():
+        if label.split(" ")[0] == task:
+            found["wge"] = (numbers["wge"], "r")
+    return found
+
+
+def suite_markdown(results: dict[str, Any]) -> str:
+    rows = results["tasks"]
+    scored = [row["success"] for row in rows.values() if "success" in row]
+    below = [task for task, row in rows.items() if "success" in row and "wge" in reference(task)
+             and reference(task)["wge"][1] != "r" and row["success"] < reference(task)["wge"][0]]
+    versions = sorted({row.get("code_version", "?") for row in rows.values()})
+    lines = [f"# The MiniWoB++ suite with the plain default command ({len(rows)} of {len(suite_tasks())} tasks with "
+             "human demos)", "",
+             f"Command: `{results['command']}`; each row's own `webagent train` command is in the JSON.  ",
+             f"Machine: {results['machine']}. Code version of the rows: {', '.join(versions)}.", ""]
+    if scored:
+        lines += [f"**Mean {statistics.mean(scored):.3f}, median {statistics.median(scored):.3f}; "
+                  f"{sum(s >= 0.95 for s in scored)} of {len(scored)} tasks at 0.95 or more; "
+                  f"{len(below)} below the paper's WGE{' (' + ', '.join(below) + ')' if below else ''}.**", ""]
+    lines += ["| task | demos from | success [95% interval] | mean reward | training min | episodes | "
+              "first 0.95 validation (min / episodes) | step limit | goal view | paper WGE | human | CC-Net |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for task, row in rows.items():
+        ref = {k: f"{v:.2f}{mark}" for k, (v, mark) in reference(task).items()}
+        if "error" in row:
+            reason = " ".join(row["error"].split())[-160:].replace("|", "/")
+            lines.append(f"| {task} | {row['collection']} | failed: {reason} | | | | | | | "
+                         f"{ref.get('wge', '-')} | {ref.get('human', '-')} | {ref.get('ccnet', '-')} |")
+            continue
+        first = row.get("first_095")
+        reached = f"{first['seconds'] / 60:.1f} / {first['episodes']}" if first else "never"
+        lines.append(
+            f"| {task} | {row['collection']} | {row['success']:.3f} [{row['ci95'][0]:.3f}, {row['ci95'][1]:.3f}] | "
+            f"{row['mean_reward']:.2f} | {row['training_seconds'] / 60:.1f} | {row['training_episodes']} | {reached} | "
+            f"{row['step_limit']} | {row['goal_view']} | {ref.get('wge', '-')} | {ref.get('human', '-')} | "
+            f"{ref.get('ccnet', '-')} |")
+    lines += ["", "\\* the published number is for the task's delayed original (the -nodelay variant skips the "
+              "animation delay). r: an average reward, not a success rate (compare the mean reward column)."]
+    return "\n".join(lines) + "\n"
+
+
+def run_suite(args: argparse.Namespace) -> int:
+    """The default command on every task with human demos, one task at a time, saved after each."""
+    path = args.results if args.results != RESULTS / "miniwob_success.json" else RESULTS / "miniwob_suite.json"
+    results: dict[str, Any] = json.loads(path.read_text()) if path.exists() else {"tasks": {}}
+    results.update(command="python benchmarks/miniwob_success.py --suite",
+                   machine=f"{platform.machine()}, {os.cpu_count()} cores, {platform.python_version()}, "
+                           f"torch {torch.__version__}")
+    tasks = suite_tasks()
+    chosen = args.tasks.split(",") if args.tasks else list(tasks)
+    for task in chosen:
+        if task not in tasks:
+            print(f"{task}: no human demos in {', '.join(SUITE_COLLECTIONS)}, skipped", file=sys.stderr)
+            continue
+        if task in results["tasks"] and not args.force:
+            print(f"  {task}: already measured, skipped (--force to re-run)")
+            continue
+        out = args.runs_dir / task
+        if args.force and out.exists():
+            shutil.rmtree(out)
+        print(f"{task} ...", flush=True)
+        version = code_version()
+        row = run_default(tasks[task], args.minutes, out, args.test_episodes)
+        if "error" not in row:
+            row["mean_reward"] = json.loads((out / "summary.json").read_text())["test"]["mean_reward"]
+        row.update(collection=tasks[task].parent.name, code_version=version)
+        results["tasks"][task] = row
+        results["tasks"] = dict(sorted(results["tasks"].items()))
+        atomic_write_text(path, json.dumps(results, indent=2))
+        write_results_markdown(path.with_suffix(".md"), suite_markdown(results))
+        print(f"  {task}: {row.get('success', row.get('error'))}", flush=True)
+    print(suite_markdown(results))
+    return 0
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--suite", action="store_true",
+                        help="the default command on every task with human demos (see above); --minutes, "
+                             "--test-episodes and --runs-dir then default to the suite's")
     parser.add_argument("--tasks", help="comma-separated task names (default: the full list)")
     parser.add_argument("--modes", default="bc_rl,workflow_only,wge")
-    parser.add_argument("--minutes", type=float, default=10.0, help="training budget per task and mode")
-    parser.add_argument("--test-episodes", type=int, default=500)
+    parser.add_argument("--minutes", type=float, default=SUITE_MINUTES, help="training budget per task and mode")
+    parser.add_argument("--test-episodes", type=int, default=SUITE_TEST_EPISODES)
     parser.add_argument("--demos", type=int, default=10)
     parser.add_argument("--pages", type=int, default=4)
     parser.add_argument("--seed", type=int, default=0)
@@ -144,6 +276,10 @@ def main() -> int:
     parser.add_argument("--force", action="store_true", help="re-run (task, mode) pairs already in the results file")
     parser.add_argument("--quiet", action="store_true")
     args = parser.parse_args()
+    if args.suite:
+        if args.runs_dir == parser.get_default("runs_dir"):
+            args.runs_dir = ROOT / "runs" / "suite"
+        return run_suite(args)
     args.modes = [m for m in args.modes.split(",") if m]
     if not DEMO_DIR.is_dir():
         print(f"no demos at {DEMO_DIR} (set WEBAGENT_SHARED)", file=sys.stderr)
