@@ -35,6 +35,16 @@ def test_a_covered_or_unreachable_button_is_not_clicked_and_the_error_says_why(r
     assert issubclass(ElementCoveredError, StaleRefError)  # training records it as a failed step, as a stale ref
 
 
+def test_a_click_waits_for_a_cover_on_its_way_out(run, page, local_url):
+    """The veil over the button fades for 300 ms after it was observed (a picker closing after its choice): the
+    click goes to the button once the veil is gone, not to the veil, and not as an error."""
+    run(page.goto(local_url("covered.html")))
+    elements = run(page.observe())
+    run(page.evaluate("() => window.liftVeil()"))
+    run(page.act(Click(ref=_ref(elements, "waiting"))))
+    assert run(page.evaluate(CLICKS_JS)) == ["waiting"]
+
+
 def test_clicks_through_a_label_or_a_target_that_takes_no_clicks_still_count(run, page, local_url):
     """A checkbox under its own label's drawn box is clicked through the label (which toggles it), and a span
     with pointer-events none is clicked on the element under it, as a person's click there would be."""

@@ -22,6 +22,12 @@ TYPE_S_PER_CHAR = 0.05
 # and reports its own episode state, so it is not waited for: a frame per action would only slow its episodes.
 SETTLE_CAP_MS = 100
 SETTLE_SLACK_S = 0.5  # on top of the cap, for the call itself on a busy machine
+# A target covered by something else is looked at again this often, up to this long, before the action fails:
+# what covers it is often on its way out (a date picker or menu fading after its choice, a modal's close
+# transition; jQuery's default animation takes 400 ms), and a person waits for that. A target that is covered for
+# good costs the wait once.
+COVERED_POLL_MS = 100
+COVERED_WAIT_MS = 1000
 SETTLE_JS = f"""() => new Promise(done => {{
     if (typeof window.WOB_EPISODE_ID !== 'undefined' && window.core) return done();
     const cap = setTimeout(done, {SETTLE_CAP_MS});
@@ -78,13 +84,7 @@ class Acting(Tab):
             raise StaleRefError(f"{action}: observe the page before acting on it")
         what = f"{action} on {self.url}"
         self._check_origin(what)
-        try:
-            target = yield self._guarded(
-                what, lambda: helper.evaluate(LOCATE_JS, [action.ref, doc_id, locate_mode(action)]), timeout_s)
-        except NavigationError as error:
-            raise NavigationError(f"{what}: the page navigated away (now {self.url}) since it was observed"
-                                  ) from error
-        check_located(what, action.ref, target, self.url)
+        target = yield from self._locate_steps(what, action, helper, doc_id, timeout_s)
         self._check_origin(what)  # the helper's document is still the page's: no navigation committed meanwhile
         opened = self._windows_opened
         if isinstance(action, Type):  # locate() already focused the element and selected its content
@@ -95,6 +95,24 @@ class Acting(Tab):
         if self._windows_opened != opened:
             yield from self._settle_windows_steps(opened)
         yield from self._settle_render_steps(what)
+
+    def _locate_steps(self, what: str, action: ElementAction, helper: Any, doc_id: int, timeout_s: float | None
+                      ) -> Steps[dict[str, Any]]:
+        """Ready the element for ``action`` (LOCATE_JS) and return where to send the input; while something else
+        covers it, look again every COVERED_POLL_MS for up to COVERED_WAIT_MS (then ElementCoveredError)."""
+        waited = 0
+        while True:
+            try:
+                target = yield self._guarded(
+                    what, lambda: helper.evaluate(LOCATE_JS, [action.ref, doc_id, locate_mode(action)]), timeout_s)
+            except NavigationError as error:
+                raise NavigationError(f"{what}: the page navigated away (now {self.url}) since it was observed"
+                                      ) from error
+            covered = isinstance(target, dict) and target.get("status") == "covered" and target.get("by") is not None
+            if not covered or waited >= COVERED_WAIT_MS:
+                return check_located(what, action.ref, target, self.url)
+            yield self._guarded(what, lambda: self.raw.wait_for_timeout(COVERED_POLL_MS), timeout_s)
+            waited += COVERED_POLL_MS
 
     def _settle_render_steps(self, what: str) -> Steps[None]:
         """Wait for the page to render the action (SETTLE_JS), as far as it will say. The action has happened: a
