@@ -14,6 +14,7 @@ import torch
 from test_domnet_pages import (
     ALL_PAGES,
     click_checkboxes_page,
+    date_picker_page,
     email_forward_page,
     email_inbox_page,
     large_form_page,
@@ -34,6 +35,7 @@ from webagent.core import (
     validate_action,
 )
 from webagent.policies.domnet import (
+    DOMNET_VERSION,
     DYNAMIC_AXES,
     DOMnetConfig,
     ONNX_OPSET,
@@ -55,6 +57,7 @@ from webagent.policies.action_coding import (
 )
 from webagent.policies.featurize import INPUT_NAMES, Features, Featurizer, collate
 from webagent.policies.featurizer_config import FeaturizerConfig
+from webagent.policies.goal_units import MATCH_CHANNELS
 from webagent.policies.neural_policy import NeuralPolicy, PolicyLoadError, WordDropout
 
 # (page, demonstrated action) pairs a trained pi_n should reproduce: every kind of action DOMnet chooses among.
@@ -228,7 +231,7 @@ def test_supervised_sanity_run_fits_demonstrations() -> None:
     is_language = batch["goal_is_language"]
     optimizer = torch.optim.Adam(policy.model.parameters(), lr=3e-3)
     losses = []
-    for _ in range(60):
+    for _ in range(100):
         loss = -action_log_probs(policy.model.run(batch), targets, is_language).mean()
         optimizer.zero_grad()
         loss.backward()
@@ -357,6 +360,29 @@ def test_episode_log_probs_sum_steps_and_skip_terminate() -> None:
         expected = [sum(policy.log_prob(s.observation, s.action) for s in steps[:2]) for steps in (login, email)]
     torch.testing.assert_close(result.log_probs.detach(), torch.stack(expected))
     assert result.log_probs.requires_grad
+
+
+def test_a_domnet_5_checkpoint_loads_and_computes_what_it_did(tmp_path: Path) -> None:
+    """DOMnet 6 appended the names_unit_date match channel; a DOMnet 5 checkpoint loads with zero weights for it, so
+    on a date picker it scores as it did (here: a network whose weights for the channel are zero)."""
+    torch.manual_seed(0)
+    policy = NeuralPolicy()
+    config, n_new = policy.model.config, len(MATCH_CHANNELS) - 1
+    with torch.no_grad():
+        policy.model.match_index[n_new:] = 0.0
+        policy.model.match_proj.weight[:, n_new * config.goal_dim:(n_new + 1) * config.goal_dim] = 0.0
+    blob = torch.load(policy.save(tmp_path / "new.pt"), weights_only=True)
+    state = blob["state_dict"]
+    units, slots = state["match_proj.weight"].split([(n_new + 1) * config.goal_dim, config.match_dim], dim=1)
+    state["match_index"] = state["match_index"][:n_new]
+    state["match_proj.weight"] = torch.cat([units[:, :n_new * config.goal_dim], slots], dim=1)
+    torch.save({**blob, "domnet": DOMNET_VERSION - 1, "state_dict": state}, tmp_path / "old.pt")
+    loaded = NeuralPolicy.load(tmp_path / "old.pt")
+    pages = [date_picker_page(shown="September", fields={"date": "09/15/2016"}), date_picker_page()]
+    assert Featurizer().featurize(pages[0]).arrays["match"][..., n_new].any()  # the new channel is on
+    with torch.no_grad():
+        for new, old in zip(policy.forward(policy.featurize(pages)), loaded.forward(loaded.featurize(pages))):
+            torch.testing.assert_close(old, new)
 
 
 def test_save_load_round_trip(tmp_path: Path) -> None:

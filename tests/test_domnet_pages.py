@@ -125,7 +125,26 @@ def todo_rows_page(utterance: str, titles: tuple[str, ...] = ("Buy milk", "Walk 
     return Observation(goal=Goal(utterance=utterance), elements=tuple(elements), url="todo-rows")
 
 
-ALL_PAGES = (login_user_page, click_checkboxes_page, email_inbox_page, email_forward_page)
+def date_picker_page(utterance: str = "Select 09/15/2016 as the date and hit submit.", shown: str = "December",
+                     fields: dict[str, str] | None = None) -> Observation:
+    """A jQuery UI date picker open on ``shown`` 2016: Prev / Next, the month and year in the header, a day grid."""
+    elements = _frame() + [
+        _el(4, 3, 4, "div", (30, 70, 120, 130), leaf=False, classes=("ui-datepicker",)),
+        _el(5, 4, 5, "div", (30, 70, 120, 24), leaf=False, classes=("ui-datepicker-header",)),
+        _el(6, 5, 6, "span", (32, 76, 16, 16), text="Prev"),
+        _el(7, 5, 6, "span", (64, 79, 34, 7), text=shown, classes=("ui-datepicker-month",)),
+        _el(8, 5, 6, "span", (100, 79, 16, 7), text="2016", classes=("ui-datepicker-year",)),
+        _el(9, 5, 6, "span", (132, 76, 16, 16), text="Next"),
+        _el(10, 4, 5, "table", (30, 100, 120, 100), leaf=False, classes=("ui-datepicker-calendar",)),
+    ]
+    for day in range(1, 31):
+        row, col = divmod(day - 1, 7)
+        elements.append(_el(10 + day, 10, 6, "a", (31 + 17 * col, 108 + 13.5 * row, 15, 11.5), text=str(day)))
+    return Observation(goal=Goal(utterance=utterance, fields=fields or {}), elements=tuple(elements),
+                       url="date-picker")
+
+
+ALL_PAGES = (login_user_page, click_checkboxes_page, email_inbox_page, email_forward_page, date_picker_page)
 
 
 def test_pages_are_valid_observations() -> None:

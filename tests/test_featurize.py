@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 
 from test_domnet_pages import (
     ALL_PAGES,
+    date_picker_page,
     click_checkboxes_page,
     email_forward_page,
     email_inbox_page,
@@ -194,6 +195,28 @@ def test_id_and_class_names_match_goal_words() -> None:
     assert np.flatnonzero(language.arrays["match"][:, reply, names]).tolist() == [language.index_of(2)]
 
 
+def test_a_date_pickers_month_and_day_match_the_goals_date() -> None:
+    """names_unit_date: the header names the month of the goal's month number or date, a day cell is the day of
+    a date; a month mentioned in body text, or a picker on another month, matches nothing."""
+    dates = MATCH_CHANNELS.index("names_unit_date")
+
+    def matched(obs: Observation) -> dict[str, list[str]]:
+        features = Featurizer().featurize(obs)
+        texts = {int(ref): obs.by_ref[int(ref)].text for ref in features.refs}
+        return {unit: [texts[int(features.refs[e])] for e in np.flatnonzero(features.arrays["match"][:, u, dates])]
+                for u, unit in enumerate(features.unit_texts) if features.arrays["match"][:, u, dates].any()}
+
+    assert matched(date_picker_page(shown="December")) == {}
+    assert matched(date_picker_page(shown="September")) == {"09": ["September"]}
+    assert matched(date_picker_page(shown="Sep", fields={"date": "09/15/2016"})) == {"09/15/2016": ["Sep", "15"]}
+    assert matched(date_picker_page(shown="September", fields={"month": "9", "day": "15"})) == {"9": ["September"]}
+    body = DOMElement(ref=99, parent=3, depth=4, tag="p", text="We meet in September to plan the budget.",
+                      left=0.0, top=190.0, width=160.0, height=10.0)
+    page = date_picker_page(shown="December")
+    page = page.model_copy(update={"elements": (*page.elements, body)})
+    assert matched(page) == {}
+
+
 def test_utterance_tokens_carry_word_shapes() -> None:
     """A language goal's units are keyed by word shape: what tells the two names of an unseen phrasing apart
     (the sender is on the page, the recipient is not; neither is a dictionary word) from the words around them."""
@@ -286,14 +309,14 @@ def test_collate_pads_with_masks() -> None:
     pages = [Featurizer().featurize(make()) for make in ALL_PAGES]
     batch = collate(pages)
     n_max, u_max = max(p.n_elements for p in pages), max(p.n_units for p in pages)
-    assert batch["tag_ids"].shape == (4, n_max) and batch["unit_mask"].shape == (4, u_max)
+    assert batch["tag_ids"].shape == (len(pages), n_max) and batch["unit_mask"].shape == (len(pages), u_max)
     for b, p in enumerate(pages):
         assert batch["element_mask"][b].sum() == p.n_elements and batch["unit_mask"][b].sum() == p.n_units
         assert not batch["target_mask"][b, p.n_elements :].any()
         spans = batch["tree_spans"][b, p.n_elements :]
         assert (spans[..., 0] == spans[..., 1]).all()  # padding has empty tree runs
         np.testing.assert_array_equal(batch["match"][b, : p.n_elements, : p.n_units], p.arrays["match"])
-    assert batch["goal_is_language"].tolist() == [False, False, True, True]
+    assert batch["goal_is_language"].tolist() == [False, False, True, True, True]
     with pytest.raises(FeaturizationError):
         collate([])
 

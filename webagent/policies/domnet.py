@@ -60,7 +60,8 @@ from webagent.policies.page_structure import TREE_DEPTHS
 # tokens, FeaturizerConfig.utterance_keys, are a setting a policy's config records, off by default: no new version.)
 # 4: the action-type head scores every kind of ACTION_KINDS (not just click / type), and a stop head.
 # 5: the episode's history (``acted`` per element, a ``history`` summary per page).
-DOMNET_VERSION = 5
+# 6: a sixth goal-match channel, names_unit_date (a date picker's month and day).
+DOMNET_VERSION = 6
 NEG = -1e9  # masked score before a softmax (finite, so an all-masked row gives no NaN)
 # p(stop) of an untrained stop head (its bias starts there, as a rare class's does in detection): a network that has
 # not learned what "done" looks like goes on acting, and the runtime's other limits end its runs as before.

@@ -13,6 +13,7 @@ from webagent.core.goal import Goal, token_spans
 from webagent.policies.featurizer_config import FeaturizationError, FeaturizerConfig
 from webagent.policies.wordnet import WordNet
 from webagent.workflows.scene import class_words, normalize_text
+from webagent.workflows.strings import calendar_date
 
 # Goal-match channels of ``match[e, u, c]``.
 MATCH_CHANNELS: tuple[str, ...] = (
@@ -23,6 +24,10 @@ MATCH_CHANNELS: tuple[str, ...] = (
     #                        <span class="email-reply"> have no text, and "reply" in the goal names them
     "similar_to_unit",  # a word of a short element text and a word of the unit are WordNet-related ("huge" for
     #                     the goal's "big"); all zeros when the featurizer runs without WordNet (``synonyms``)
+    "names_unit_date",  # a short element text names the month of a unit that is a month number ("09") or a date
+    #                     ("09/15/2016"), or is the day of a date unit ("15"): a date picker's header and day cell.
+    #                     Without it "December" and the goal's "09" share nothing, and whether the picker shows the
+    #                     goal's month (click the day) or not (go to the previous one) cannot be read off the page
 )
 # Word shapes of utterance tokens, the keys of a language goal's units (``FeaturizerConfig.utterance_keys``).
 # Hashed pieces say what a word is spelt like; these say what the paper's frozen GloVe vectors (and its random
@@ -206,6 +211,8 @@ def match_features(leaves: Sequence[DOMElement], unit_texts: Sequence[str], word
     unit_norm = [normalize_text(u) for u in unit_texts]
     unit_words = [_words(u) for u in unit_texts]
     unit_similar = [_similar_words(u) for u in unit_texts]
+    unit_dates = [_unit_date(u) for u in unit_texts]
+    dated = any(month is not None for month, _ in unit_dates)
     for e, el in enumerate(leaves):
         text_norm, text_words = normalize_text(el.text), _words(el.text)
         value_words = _words(el.value) if el.value else ""
@@ -220,7 +227,41 @@ def match_features(leaves: Sequence[DOMElement], unit_texts: Sequence[str], word
                 out[e, u, 3] = bool(name_words) and unit_words[u] in name_words
             if text_similar and unit_similar[u]:
                 out[e, u, 4] = any(wordnet.related(a, b) for a in text_similar for b in unit_similar[u])
+        if dated:
+            months, day = _text_date_parts(el.text)
+            for u, (month, unit_day) in enumerate(unit_dates):
+                out[e, u, 5] = (month is not None and month in months) or (unit_day is not None and unit_day == day)
     return out
+
+
+MONTHS = ("january", "february", "march", "april", "may", "june", "july", "august", "september", "october",
+          "november", "december")
+# Month names and their abbreviations -> month number (read in short texts only: see _text_date_parts).
+_MONTH_WORDS = {**{m: i for i, m in enumerate(MONTHS, 1)}, **{m[:3]: i for i, m in enumerate(MONTHS, 1)}, "sept": 9}
+
+
+@lru_cache(maxsize=65536)
+def _unit_date(unit: str) -> tuple[int | None, int | None]:
+    """(month, day) a goal unit names: a month number 1-12 ("09") or name gives its month; a calendar date gives
+    its month and day; anything else (None, None)."""
+    text = unit.strip().lower()
+    if text.isdigit() and len(text) <= 2 and 1 <= int(text) <= 12:
+        return int(text), None
+    if text in _MONTH_WORDS:
+        return _MONTH_WORDS[text], None
+    date = calendar_date(text)
+    return (date[1], date[2]) if date is not None else (None, None)
+
+
+@lru_cache(maxsize=65536)
+def _text_date_parts(text: str) -> tuple[frozenset[int], int | None]:
+    """The months a short element text names ("December 2016", "Dec") and the day it is (a text that is just a
+    number 1-31); texts longer than SIMILAR_MAX_WORDS name none (body text mentions months in passing)."""
+    words = _words(text).split()
+    if not words or len(words) > SIMILAR_MAX_WORDS:
+        return frozenset(), None
+    day = int(words[0]) if len(words) == 1 and words[0].isdigit() and 1 <= int(words[0]) <= 31 else None
+    return frozenset(_MONTH_WORDS[w] for w in words if w in _MONTH_WORDS), day
 
 
 @lru_cache(maxsize=65536)
