@@ -37,7 +37,8 @@ from webagent.core.files import atomic_write_text
 from webagent.demos.errors import DemoLoadError
 from webagent.demos.format import Demo
 from webagent.demos.io import scan_demo_files
-from webagent.training.demo_source import TrainingDemosError, load_one, select_demos, unsuccessful
+from webagent.demos.miniwob_import import load_demo_or_recording
+from webagent.training.demo_source import TrainingDemosError, select_demos, unsuccessful
 from webagent.training.wge import TrainConfig, train
 
 try:  # `python benchmarks/X.py` puts benchmarks/ on sys.path; `python -m benchmarks.X` puts the repo root there
@@ -163,7 +164,7 @@ def count_collection(folder: Path) -> dict[str, Any]:
     for path in scan.files:
         counts["files"] += 1
         try:
-            demo = load_one(path)
+            demo = load_demo_or_recording(path)
         except DemoLoadError as error:
             reasons[error.reason] += 1
             counts["text_links"] += is_text_link(path)

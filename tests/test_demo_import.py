@@ -20,6 +20,7 @@ from webagent.demos.format import Unresolved
 from webagent.demos.io import load_demo
 from webagent.demos.miniwob_dom import DUPLICATE_REF_BASE, convert_dom_tree, parse_color
 from webagent.demos.miniwob_import import convert_recording, import_miniwob_dir, import_miniwob_file
+from webagent.demos.summary import validate_dir
 from webagent.training.demo_source import select_demos
 
 FIXTURES = Path(__file__).parent / "fixtures" / "demos"
@@ -371,3 +372,18 @@ def test_folders_named_like_demos_and_symlink_loops_are_reported(tmp_path: Path)
     code, out = webagent_in_process("demos", "import-miniwob", tmp_path / "src", tmp_path / "out2")
     assert code == 0 and "imported 1 of 1 files" in out and "3 paths skipped" in out, out
     assert out.count("WARNING skipped") == 3 and f"WARNING skipped {src / 'loop'}: symlink loop" in out
+
+
+def test_demos_show_and_validate_read_raw_recordings_as_training_does(tmp_path: Path) -> None:
+    """`webagent demos show DIR` on raw MiniWoB++ recordings (what `train --demos` and `workflows` take) imports
+    them on the fly instead of calling each file an error; a broken file is still named with its reason."""
+    folder = tmp_path / "login-user"
+    folder.mkdir()
+    (folder / "login-user_good.json").write_text((FIXTURES / "login-user" / "login-user_handmade1.json").read_text())
+    (folder / "login-user_broken.json").write_text("{not json")
+    shown = subprocess.run([sys.executable, "-m", "webagent.cli.main", "demos", "show", str(folder)],
+                           capture_output=True, text=True, timeout=120)
+    assert "task: miniwob:login-user" in shown.stdout and "1. " in shown.stdout, shown.stdout + shown.stderr
+    assert "login-user_broken.json" in shown.stdout and "raw MiniWoB++ recording" not in shown.stdout
+    report = validate_dir(folder)
+    assert len(report.demos) == 1 and [e.path.name for e in report.errors] == ["login-user_broken.json"]

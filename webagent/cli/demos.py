@@ -19,7 +19,8 @@ def _fail(error: Exception | str) -> typer.Exit:
 
 
 @app.command()
-def show(directory: Path = typer.Argument(..., help="A folder of demos (.json / .json.gz).")) -> None:
+def show(directory: Path = typer.Argument(..., help="A folder of demos (.json / .json.gz): webagent demos, or raw "
+                                                    "MiniWoB++ recordings (imported on the fly).")) -> None:
     """A readable summary of every demo: goal, actions, outcome."""
     from webagent.demos import DemoError
     from webagent.demos import show as show_demos
@@ -34,7 +35,8 @@ def show(directory: Path = typer.Argument(..., help="A folder of demos (.json / 
 
 
 @app.command()
-def validate(directory: Path = typer.Argument(..., help="A folder of demos.")) -> None:
+def validate(directory: Path = typer.Argument(..., help="A folder of demos: webagent demos, or raw MiniWoB++ "
+                                                        "recordings (imported on the fly).")) -> None:
     """Load every demo; list the bad files with their reasons (exit 1 if any)."""
     from webagent.demos import DemoError, validate_dir
 

@@ -36,7 +36,10 @@ from webagent.demos.errors import (
 )
 from webagent.demos.format import Demo, DemoAction, DemoStep, Provenance, Unresolved
 from webagent.demos.io import MINIWOB_PREFIX as TASK_PREFIX
-from webagent.demos.io import SkippedPath, read_json, save_new_demo, scan_demo_files, summarise_validation_error
+from webagent.demos.io import (
+    LoadedDemos, SkippedPath, demo_from_json, load_demo_folder, read_json, save_new_demo, scan_demo_files,
+    summarise_validation_error,
+)
 from webagent.demos.miniwob_events import (
     FORMATTED_INPUTS,
     Chunk,
@@ -307,3 +310,21 @@ def import_miniwob_dir(src: str | Path, dst: str | Path | None) -> ImportReport:
     report = import_miniwob_files(scan.files, src, dst)
     report.skipped = scan.skipped
     return report
+
+
+def is_raw_miniwob(data: object) -> bool:
+    """A raw MiniWoB++ recording (its ``states``) rather than a webagent demo."""
+    return isinstance(data, dict) and "states" in data and "schema_name" not in data
+
+
+def load_demo_or_recording(path: Path) -> Demo:
+    """A webagent demo file, or a raw MiniWoB++ recording imported on the fly (DemoLoadError with the reason)."""
+    data = read_json(path)
+    if is_raw_miniwob(data):
+        return convert_recording(data, task_name_for(path), path)
+    return demo_from_json(data, path)
+
+
+def load_demos_or_recordings(directory: str | Path) -> LoadedDemos:
+    """``load_demo_folder`` that also reads raw MiniWoB++ recordings, as training does."""
+    return load_demo_folder(directory, load_demo_or_recording)

@@ -8,8 +8,8 @@ from pathlib import Path
 from webagent.core import Click, DoubleClick, Hover, Press, Type
 from webagent.demos.errors import DemoLoadError, display_path
 from webagent.demos.format import Demo, Unresolved
-from webagent.demos.io import SkippedPath, load_demo_folder
-from webagent.demos.miniwob_import import ImportReport, import_miniwob_dir
+from webagent.demos.io import SkippedPath
+from webagent.demos.miniwob_import import ImportReport, import_miniwob_dir, load_demos_or_recordings
 
 
 def describe_action(demo: Demo, index: int) -> str:
@@ -77,14 +77,15 @@ class ValidationReport:
 
 
 def validate_dir(directory: str | Path) -> ValidationReport:
-    """``webagent demos validate DIR``."""
-    loaded = load_demo_folder(directory)
+    """``webagent demos validate DIR`` (raw MiniWoB++ recordings are imported on the fly, as training does)."""
+    loaded = load_demos_or_recordings(directory)
     return ValidationReport(Path(directory), loaded.demos, loaded.errors, loaded.skipped)
 
 
 def show(directory: str | Path) -> list[str]:
-    """``webagent demos show DIR``: every demo summarised, then the bad files, then the paths skipped."""
-    loaded = load_demo_folder(directory)
+    """``webagent demos show DIR``: every demo summarised, then the bad files, then the paths skipped (raw MiniWoB++
+    recordings are imported on the fly, as training does)."""
+    loaded = load_demos_or_recordings(directory)
     return ([summarise(d) for d in loaded.demos] + [f"ERROR {e}" for e in loaded.errors]
             + [f"WARNING skipped {s}" for s in loaded.skipped])
 

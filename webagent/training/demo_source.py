@@ -14,8 +14,8 @@ from pathlib import Path
 from webagent.core.errors import WebAgentError
 from webagent.demos.errors import DemoLoadError, display_path
 from webagent.demos.format import Demo
-from webagent.demos.io import demo_from_json, read_json, scan_demo_files
-from webagent.demos.miniwob_import import convert_recording, task_name_for
+from webagent.demos.io import scan_demo_files
+from webagent.demos.miniwob_import import load_demo_or_recording
 
 
 class TrainingDemosError(WebAgentError, ValueError):
@@ -38,17 +38,6 @@ class DemoSelection:
         return next(iter(tasks), None)
 
 
-def is_raw_miniwob(data: object) -> bool:
-    return isinstance(data, dict) and "states" in data and "schema_name" not in data
-
-
-def load_one(path: Path) -> Demo:
-    data = read_json(path)
-    if is_raw_miniwob(data):
-        return convert_recording(data, task_name_for(path), path)
-    return demo_from_json(data, path)
-
-
 def unsuccessful(demo: Demo, min_reward: float = 0.0) -> bool:
     """A demo whose recorded reward says it failed: not above 0, or below ``min_reward`` (none recorded: kept)."""
     return demo.reward is not None and (demo.reward <= 0 or demo.reward < min_reward)
@@ -66,7 +55,7 @@ def select_demos(directory: str | Path, limit: int | None = None, min_reward: fl
             selection.left_out = len(files) - index
             break
         try:
-            demo = load_one(path)
+            demo = load_demo_or_recording(path)
         except DemoLoadError as error:
             selection.skipped.append(f"{display_path(path.name)}: {error.reason}")
             continue
