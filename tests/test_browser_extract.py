@@ -141,6 +141,24 @@ def test_what_a_box_of_no_size_holds_is_still_seen(run, page, local_url):
     assert "clipped" not in ids and "undisplayed" not in ids
 
 
+def test_an_element_whose_elements_show_nothing_is_one_leaf_with_its_text(run, page, local_url):
+    """An accordion header holding an empty icon and its words is one target reading them (as the demo importer
+    reads it), not an unclickable container beside loose text; on MiniWoB's accordion the click then expands."""
+    run(page.goto(local_url("atomic.html")))
+    elements = run(page.observe())
+    header = next(e for e in elements if e.id == "header")
+    assert header.is_leaf and header.text == "Section #1"
+    assert not any(e.parent == header.ref for e in elements)
+    task = MiniWoBTask("click-collapsible-nodelay", page)
+    run(task.reset(seed=3))
+    before = run(page.observe())
+    header = next(e for e in before if e.tag == "h3")
+    assert header.is_leaf and header.text.startswith("Section #")
+    run(page.act(Click(ref=header.ref)))
+    after = run(page.observe())
+    assert any(e.parent is not None and e.is_leaf and len(e.text) > 40 for e in after)  # the section's text shows
+
+
 def test_script_markers_inside_an_element_leave_its_text_its_own(run, page, local_url):
     """emberjs brackets each bound value with <script> markers: the label is still one leaf reading "buy milk"."""
     run(page.goto(local_url("atomic.html")))

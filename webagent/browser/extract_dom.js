@@ -251,17 +251,24 @@
       row[3] = kids.map((t) => t.data.trim()).join(' ');
       return true;
     }
-    let hasChildren = false;
+    let hasChildren = false, shownElements = false;
     for (const child of kids) {
       if (child.nodeType !== 1) {
         const before = ctx.out.length;
         textLines(child, ref, depth + 1, ctx);
         hasChildren = hasChildren || ctx.out.length > before;
       } else if (visit(child, ref, depth + 1, ctx)) {
-        hasChildren = true;
+        hasChildren = shownElements = true;
       }
     }
     if (empty && !hasChildren) return dropRow(ctx, start, ref);
+    if (hasChildren && !shownElements) {
+      // Only text showed (its element children rendered nothing, such as an accordion header's empty icon): one
+      // leaf holding that text, as the demo importer reads such an element (miniwob_dom) and as a person sees it.
+      ctx.out.length = start + 1;
+      row[3] = kids.filter((k) => k.nodeType !== 1).map((t) => t.data.replace(/\s+/g, ' ').trim()).join(' ');
+      return true;
+    }
     row[16] = !hasChildren;
     return true;
   }
