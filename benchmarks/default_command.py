@@ -47,7 +47,7 @@ def run_default(demos: Path, minutes: float, out: Path, test_episodes: int | Non
     summary = json.loads((out / "summary.json").read_text())
     test, counters, config = summary["test"], summary["counters"], summary["config"]
     return {"success": test["success_rate"], "ci95": [test["ci_low"], test["ci_high"]], "test_episodes": test["episodes"],
-            "step_limit": summary.get("step_limit"), "goal_view": config["featurizer"]["goal_view"],
+            "mean_reward": test["mean_reward"], "step_limit": summary.get("step_limit"), "goal_view": config["featurizer"]["goal_view"],
             "training_seconds": counters["seconds"], "training_episodes": counters["episodes"],
             "best_validation": counters["best_validation"], "first_095": first_validation_at(out, 0.95),
             "command": " ".join(argv)}

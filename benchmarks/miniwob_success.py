@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import fcntl
+import functools
 import json
 import os
 import platform
@@ -63,8 +64,14 @@ SUITE_TEST_EPISODES = 500
 MODES = {"bc_rl": "BC+RL", "workflow_only": "pi_w only", "wge": "WGE (ours)"}
 
 
+@functools.cache
+def published() -> dict[str, Any]:
+    """shared/reference/published-results.json ({} when it is not there), read once."""
+    return json.loads(PUBLISHED.read_text()) if PUBLISHED.exists() else {}
+
+
 def paper_numbers() -> dict[str, dict[str, Any]]:
-    return json.loads(PUBLISHED.read_text())["wge_paper"] if PUBLISHED.exists() else {}
+    return published().get("wge_paper", {})
 
 
 def all_tasks() -> list[str]:
@@ -170,25 +177,26 @@ def reference(task: str) -> dict[str, tuple[float, str]]:
     """The published numbers beside a task: the paper's WGE, human and CC-Net. A -nodelay task (MiniWoB++'s variant
     without the animation delay) is compared with its delayed original, marked "*"; flight.Alaska-auto's paper number
     is an average reward, marked "r"."""
-    published = json.loads(PUBLISHED.read_text()) if PUBLISHED.exists() else {}
+    numbers = published()
     found: dict[str, tuple[float, str]] = {}
     for name, mark in ((task, ""), (task.removesuffix("-nodelay"), "*")):
         for column, table in (("human", "human"), ("ccnet", "ccnet_bc_rl")):
-            if column not in found and name in published.get(table, {}):
-                found[column] = (published[table][name], mark)
-        if "wge" not in found and "wge" in published.get("wge_paper", {}).get(name, {}):
-            found["wge"] = (published["wge_paper"][name]["wge"], mark)
-    for label, numbers in published.get("wge_paper_alaska", {}).items():
+            if column not in found and name in numbers.get(table, {}):
+                found[column] = (numbers[table][name], mark)
+        if "wge" not in found and "wge" in numbers.get("wge_paper", {}).get(name, {}):
+            found["wge"] = (numbers["wge_paper"][name]["wge"], mark)
+    for label, alaska in numbers.get("wge_paper_alaska", {}).items():
         if label.split(" ")[0] == task:
-            found["wge"] = (numbers["wge"], "r")
+            found["wge"] = (alaska["wge"], "r")
     return found
 
 
 def suite_markdown(results: dict[str, Any]) -> str:
     rows = results["tasks"]
+    refs = {task: reference(task) for task in rows}
     scored = [row["success"] for row in rows.values() if "success" in row]
-    below = [task for task, row in rows.items() if "success" in row and "wge" in reference(task)
-             and reference(task)["wge"][1] != "r" and row["success"] < reference(task)["wge"][0]]
+    below = [task for task, row in rows.items() if "success" in row and "wge" in refs[task]
+             and refs[task]["wge"][1] != "r" and row["success"] < refs[task]["wge"][0]]
     versions = sorted({row.get("code_version", "?") for row in rows.values()})
     lines = [f"# The MiniWoB++ suite with the plain default command ({len(rows)} of {len(suite_tasks())} tasks with "
              "human demos)", "",
@@ -202,7 +210,7 @@ def suite_markdown(results: dict[str, Any]) -> str:
               "first 0.95 validation (min / episodes) | step limit | goal view | paper WGE | human | CC-Net |",
               "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for task, row in rows.items():
-        ref = {k: f"{v:.2f}{mark}" for k, (v, mark) in reference(task).items()}
+        ref = {k: f"{v:.2f}{mark}" for k, (v, mark) in refs[task].items()}
         if "error" in row:
             reason = " ".join(row["error"].split())[-160:].replace("|", "/")
             lines.append(f"| {task} | {row['collection']} | failed: {reason} | | | | | | | "
@@ -222,7 +230,7 @@ def suite_markdown(results: dict[str, Any]) -> str:
 
 def run_suite(args: argparse.Namespace) -> int:
     """The default command on every task with human demos, one task at a time, saved after each."""
-    path = args.results if args.results != RESULTS / "miniwob_success.json" else RESULTS / "miniwob_suite.json"
+    path = args.results
     results: dict[str, Any] = json.loads(path.read_text()) if path.exists() else {"tasks": {}}
     results.update(command="python benchmarks/miniwob_success.py --suite",
                    machine=f"{platform.machine()}, {os.cpu_count()} cores, {platform.python_version()}, "
@@ -242,8 +250,6 @@ def run_suite(args: argparse.Namespace) -> int:
         print(f"{task} ...", flush=True)
         version = code_version()
         row = run_default(tasks[task], args.minutes, out, args.test_episodes)
-        if "error" not in row:
-            row["mean_reward"] = json.loads((out / "summary.json").read_text())["test"]["mean_reward"]
         row.update(collection=tasks[task].parent.name, code_version=version)
         results["tasks"][task] = row
         results["tasks"] = dict(sorted(results["tasks"].items()))
@@ -257,8 +263,8 @@ def run_suite(args: argparse.Namespace) -> int:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--suite", action="store_true",
-                        help="the default command on every task with human demos (see above); --minutes, "
-                             "--test-episodes and --runs-dir then default to the suite's")
+                        help="the default command on every task with human demos (see above); --runs-dir and "
+                             "--results then default to the suite's")
     parser.add_argument("--tasks", help="comma-separated task names (default: the full list)")
     parser.add_argument("--modes", default="bc_rl,workflow_only,wge")
     parser.add_argument("--minutes", type=float, default=SUITE_MINUTES, help="training budget per task and mode")
@@ -279,6 +285,8 @@ def main() -> int:
     if args.suite:
         if args.runs_dir == parser.get_default("runs_dir"):
             args.runs_dir = ROOT / "runs" / "suite"
+        if args.results == parser.get_default("results"):
+            args.results = RESULTS / "miniwob_suite.json"
         return run_suite(args)
     args.modes = [m for m in args.modes.split(",") if m]
     if not DEMO_DIR.is_dir():

@@ -248,7 +248,7 @@
     const kids = [];
     if (!gather(el.shadowRoot ? el.shadowRoot.childNodes : el.childNodes, kids)) {
       if (empty) return dropRow(ctx, start, ref);
-      row[3] = kids.map((t) => t.data.trim()).join(' ');
+      row[3] = joinedText(kids);
       return true;
     }
     let hasChildren = false, shownElements = false;
@@ -266,7 +266,7 @@
       // Only text showed (its element children rendered nothing, such as an accordion header's empty icon): one
       // leaf holding that text, as the demo importer reads such an element (miniwob_dom) and as a person sees it.
       ctx.out.length = start + 1;
-      row[3] = kids.filter((k) => k.nodeType !== 1).map((t) => t.data.replace(/\s+/g, ' ').trim()).join(' ');
+      row[3] = joinedText(kids);
       return true;
     }
     row[16] = !hasChildren;
@@ -287,6 +287,11 @@
     if (el.shadowRoot || el.namespaceURI !== 'http://www.w3.org/1999/xhtml') return false;
     if (!ATOMIC_TAGS.has(el.localName) && !ATOMIC_ROLES.has(el.getAttribute('role'))) return false;
     return el.firstElementChild !== null && el.querySelector(NOT_JUST_MARKUP) === null;
+  }
+
+  // The text an element shows as one leaf: its text children's, trimmed and joined as getDOMInfo joins them.
+  function joinedText(kids) {
+    return kids.filter((k) => k.nodeType !== 1).map((t) => t.data.trim()).join(' ');
   }
 
   // Take back an element of no size whose subtree showed nothing: it was never on the page.

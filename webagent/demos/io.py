@@ -236,14 +236,14 @@ class LoadedDemos:
     skipped: list[SkippedPath] = field(default_factory=list)
 
 
-def load_demo_folder(directory: str | Path, load: Callable[[Path], Demo] | None = None) -> LoadedDemos:
+def load_demo_folder(directory: str | Path, load: Callable[[Path], Demo] = load_demo) -> LoadedDemos:
     """Load every demo under ``directory`` with ``load`` (default ``load_demo``): bad files are errors that do not
     stop the others; paths not read at all are listed in ``skipped``."""
     scan = scan_demo_files(directory)
     loaded = LoadedDemos(skipped=scan.skipped)
     for path in scan.files:
         try:
-            loaded.demos.append((load or load_demo)(path))
+            loaded.demos.append(load(path))
         except DemoLoadError as e:
             loaded.errors.append(e)
     return loaded

@@ -34,6 +34,7 @@ from webagent.policies.action_coding import (
 )
 from webagent.policies.featurize import Features, Featurizer, collate
 from webagent.policies.featurizer_config import FeaturizerConfig
+from webagent.policies.goal_units import MATCH_CHANNELS
 
 CHECKPOINT_FORMAT = "webagent.domnet"
 CHECKPOINT_VERSION = 1
@@ -278,14 +279,14 @@ class NeuralPolicy:
             raise PolicyLoadError(path, f"not a {CHECKPOINT_FORMAT} checkpoint")
         if blob.get("version") != CHECKPOINT_VERSION:
             raise PolicyLoadError(path, f"checkpoint version {blob.get('version')}, expected {CHECKPOINT_VERSION}")
-        if blob.get("domnet") == DOMNET_VERSION - 1:
+        if blob.get("domnet") == 5:  # DOMnet 6 only appended a goal-match channel
             blob = {**blob, "domnet": DOMNET_VERSION,
                     "state_dict": widen_match_channels(blob["state_dict"], DOMnetConfig(**blob["model"]))}
         if blob.get("domnet") != DOMNET_VERSION:  # checkpoints before DOMnet 4 did not say
             raise PolicyLoadError(path, f"a DOMnet {blob.get('domnet', '3 or older')} network; this webagent's is "
                                         f"DOMnet {DOMNET_VERSION} (every action kind, a stop head, the "
-                                        "episode's history, date-picker matching), and the weights do not carry over: retrain it, or "
-                                        "export it with the webagent that trained it")
+                                        "episode's history, date-picker matching), and the weights do not carry "
+                                        "over: retrain it, or export it with the webagent that trained it")
         policy = cls(FeaturizerConfig(**blob["featurizer"]), DOMnetConfig(**blob["model"]), greedy=greedy)
         try:
             policy.model.load_state_dict(blob["state_dict"])
@@ -295,13 +296,14 @@ class NeuralPolicy:
 
 
 def widen_match_channels(state: dict[str, Tensor], config: DOMnetConfig) -> dict[str, Tensor]:
-    """A DOMnet 5 state dict with zero weights for the goal-match channel DOMnet 6 appended: the network computes
-    what it did (the new channel adds nothing until training moves its weights), so older runs still resume, export
-    and fine-tune."""
+    """A state dict of a DOMnet with fewer goal-match channels, with zero weights for the ones appended since
+    (MATCH_CHANNELS only grows at its end): the network computes what it did (a new channel adds nothing until
+    training moves its weights), so older runs still resume, export and fine-tune."""
     index, weight = state.get("match_index"), state.get("match_proj.weight")
     if index is None or weight is None:
         return state  # not a DOMnet's state: load_state_dict says what is wrong
-    n_old = index.shape[0]
+    n_old, n_new = index.shape[0], len(MATCH_CHANNELS) - index.shape[0]
     units, slots = weight.split([n_old * config.goal_dim, config.match_dim], dim=1)
-    return {**state, "match_index": torch.cat([index, torch.zeros_like(index[:1])]),
-            "match_proj.weight": torch.cat([units, torch.zeros_like(units[:, :config.goal_dim]), slots], dim=1)}
+    return {**state, "match_index": torch.cat([index, index.new_zeros((n_new, *index.shape[1:]))]),
+            "match_proj.weight": torch.cat([units, units.new_zeros((units.shape[0], n_new * config.goal_dim)), slots],
+                                           dim=1)}
