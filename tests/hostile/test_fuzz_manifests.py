@@ -166,6 +166,7 @@ def _load_hostile(root: Path, text: str) -> None:
 @example([("set", ("provenance",), f"{DEEP}100000")])
 @example([("set", ("limits", "max_steps"), f"{LONG_INT}5000")])
 @example([("set", ("model", "path"), "a\x00b")])
+@example([("set", ("featurizer", "position_scale"), 9_007_199_254_740_993)])
 def test_mutated_manifest_is_refused_or_loads_what_it_says(policy_root: Path, mutations: list) -> None:
     data = json.loads(json.dumps(BASE))
     for op, path, value in mutations:

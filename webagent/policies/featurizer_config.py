@@ -30,7 +30,9 @@ class FeaturizerConfig(BaseModel):
     max_classes: int = Field(default=4, ge=1, description="classes kept per element")
     max_spatial_neighbours: int = Field(default=16, ge=1, description="nearest ones kept")
     spatial_neighbours_need_text: bool = Field(default=True, description="the reference code pools only texty ones")
-    position_scale: float = Field(default=160.0, gt=0, description="pixels -> features (the task area is 160 wide)")
+    position_scale: float = Field(default=160.0, gt=0, le=1e6,
+                                  description="pixels -> features (the task area is 160 wide); bounded so a stored "
+                                              "value is read back as written (an integer past 2**53 is not)")
     max_elements: int = Field(default=1024, ge=1, description="leaf elements kept per page")
     max_goal_units: int = Field(default=64, ge=1, description="goal fields or utterance tokens kept")
     on_overflow: Literal["error", "truncate"] = Field(
