@@ -6,6 +6,7 @@ exception, and never a policy that fails on its first page."""
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import tempfile
 from pathlib import Path
@@ -16,6 +17,7 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from webagent.core import DOMElement, Goal, Observation
+from webagent.policies.featurizer_config import FeaturizationError
 from webagent.policies.manifest import MAX_MANIFEST_BYTES, ManifestError, load_manifest
 from webagent.runtime.errors import ModelLoadError, PolicyFileError
 from webagent.runtime.inference import OnnxPolicy
@@ -152,7 +154,12 @@ def _load_hostile(root: Path, text: str) -> None:
         assert str(path) in str(error) or "models" in str(error)  # names the manifest or its model file
         return
     _kept(json.loads(text), json.loads(policy.manifest.model_dump_json()), "manifest")
-    policy.decide(PAGE)  # a policy that loads runs: nothing in its settings is left to fail mid-run
+    try:
+        policy.decide(PAGE)  # a policy that loads runs: nothing in its settings is left to fail mid-run
+    except FeaturizationError as error:
+        # except a page beyond the manifest's own caps (max_elements, max_goal_units with on_overflow "error"),
+        # which is refused by name: the probe at load allows caps smaller than a page
+        assert re.search(r"> max_(elements|goal_units)=\d+", str(error)), error
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
@@ -167,6 +174,8 @@ def _load_hostile(root: Path, text: str) -> None:
 @example([("set", ("limits", "max_steps"), f"{LONG_INT}5000")])
 @example([("set", ("model", "path"), "a\x00b")])
 @example([("set", ("featurizer", "position_scale"), 9_007_199_254_740_993)])
+@example([("set", ("featurizer", "max_goal_units"), 1)])
+@example([("set", ("featurizer", "max_elements"), 1)])
 def test_mutated_manifest_is_refused_or_loads_what_it_says(policy_root: Path, mutations: list) -> None:
     data = json.loads(json.dumps(BASE))
     for op, path, value in mutations:
