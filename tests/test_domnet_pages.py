@@ -144,7 +144,27 @@ def date_picker_page(utterance: str = "Select 09/15/2016 as the date and hit sub
                        url="date-picker")
 
 
-ALL_PAGES = (login_user_page, click_checkboxes_page, email_inbox_page, email_forward_page, date_picker_page)
+def flight_results_page(utterance: str = "Book the cheapest one-way flight from: Anchorage, AK to: LAX on 12/01/2016.",
+                        flights: tuple[tuple[str, str], ...] = (("5h 23m", "$318"), ("1h 5m", "$129"),
+                                                                ("11h 40m", "$562")),
+                        fields: dict[str, str] | None = None) -> Observation:
+    """book-flight's results: one row per flight with its duration and a "Book flight for $N" button."""
+    elements = _frame() + [_el(4, 3, 4, "div", (0, 50, 160, 160), leaf=False, id="results")]
+    for i, (duration, price) in enumerate(flights):
+        row, top = 10 * (i + 1), 52 + 50 * i
+        elements += [
+            _el(row, 4, 5, "div", (0, top, 160, 48), leaf=False, classes=("flight",)),
+            _el(row + 1, row, 6, "div", (2, top, 60, 12), text="Depart:", classes=("flight-depart",)),
+            _el(row + 2, row, 6, "div", (2, top + 14, 60, 12), text=duration, classes=("time-duration",)),
+            _el(row + 3, row, 6, "button", (80, top + 30, 78, 16), text=f"Book flight for {price}",
+                classes=("flight-price",)),
+        ]
+    return Observation(goal=Goal(utterance=utterance, fields=fields or {}), elements=tuple(elements),
+                       url="flight-results")
+
+
+ALL_PAGES = (login_user_page, click_checkboxes_page, email_inbox_page, email_forward_page, date_picker_page,
+             flight_results_page)
 
 
 def test_pages_are_valid_observations() -> None:

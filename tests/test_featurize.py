@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 from test_domnet_pages import (
     ALL_PAGES,
     date_picker_page,
+    flight_results_page,
     click_checkboxes_page,
     email_forward_page,
     email_inbox_page,
@@ -33,7 +34,7 @@ from webagent.policies.action_coding import (
 from webagent.policies.featurize import Features, Featurizer, _bucket, collate, text_pieces
 from webagent.policies.featurizer_config import FeaturizationError, FeaturizerConfig
 from webagent.policies.goal_units import MATCH_CHANNELS, UTTERANCE_SHAPES
-from webagent.policies.page_structure import NEAR_CHUNK, TREE_DEPTHS
+from webagent.policies.page_structure import NEAR_CHUNK, ORDER_NAMES, TREE_DEPTHS, quantity
 from webagent.policies.manifest import load_manifest
 from webagent.policies.wordnet import find_wordnet
 from webagent.workflows.scene import scene_of
@@ -217,6 +218,42 @@ def test_a_date_pickers_month_and_day_match_the_goals_date() -> None:
     assert matched(page) == {}
 
 
+def test_order_flags_mark_the_first_last_least_and_greatest_of_each_kind() -> None:
+    """Flights' prices and durations: the cheapest and the dearest price button, the shortest and the longest
+    duration ("1h 5m" is shorter than "5h 23m"), and the first and last of each kind; the one results list is a
+    kind of one element and carries no flags."""
+    obs = flight_results_page()
+    features = Featurizer().featurize(obs)
+    flags = features.arrays["order"]
+
+    def marked(name: str) -> list[str]:
+        return [obs.by_ref[int(features.refs[e])].text for e in np.flatnonzero(flags[:, ORDER_NAMES.index(name)])]
+
+    assert marked("least_of_kind") == ["1h 5m", "Book flight for $129"]
+    assert marked("greatest_of_kind") == ["11h 40m", "Book flight for $562"]
+    assert marked("first_of_kind") == ["Depart:", "5h 23m", "Book flight for $318"]
+    assert marked("last_of_kind") == ["Depart:", "11h 40m", "Book flight for $562"]
+    tied = Featurizer().featurize(flight_results_page(flights=(("2h", "$99"), ("2h", "$99")))).arrays["order"]
+    assert not tied[:, 2:].any()  # all equal: nothing is least or greatest
+    assert quantity("$1,234.50") == 1234.5 and quantity("2 hours 3 minutes") == 123
+    assert quantity("12/01/2016") is None and quantity("3 of 10") is None
+    assert quantity("Book the cheapest one-way flight from here to there for me today please") is None
+
+
+def test_an_ordinal_in_the_goal_matches_the_element_in_that_place_of_its_kind() -> None:
+    """unit_is_place: "2nd" and "last" match the price button in that place among the three, and "third" the
+    third duration too; a number that is not an ordinal ("2") matches no place."""
+    place = MATCH_CHANNELS.index("unit_is_place")
+    obs = flight_results_page(utterance="Book the 2nd flight, not the last or the third. Press 2 times.")
+    features = Featurizer().featurize(obs)
+    hits = {unit: [obs.by_ref[int(features.refs[e])].text
+                   for e in np.flatnonzero(features.arrays["match"][:, u, place])]
+            for u, unit in enumerate(features.unit_texts) if features.arrays["match"][:, u, place].any()}
+    assert hits == {"2nd": ["Depart:", "1h 5m", "Book flight for $129"],
+                    "last": ["Depart:", "11h 40m", "Book flight for $562"],
+                    "third": ["Depart:", "11h 40m", "Book flight for $562"]}
+
+
 def test_utterance_tokens_carry_word_shapes() -> None:
     """A language goal's units are keyed by word shape: what tells the two names of an unseen phrasing apart
     (the sender is on the page, the recipient is not; neither is a dictionary word) from the words around them."""
@@ -316,7 +353,7 @@ def test_collate_pads_with_masks() -> None:
         spans = batch["tree_spans"][b, p.n_elements :]
         assert (spans[..., 0] == spans[..., 1]).all()  # padding has empty tree runs
         np.testing.assert_array_equal(batch["match"][b, : p.n_elements, : p.n_units], p.arrays["match"])
-    assert batch["goal_is_language"].tolist() == [False, False, True, True, True]
+    assert batch["goal_is_language"].tolist() == [False, False, True, True, True, True]
     with pytest.raises(FeaturizationError):
         collate([])
 

@@ -18,6 +18,7 @@ from webagent.policies.featurize import (
     HISTORY_KINDS,
     HISTORY_WIDTH,
     INPUT_NAMES,
+    HISTORY_INPUT_NAMES,
     PAGE_INPUT_NAMES,
     Featurizer,
     collate,
@@ -38,7 +39,8 @@ def test_history_of_keeps_element_actions_in_order() -> None:
     assert history_of(actions) == (PastAction(kind="click", ref=2), PastAction(kind="type", ref=2),
                                    PastAction(kind="press", ref=2))
     assert HISTORY_KINDS == ("click", "type", "double_click", "hover", "press")
-    assert INPUT_NAMES == (*PAGE_INPUT_NAMES, "acted", "history")
+    assert HISTORY_INPUT_NAMES == (*PAGE_INPUT_NAMES, "acted", "history")
+    assert INPUT_NAMES == (*HISTORY_INPUT_NAMES, "order")
 
 
 def test_history_arrays_mark_targets_kinds_and_counts() -> None:

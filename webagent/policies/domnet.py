@@ -2,7 +2,8 @@
 
 Reads top to bottom as the paper describes it:
   1. base element embedding: text, value, tag, classes, checked state, flags, position, colours, and what the
-     episode already did to the element (``acted``);
+     episode already did to the element (``acted``), and where it stands among the elements of its kind (``order``:
+     first, last, least or greatest quantity, which a goal's "last" or "cheapest" picks by);
   2. goal units: structured fields = [key; value] bags, language goals = [word shape; token] bags + a width-3
      convolution for local word context (the optional shape stands in for the paper's GloVe vectors:
      capitalised, sentence-initial, quoted, a dictionary word, on the page); goal-matching embedding of each
@@ -53,7 +54,7 @@ from webagent.policies.domnet_config import NETWORKS, DOMnetConfig  # noqa: F401
 from webagent.policies.featurize import ACTED_WIDTH, FLAG_NAMES, HISTORY_WIDTH, INPUT_NAMES
 from webagent.policies.featurizer_config import FeaturizerConfig
 from webagent.policies.goal_units import MATCH_CHANNELS
-from webagent.policies.page_structure import TREE_DEPTHS
+from webagent.policies.page_structure import ORDER_NAMES, TREE_DEPTHS
 
 # 1: scatter-max tree pooling over tree_groups; 2: run means over tree_spans, one shared neighbour map;
 # 3: a fourth goal-match channel (id / class names) and narrower default widths. (Word-shape keys for utterance
@@ -61,7 +62,9 @@ from webagent.policies.page_structure import TREE_DEPTHS
 # 4: the action-type head scores every kind of ACTION_KINDS (not just click / type), and a stop head.
 # 5: the episode's history (``acted`` per element, a ``history`` summary per page).
 # 6: a sixth goal-match channel, names_unit_date (a date picker's month and day).
-DOMNET_VERSION = 6
+# 7: the order flags (``order``: first / last / least / greatest of its kind) and a goal-match channel for places
+#    (unit_is_place: "the 3rd").
+DOMNET_VERSION = 7
 NEG = -1e9  # masked score before a softmax (finite, so an all-masked row gives no NaN)
 # p(stop) of an untrained stop head (its bias starts there, as a rare class's does in detection): a network that has
 # not learned what "done" looks like goes on acting, and the runtime's other limits end its runs as before.
@@ -108,6 +111,7 @@ DYNAMIC_AXES: dict[str, dict[int, str]] = {
     "goal_is_language": {0: "batch"},
     "acted": {0: "batch", 1: _E},
     "history": {0: "batch"},
+    "order": {0: "batch", 1: _E},
     "element_logp": {0: "batch", 1: _E},
     "type_logp": {0: "batch", 1: _E},
     "field_logp": {0: "batch", 1: _E, 2: _U},
@@ -181,7 +185,7 @@ class DOMnet(nn.Module):
         self.classes = nn.Embedding(fz.class_buckets, c.class_dim, padding_idx=0)
         self.checked = nn.Embedding(3, c.checked_dim)
         base_dim = (c.text_dim + c.value_dim + c.tag_dim + c.class_dim + c.checked_dim + len(FLAG_NAMES) + 4 + 8
-                    + ACTED_WIDTH)
+                    + ACTED_WIDTH + len(ORDER_NAMES))
         # 2. goal units and matching
         self.key_bag = PieceBag(self.pieces, c.goal_dim)
         self.unit_bag = PieceBag(self.pieces, c.goal_dim)
@@ -228,7 +232,7 @@ class DOMnet(nn.Module):
         flags: Tensor, geometry: Tensor, colors: Tensor, element_mask: Tensor, target_mask: Tensor,
         typeable_mask: Tensor, spatial_idx: Tensor, spatial_mask: Tensor, tree_spans: Tensor,
         unit_key_pieces: Tensor, unit_value_pieces: Tensor, unit_mask: Tensor, match: Tensor,
-        goal_is_language: Tensor, acted: Tensor, history: Tensor,
+        goal_is_language: Tensor, acted: Tensor, history: Tensor, order: Tensor,
     ) -> DOMnetOutput:  # fmt: skip
         c = self.config
         batch, n_elements = tag_ids.shape
@@ -244,7 +248,7 @@ class DOMnet(nn.Module):
             [
                 self.text_bag(text_pieces), self.value_bag(value_pieces), self.tag(tag_ids),
                 self.classes(class_ids).sum(-2) / class_count, self.checked(checked_ids), flags, geometry, colors,
-                acted,
+                acted, order,
             ],
             dim=-1,
         )  # fmt: skip

@@ -12,6 +12,8 @@ What the network sees per page:
   makes every subtree a contiguous run of elements, so tree neighbours are given as [start, end) runs;
 - the *goal units* are the goal fields (structured goal: key tokens + value tokens) or the utterance tokens
   (language goal, when the goal has no fields), optionally keyed by their word shape (UTTERANCE_SHAPES);
+- the *order* flags of each element among the elements of its kind (first, last, least and greatest quantity;
+  ``page_structure.ORDER_NAMES``): what a goal that picks by place or by rank needs and no element shows alone;
 - the *history*: per element, which kinds of action the episode has already taken on it and whether it was the
   last target (``acted``); per page, the last action's kind, how many actions were taken and how many of each kind
   (``history``). Whether a task is done, and what comes next, often shows in what was done rather than in the
@@ -41,7 +43,8 @@ from webagent.core.observation import Observation, PastAction
 from webagent.policies.featurizer_config import FeaturizationError, FeaturizerConfig
 from webagent.policies.goal_units import MATCH_CHANNELS, goal_units, goal_view, instruction_readings, match_features, \
     utterance_shapes
-from webagent.policies.page_structure import TREE_DEPTHS, preorder_leaf_index, spatial_neighbours, tree_spans
+from webagent.policies.page_structure import ORDER_NAMES, TREE_DEPTHS, order_flags, preorder_leaf_index, \
+    spatial_neighbours, tree_spans
 from webagent.policies.wordnet import candidate_dirs, find_wordnet, open_wordnet
 
 # Per-element scalar flags, in this order.
@@ -57,13 +60,15 @@ HISTORY_WIDTH = len(HISTORY_KINDS) + 1 + HISTORY_COUNT_BUCKETS + len(HISTORY_KIN
 ACTED_WIDTH = len(HISTORY_KINDS) + 1  # acted: [kinds taken on the element; it was the last target]
 
 # Network input names, in the order DOMnet.forward and an exported ONNX graph take them. Networks exported before
-# DOMnet read the history take the first ones only (PAGE_INPUT_NAMES), and are fed just those.
+# DOMnet read the history take the first ones only (PAGE_INPUT_NAMES), those before it read the order flags the
+# first ones and the history (HISTORY_INPUT_NAMES), and each is fed just those.
 PAGE_INPUT_NAMES: tuple[str, ...] = (
     "text_pieces", "value_pieces", "tag_ids", "class_ids", "checked_ids", "flags", "geometry", "colors",
     "element_mask", "target_mask", "typeable_mask", "spatial_idx", "spatial_mask", "tree_spans",
     "unit_key_pieces", "unit_value_pieces", "unit_mask", "match", "goal_is_language",
 )
-INPUT_NAMES: tuple[str, ...] = (*PAGE_INPUT_NAMES, "acted", "history")
+HISTORY_INPUT_NAMES: tuple[str, ...] = (*PAGE_INPUT_NAMES, "acted", "history")
+INPUT_NAMES: tuple[str, ...] = (*HISTORY_INPUT_NAMES, "order")
 # The network outputs ``decode_action`` reads, by whether the goal is language. An exported policy's graph keeps
 # only these for its goal kind: ONNX Runtime runs every node of a graph whatever is fetched, and the other typed
 # value head and the critic are about 14% of a forward at 200 elements.
@@ -217,6 +222,7 @@ class Featurizer:
             "match": match,
             "goal_is_language": np.array(goal.kind == "language"),
             **history_arrays(leaves, obs.history),
+            "order": order_flags(leaves).reshape(-1, len(ORDER_NAMES)),
         }
         return Features(
             arrays=arrays,

@@ -3,6 +3,7 @@ tokens, and the goal-match features of each element against each unit (numpy onl
 
 from __future__ import annotations
 
+import re
 from functools import lru_cache
 from typing import Iterable, Sequence
 
@@ -11,6 +12,7 @@ import numpy as np
 from webagent.core.dom import DOMElement
 from webagent.core.goal import Goal, token_spans
 from webagent.policies.featurizer_config import FeaturizationError, FeaturizerConfig
+from webagent.policies.page_structure import kind_positions
 from webagent.policies.wordnet import WordNet
 from webagent.workflows.scene import class_words, normalize_text
 from webagent.workflows.strings import calendar_date
@@ -28,6 +30,8 @@ MATCH_CHANNELS: tuple[str, ...] = (
     #                     ("09/15/2016"), or is the day of a date unit ("15"): a date picker's header and day cell.
     #                     Without it "December" and the goal's "09" share nothing, and whether the picker shows the
     #                     goal's month (click the day) or not (go to the previous one) cannot be read off the page
+    "unit_is_place",  # the unit is an ordinal ("3rd", "third", "last") and the element stands there among the
+    #                   elements of its kind (page_structure.kind_positions): "the 2nd input", "the last item"
 )
 # Word shapes of utterance tokens, the keys of a language goal's units (``FeaturizerConfig.utterance_keys``).
 # Hashed pieces say what a word is spelt like; these say what the paper's frozen GloVe vectors (and its random
@@ -213,6 +217,12 @@ def match_features(leaves: Sequence[DOMElement], unit_texts: Sequence[str], word
     unit_similar = [_similar_words(u) for u in unit_texts]
     unit_dates = [_unit_date(u) for u in unit_texts]
     dated = any(month is not None for month, _ in unit_dates)
+    unit_places = [_unit_place(u) for u in unit_texts]
+    if any(place is not None for place in unit_places):
+        position, count = kind_positions(leaves)
+        for u, place in enumerate(unit_places):
+            if place is not None:
+                out[:, u, 6] = (count >= 2) & (position == (count if place == LAST else place))
     for e, el in enumerate(leaves):
         text_norm, text_words = normalize_text(el.text), _words(el.text)
         value_words = _words(el.value) if el.value else ""
@@ -238,6 +248,23 @@ MONTHS = ("january", "february", "march", "april", "may", "june", "july", "augus
           "november", "december")
 # Month names and their abbreviations -> month number (read in short texts only: see _text_date_parts).
 _MONTH_WORDS = {**{m: i for i, m in enumerate(MONTHS, 1)}, **{m[:3]: i for i, m in enumerate(MONTHS, 1)}, "sept": 9}
+
+
+ORDINAL_WORDS = ("first", "second", "third", "fourth", "fifth", "sixth", "seventh", "eighth", "ninth", "tenth")
+LAST = 0  # the place _unit_place gives "last"
+_ORDINAL_SUFFIX = re.compile(r"(\d+)(st|nd|rd|th)")
+
+
+@lru_cache(maxsize=65536)
+def _unit_place(unit: str) -> int | None:
+    """The 1-based place a goal unit names ("3rd", "third"), LAST for "last", None for anything else."""
+    text = unit.strip().lower()
+    if text == "last":
+        return LAST
+    if text in ORDINAL_WORDS:
+        return ORDINAL_WORDS.index(text) + 1
+    suffixed = _ORDINAL_SUFFIX.fullmatch(text)
+    return (int(suffixed.group(1)) or None) if suffixed else None
 
 
 @lru_cache(maxsize=65536)

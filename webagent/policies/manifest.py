@@ -22,7 +22,7 @@ from webagent.core.errors import WebAgentError
 from webagent.core.limits import DEFAULT_MAX_STEPS, MAX_SECONDS_LIMIT, MAX_STEPS_LIMIT
 from webagent.core.files import atomic_write_text
 from webagent.policies.action_coding import ACTION_KINDS, LEGACY_ACTION_KINDS
-from webagent.policies.featurize import INPUT_NAMES, PAGE_INPUT_NAMES
+from webagent.policies.featurize import HISTORY_INPUT_NAMES, INPUT_NAMES, PAGE_INPUT_NAMES
 from webagent.policies.featurizer_config import FeaturizerConfig
 from webagent.policies.goal_profile import GoalProfile
 
@@ -190,7 +190,8 @@ def load_manifest(path: str | os.PathLike[str]) -> PolicyManifest:
     except ValidationError as error:
         problems = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in error.errors()[:5])
         raise ManifestError(path, f"invalid manifest ({problems})") from error
-    if manifest.model.input_names not in (INPUT_NAMES, PAGE_INPUT_NAMES):  # DOMnet 4 and older read no history
+    # DOMnet 4 and older read no history, DOMnet 5 and 6 no order flags
+    if manifest.model.input_names not in (INPUT_NAMES, HISTORY_INPUT_NAMES, PAGE_INPUT_NAMES):
         raise ManifestError(path, f"model inputs {list(manifest.model.input_names)} are not this webagent's "
                                   f"featurizer outputs {list(INPUT_NAMES)}")
     return manifest

@@ -35,6 +35,7 @@ from webagent.policies.action_coding import (
 from webagent.policies.featurize import Features, Featurizer, collate
 from webagent.policies.featurizer_config import FeaturizerConfig
 from webagent.policies.goal_units import MATCH_CHANNELS
+from webagent.policies.page_structure import ORDER_NAMES
 
 CHECKPOINT_FORMAT = "webagent.domnet"
 CHECKPOINT_VERSION = 1
@@ -279,20 +280,39 @@ class NeuralPolicy:
             raise PolicyLoadError(path, f"not a {CHECKPOINT_FORMAT} checkpoint")
         if blob.get("version") != CHECKPOINT_VERSION:
             raise PolicyLoadError(path, f"checkpoint version {blob.get('version')}, expected {CHECKPOINT_VERSION}")
-        if blob.get("domnet") == 5:  # DOMnet 6 only appended a goal-match channel
-            blob = {**blob, "domnet": DOMNET_VERSION,
-                    "state_dict": widen_match_channels(blob["state_dict"], DOMnetConfig(**blob["model"]))}
+        if blob.get("domnet") in (5, 6):  # DOMnet 6 and 7 only appended goal-match channels and inputs
+            config = DOMnetConfig(**blob["model"])
+            state = widen_match_channels(blob["state_dict"], config)
+            if blob["domnet"] < 7:
+                state = widen_base(state, config, ORDER_NAMES)
+            blob = {**blob, "domnet": DOMNET_VERSION, "state_dict": state}
         if blob.get("domnet") != DOMNET_VERSION:  # checkpoints before DOMnet 4 did not say
             raise PolicyLoadError(path, f"a DOMnet {blob.get('domnet', '3 or older')} network; this webagent's is "
                                         f"DOMnet {DOMNET_VERSION} (every action kind, a stop head, the "
-                                        "episode's history, date-picker matching), and the weights do not carry "
-                                        "over: retrain it, or export it with the webagent that trained it")
+                                        "episode's history, date-picker matching, order flags), and the weights "
+                                        "do not carry over: retrain it, or export it with the webagent that "
+                                        "trained it")
         policy = cls(FeaturizerConfig(**blob["featurizer"]), DOMnetConfig(**blob["model"]), greedy=greedy)
         try:
             policy.model.load_state_dict(blob["state_dict"])
         except RuntimeError as error:
             raise PolicyLoadError(path, f"weights do not fit the stored config ({error})") from error
         return policy
+
+
+def widen_base(state: dict[str, Tensor], config: DOMnetConfig, appended: Sequence[str]) -> dict[str, Tensor]:
+    """A state dict of a DOMnet whose base element embedding ended before ``appended`` (per-element inputs added
+    at its end since), with zero weights for them: the layers reading the aligned embedding (the base, then the
+    goal match) get zero columns where the new inputs sit, so the network computes what it did."""
+    weight = state.get("neighbour_affine.weight")
+    if weight is None:
+        return state  # not a DOMnet's state: load_state_dict says what is wrong
+    at = weight.shape[1] - config.match_dim  # the old base width: where the appended inputs go
+    out = dict(state)
+    for name in ("neighbour_affine.weight", "element_proj.weight"):
+        w = state[name]
+        out[name] = torch.cat([w[:, :at], w.new_zeros((w.shape[0], len(appended))), w[:, at:]], dim=1)
+    return out
 
 
 def widen_match_channels(state: dict[str, Tensor], config: DOMnetConfig) -> dict[str, Tensor]:

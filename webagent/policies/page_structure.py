@@ -3,6 +3,7 @@ common ancestor, and the 30 px spatial neighbours (numpy only)."""
 
 from __future__ import annotations
 
+import re
 from typing import Sequence
 
 import numpy as np
@@ -111,3 +112,71 @@ def _near_pair_indices(boxes: np.ndarray, candidates: np.ndarray) -> tuple[np.nd
         rows.append(chunk[r])
         cols.append(candidates[reach[c]])
     return np.concatenate(rows), np.concatenate(cols)
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# Elements of one kind: where each stands among them, and which holds the least or greatest quantity
+
+# Per-element order flags (DOMnet's ``order`` input), in this order. A kind is the elements that look alike to a
+# person scanning the page: the same tag, classes and depth (list items, result rows, a result's price button).
+# Goals pick among them by place ("the last item", "the 2nd input") or by what they show ("the cheapest flight",
+# "the shortest one"), and neither can be read off one element alone: whether $123 is the cheapest depends on the
+# other prices. A kind of one element has no flags set.
+ORDER_NAMES: tuple[str, ...] = ("first_of_kind", "last_of_kind", "least_of_kind", "greatest_of_kind")
+QUANTITY_MAX_WORDS = 6  # longer texts (sentences, body text) mention numbers in passing
+_DURATION_UNITS = {"d": 1440.0, "day": 1440.0, "days": 1440.0, "h": 60.0, "hr": 60.0, "hrs": 60.0, "hour": 60.0,
+                   "hours": 60.0, "m": 1.0, "min": 1.0, "mins": 1.0, "minute": 1.0, "minutes": 1.0,
+                   "s": 1 / 60, "sec": 1 / 60, "secs": 1 / 60, "second": 1 / 60, "seconds": 1 / 60}
+_QUANTITY_PART = re.compile(r"(\d+(?:[.,]\d+)*)\s*([a-z]*)")
+
+
+def kind_positions(leaves: Sequence[DOMElement]) -> tuple[np.ndarray, np.ndarray]:
+    """([E] 1-based place of each leaf among the leaves of its kind in document order, [E] how many there are)."""
+    kinds = [(e.tag, e.classes, e.depth) for e in leaves]
+    counts: dict[tuple, int] = {}
+    position = np.zeros(len(leaves), dtype=np.int64)
+    for i, kind in enumerate(kinds):
+        counts[kind] = position[i] = counts.get(kind, 0) + 1
+    return position, np.array([counts[k] for k in kinds], dtype=np.int64)
+
+
+def quantity(text: str) -> float | None:
+    """The one quantity a short text shows: a number ("$1,234", "12.5 kg"), or a duration of several units
+    ("5h 23m" -> 323 minutes); None for texts with no number, with numbers that do not add up to one quantity
+    ("3 of 10", "12/01/2016"), or longer than QUANTITY_MAX_WORDS words."""
+    lowered = text.strip().lower()
+    if not lowered or len(lowered.split()) > QUANTITY_MAX_WORDS:
+        return None
+    parts = _QUANTITY_PART.findall(lowered)
+    if parts and all(unit in _DURATION_UNITS for _, unit in parts):  # "1h" and "45m" compare in minutes
+        return sum(_number(value) * _DURATION_UNITS[unit] for value, unit in parts)
+    return _number(parts[0][0]) if len(parts) == 1 else None
+
+
+def _number(digits: str) -> float:
+    # A comma groups thousands ("1,234"); a decimal comma ("12,5") reads as grouping too, which keeps the order of
+    # prices written alike on one page, the only thing the flags compare.
+    whole, _, fraction = digits.replace(",", "").partition(".")
+    return float(f"{whole}.{fraction.replace('.', '')}" if fraction else whole)
+
+
+def order_flags(leaves: Sequence[DOMElement]) -> np.ndarray:
+    """[E, len(ORDER_NAMES)] float32 of 0/1 (see ORDER_NAMES). Least and greatest are set on every leaf that ties
+    for them, and only when at least two of the kind show a quantity and they are not all equal."""
+    position, count = kind_positions(leaves)
+    out = np.zeros((len(leaves), len(ORDER_NAMES)), dtype=np.float32)
+    several = count >= 2
+    out[:, 0] = several & (position == 1)
+    out[:, 1] = several & (position == count)
+    groups: dict[tuple, list[tuple[int, float]]] = {}
+    for i, e in enumerate(leaves):
+        amount = quantity(e.text)
+        if several[i] and amount is not None:
+            groups.setdefault((e.tag, e.classes, e.depth), []).append((i, amount))
+    for members in groups.values():
+        amounts = [a for _, a in members]
+        if len(members) >= 2 and min(amounts) < max(amounts):
+            for i, amount in members:
+                out[i, 2] = amount == min(amounts)
+                out[i, 3] = amount == max(amounts)
+    return out
