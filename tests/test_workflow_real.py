@@ -113,3 +113,54 @@ def test_choosing_from_a_select_is_typing_a_goal_value_into_it() -> None:
     assert first.startswith('Type(Tag("select"),Field('), first
     rewards = asyncio.run(greedy_rewards("choose-list", policy, list(range(424242, 424252)), 4))
     assert all(r > 0 for r in rewards), rewards  # a wrong or unchanged option fails (reward -1)
+
+
+def _until_edges(demo) -> list[tuple[int, str]]:
+    lattice = induce_lattice(demo)
+    return [(i, str(e)) for i, out in enumerate(lattice.edges) for e in out if e.kind == "until"]
+
+
+def test_prev_clicks_until_the_goals_month_become_one_until_step() -> None:
+    """choose-date-nodelay's demos click Prev until the picker shows the goal's month: that run is a step repeated
+    until the page shows Field("month"), past the run; a demo of a December goal (no Prev) has none, and the click
+    that opened the picker (no month shown before it) is no such step."""
+    demos = first_successful_demos("choose-date-nodelay", 10)
+    by_month = {demo.goal.fields["month"]: demo for demo in demos}
+    september = by_month["9"]
+    until = _until_edges(september)
+    assert until and all(text.endswith('until Shows(Field("month"))') for _, text in until)
+    first = min(i for i, _ in until)
+    lattice = induce_lattice(september)
+    runs_to = {e.target for e in lattice.edges[first] if e.kind == "until"}
+    clicked = [s.observation.by_ref[s.action.ref].text for s in september.steps if hasattr(s.action, "ref")]
+    assert clicked[first:first + 3] == ["Prev"] * 3 and clicked[first + 3] != "Prev"  # December -> September
+    assert runs_to == {first + 3}
+    assert all(i >= 1 for i, _ in until)  # not the click that opened the picker (step 0)
+
+
+def test_an_until_step_clicks_prev_as_often_as_each_goal_needs() -> None:
+    """The September demo's lattice, greedy, on fresh goals of other months: the until step clicks Prev as often as
+    the goal's month needs (none for December), where the demo's own count of Prev clicks fits one month only."""
+    demos = first_successful_demos("choose-date-nodelay", 10)
+    september = next(d for d in demos if d.goal.fields["month"] == "9")
+    policy = WorkflowPolicy([induce_lattice(september)])
+
+    async def run() -> list[tuple[str, int, float]]:
+        env = await AsyncWebEnv.create("miniwob:choose-date-nodelay", max_steps=20)
+        try:
+            out = []
+            for seed in range(40):
+                episode = await rollout(env, policy.greedy(), seed=seed, split="test", rng=np.random.default_rng(0))
+                prevs = sum(1 for s in episode.steps
+                            if "prev" in (s.observation.by_ref[s.action.ref].text.lower()
+                                          if getattr(s.action, "ref", None) in s.observation.by_ref else ""))
+                out.append((episode.goal.fields["month"], prevs, episode.reward))
+            return out
+        finally:
+            await env.close()
+
+    results = asyncio.run(run())
+    months = {month for month, _, _ in results}
+    assert len(months) >= 4, results  # the seeds ask for several months
+    assert all(prevs == 12 - int(month) for month, prevs, _ in results), results
+    assert sum(reward > 0 for _, _, reward in results) >= 0.9 * len(results), results

@@ -15,7 +15,7 @@ from webagent.policies.featurizer_config import FeaturizationError, FeaturizerCo
 from webagent.policies.page_structure import kind_positions
 from webagent.policies.wordnet import WordNet
 from webagent.workflows.scene import class_words, normalize_text
-from webagent.workflows.strings import calendar_date
+from webagent.workflows.strings import calendar_date, text_months, value_month
 
 # Goal-match channels of ``match[e, u, c]``.
 MATCH_CHANNELS: tuple[str, ...] = (
@@ -244,12 +244,6 @@ def match_features(leaves: Sequence[DOMElement], unit_texts: Sequence[str], word
     return out
 
 
-MONTHS = ("january", "february", "march", "april", "may", "june", "july", "august", "september", "october",
-          "november", "december")
-# Month names and their abbreviations -> month number (read in short texts only: see _text_date_parts).
-_MONTH_WORDS = {**{m: i for i, m in enumerate(MONTHS, 1)}, **{m[:3]: i for i, m in enumerate(MONTHS, 1)}, "sept": 9}
-
-
 ORDINAL_WORDS = ("first", "second", "third", "fourth", "fifth", "sixth", "seventh", "eighth", "ninth", "tenth")
 LAST = 0  # the place _unit_place gives "last"
 _ORDINAL_SUFFIX = re.compile(r"(\d+)(st|nd|rd|th)")
@@ -271,24 +265,17 @@ def _unit_place(unit: str) -> int | None:
 def _unit_date(unit: str) -> tuple[int | None, int | None]:
     """(month, day) a goal unit names: a month number 1-12 ("09") or name gives its month; a calendar date gives
     its month and day; anything else (None, None)."""
-    text = unit.strip().lower()
-    if text.isdigit() and len(text) <= 2 and 1 <= int(text) <= 12:
-        return int(text), None
-    if text in _MONTH_WORDS:
-        return _MONTH_WORDS[text], None
-    date = calendar_date(text)
-    return (date[1], date[2]) if date is not None else (None, None)
+    date = calendar_date(unit.strip())
+    return value_month(unit), date[2] if date is not None else None
 
 
 @lru_cache(maxsize=65536)
 def _text_date_parts(text: str) -> tuple[frozenset[int], int | None]:
     """The months a short element text names ("December 2016", "Dec") and the day it is (a text that is just a
-    number 1-31); texts longer than SIMILAR_MAX_WORDS name none (body text mentions months in passing)."""
+    number 1-31); texts longer than MONTH_TEXT_MAX_WORDS name none (body text mentions months in passing)."""
     words = _words(text).split()
-    if not words or len(words) > SIMILAR_MAX_WORDS:
-        return frozenset(), None
     day = int(words[0]) if len(words) == 1 and words[0].isdigit() and 1 <= int(words[0]) <= 31 else None
-    return frozenset(_MONTH_WORDS[w] for w in words if w in _MONTH_WORDS), day
+    return text_months(words), day
 
 
 @lru_cache(maxsize=65536)

@@ -28,6 +28,7 @@ from webagent.workflows.candidates import (  # noqa: F401 - defined here before 
 )
 from webagent.workflows.induction_config import InductionConfig
 from webagent.workflows.lattice import Edge, EdgeKind, WorkflowLattice, dom_diff
+from webagent.workflows.scene import scene_of
 
 
 def equivalent_actions(obs: Observation, action: ElementAction | Unresolved,
@@ -108,6 +109,42 @@ def _edges(obs: Observation, actions: Sequence[ElementAction], target: int, kind
     return [Edge(target, step, initial_logit(size, best, config), kind) for step, size in ranked]
 
 
+def _same_action(before: Observation, a: ElementAction | Unresolved, after: Observation,
+                 b: ElementAction | Unresolved) -> bool:
+    """The same kind of action (and key) on the same-looking element in the same place: a date picker redraws its
+    header on every Prev click, so the Prev the person clicked again is a new element with a new ref."""
+    if type(a) is not type(b) or not isinstance(a, (Click, DoubleClick, Press)) or getattr(a, "key", None) != \
+            getattr(b, "key", None):
+        return False
+    x, y = before.by_ref.get(a.ref), after.by_ref.get(b.ref)
+    return x is not None and y is not None and (x.tag, x.text, x.classes, x.left, x.top, x.width, x.height) == \
+        (y.tag, y.text, y.classes, y.left, y.top, y.width, y.height)
+
+
+def _until_edges(demo: Demo, states: Sequence[Observation], i: int, out: Sequence[Edge],
+                 config: InductionConfig) -> list[Edge]:
+    """Action ``i`` and the same action right after it (Prev, Prev) as one step repeated until the page shows a
+    goal field: when before them the page showed another value of the field's kind (the picker on December for a
+    goal in October, ``Scene.shows_another``) and after them the field's value, the count was the goal's, not the
+    demo's. The step's candidates each get an ``until`` edge past the run. A click that opened the picker showed
+    no month before it, so it is no such step."""
+    action = demo.steps[i].action
+    if not isinstance(action, (Click, DoubleClick, Press)):
+        return []
+    end = i + 1
+    while end < len(demo.steps) and _same_action(demo.steps[i].observation, action, demo.steps[end].observation,
+                                                 demo.steps[end].action):
+        end += 1
+    if end >= len(states):
+        return []
+    before, after = scene_of(states[i]), scene_of(states[end])
+    shown = [name for name in demo.goal.fields if before.shows_another(name) and after.shows(name)]
+    if not shown:
+        return []
+    return [Edge(end, edge.step, edge.init_logit + config.until_logit, "until", until=shown[0])
+            for edge in out if edge.kind == "step" and edge.step is not None]
+
+
 def initial_logit(size: int, best: int, config: InductionConfig) -> float:
     """Authors: best_logit for the smallest action sets, 0 otherwise; plus our prior -size_prior * log(size)."""
     return (config.best_logit if size == best else 0.0) - config.size_prior * math.log(max(size, 1))
@@ -152,6 +189,7 @@ def induce_lattice(demo: Demo, config: InductionConfig = InductionConfig()) -> W
                 single = _action_from_diff(obs, states[j], changed[0])
                 if single is not None and not set_by_picker(obs, single, span):
                     out += _edges(obs, [single], j, "shortcut", config)
+        out += _until_edges(demo, states, i, out, config)
         if not out:  # nothing expresses this action: let the policy move past it rather than stop here
             out.append(Edge(i + 1, None, config.skip_logit, "skip"))
         edges.append(tuple(out))

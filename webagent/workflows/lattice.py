@@ -2,7 +2,9 @@
 
 Vertex ``i`` is "about to perform demonstrated action ``i``" (vertex ``n_steps`` = done). Every edge leaving a
 vertex is one choice of the workflow policy: a workflow step leading to the next vertex, a shortcut step that
-does the work of several demonstrated actions at once (``i -> j``, ``j <= i + 5``), or a skip (no action).
+does the work of several demonstrated actions at once (``i -> j``, ``j <= i + 5``), a skip (no action), or a
+step repeated until the page shows a goal field (``until``: the demo clicked Prev until the picker showed the
+goal's month, and another goal needs another count of clicks, none included).
 """
 
 from __future__ import annotations
@@ -14,25 +16,30 @@ from webagent.core.dom import DOMElement
 from webagent.core.goal import Goal
 from webagent.core.observation import Observation
 from webagent.workflows.constraints import WorkflowStep
+from webagent.workflows.strings import Field
 
-EdgeKind = Literal["step", "shortcut", "skip"]
+EdgeKind = Literal["step", "shortcut", "skip", "until"]
 
 
 @dataclass(frozen=True)
 class Edge:
-    """``step`` None means skip: the cursor moves to ``target`` without acting."""
+    """``step`` None means skip: the cursor moves to ``target`` without acting. ``until`` (kind "until"): the step
+    is taken while the page does not show goal field ``until`` (``Scene.shows``), then the cursor moves on."""
 
     target: int
     step: WorkflowStep | None
     init_logit: float
     kind: EdgeKind
+    until: str | None = None
 
     @property
     def is_skip(self) -> bool:
         return self.step is None
 
     def __str__(self) -> str:
-        return "Skip" if self.step is None else str(self.step)
+        if self.step is None:
+            return "Skip"
+        return f"{self.step} until Shows({Field(self.until)})" if self.until is not None else str(self.step)
 
 
 @dataclass(frozen=True)

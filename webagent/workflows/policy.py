@@ -2,7 +2,8 @@
 
 Per episode: choose demo ``d`` by goal similarity; at lattice vertex ``i`` sample an edge from
 softmax(psi[d][i]); a skip edge moves the cursor without acting, a step edge yields an action drawn uniformly
-from ``step(obs)`` (an empty set ends the episode): a Click, DoubleClick, Hover, Press (with the step's key) or Type
+from ``step(obs)`` (an empty set ends the episode), an until edge does so again at each page until the page shows
+its goal field (then moves on, or at once if it already does): a Click, DoubleClick, Hover, Press (with the step's key) or Type
 on an element its kind can act on, so every action pi_w takes is valid on the page it saw. Learning is REINFORCE on
 ``log sum_z p(a|z) pi(z)`` with a tabular EMA baseline per (demo, vertex):
 
@@ -26,8 +27,8 @@ from webagent.core.files import atomic_write_text, read_text
 from webagent.core.goal import Goal, closed_fields
 from webagent.core.observation import Observation
 from webagent.workflows.induction_config import WorkflowPolicyConfig
-from webagent.workflows.lattice import WorkflowLattice
-from webagent.workflows.scene import scene_of
+from webagent.workflows.lattice import Edge, WorkflowLattice
+from webagent.workflows.scene import Scene, scene_of
 
 
 class WorkflowScoresError(WebAgentError, ValueError):
@@ -94,14 +95,16 @@ class WorkflowActor:
         self.cursor = 0
         self.trace = WorkflowTrace(demo)
         self.done = False
+        self.repeating: int | None = None  # the until edge being repeated at the cursor, how often it acted, and
+        self.repeats = 0                   # its last action
+        self.repeated: Action | None = None
 
     def _choose(self, obs: Observation, probs: np.ndarray) -> int:
         if not self.greedy:
             return int(self.rng.choice(len(probs), p=probs))
         edges = self.lattice.edges[self.cursor]
         for k in np.argsort(-probs, kind="stable"):
-            step = edges[k].step
-            if step is None or step.size(scene_of(obs)) > 0:
+            if _executable(edges[k], scene_of(obs)):
                 return int(k)
         return int(np.argmax(probs))
 
@@ -109,31 +112,54 @@ class WorkflowActor:
         scene = scene_of(obs)
         while not self.done and self.cursor < self.lattice.n_steps:
             edges = self.lattice.edges[self.cursor]
+            if self.repeating is not None:  # an until edge already chosen here: no new choice, no new trace step
+                edge = edges[self.repeating]
+                if scene.shows(edge.until) or self.repeats >= self.policy.config.max_repeats:
+                    self.repeating, self.cursor = None, edge.target
+                    continue
+                actions = edge.step.actions(obs)
+                if not actions:
+                    break
+                self.repeats += 1
+                # the same element again while the step still selects it: a step that selects both arrows of a
+                # spinner would otherwise walk at random instead of counting up
+                same = [a for a in actions if a == self.repeated]
+                self.repeated = same[0] if same else actions[int(self.rng.integers(len(actions)))]
+                return self.repeated
             allowed = None
             if self.policy.config.executable_only and not self.greedy:
-                allowed = np.array([e.step is None or e.step.size(scene) > 0 for e in edges])
+                allowed = np.array([_executable(e, scene) for e in edges])
                 allowed = allowed if allowed.any() else None
             probs = softmax(self.policy.logits[self.trace.demo][self.cursor], allowed)
             k = self._choose(obs, probs)
             edge = edges[k]
-            actions = [] if edge.step is None else edge.step.actions(obs)
-            if edge.step is not None and not actions:
-                self.trace.steps.append(TraceStep(self.cursor, k, np.eye(len(edges))[k], allowed))
-                break
-            if edge.step is None:
+            if edge.step is None or (edge.until is not None and scene.shows(edge.until)):
                 self.trace.steps.append(TraceStep(self.cursor, k, np.eye(len(edges))[k], allowed))
                 self.cursor = edge.target
                 continue
+            actions = edge.step.actions(obs)
+            if not actions:
+                self.trace.steps.append(TraceStep(self.cursor, k, np.eye(len(edges))[k], allowed))
+                break
             action = actions[int(self.rng.integers(len(actions)))]
             likelihood = np.zeros(len(edges))
             for j, other in enumerate(edges):
                 if other.step is not None and other.step.contains(scene, action):
                     likelihood[j] = max(1.0 / other.step.size(scene), self.policy.config.min_action_prob)
             self.trace.steps.append(TraceStep(self.cursor, k, likelihood, allowed))
-            self.cursor = edge.target
+            if edge.until is not None:
+                self.repeating, self.repeats, self.repeated = k, 1, action
+            else:
+                self.cursor = edge.target
             return action
         self.done = True
         return Terminate()
+
+
+def _executable(edge: Edge, scene: Scene) -> bool:
+    """Whether taking ``edge`` on this page does something or moves on: a skip, a step that selects an element,
+    an until edge whose field the page already shows."""
+    return edge.step is None or edge.step.size(scene) > 0 or (edge.until is not None and scene.shows(edge.until))
 
 
 class WorkflowPolicy:

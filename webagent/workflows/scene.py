@@ -17,6 +17,7 @@ from webagent.core.cache import IdentityCache
 from webagent.core.dom import DOMElement
 from webagent.core.goal import Goal
 from webagent.core.observation import Observation
+from webagent.workflows.strings import text_months, value_month
 
 # InGroup's group of an element: the subtree of its ancestor this many levels up (a tweet, an email row, a card).
 GROUP_LEVELS = 2
@@ -157,6 +158,32 @@ class Scene:
 
     def pick(self, mask: np.ndarray) -> list[DOMElement]:
         return [self.elements[k] for k in np.flatnonzero(mask)]
+
+    def shows(self, field: str) -> bool:
+        """Whether the page shows goal field ``field``'s value where a repeated action brings it: a short text
+        names its month when it names one (a date picker's header, "December 2016", for "11/16/2016"), else an
+        input holds it (a spinner's "5"). Texts are not searched for other values: the instruction itself is often
+        on the page."""
+        return self._showing(field)[0]
+
+    def shows_another(self, field: str) -> bool:
+        """Whether the page shows a value of the kind of goal field ``field``'s, but not its value (the picker is on
+        another month, the spinner at another number): where stepping on can reach it."""
+        shown, other = self._showing(field)
+        return other and not shown
+
+    def _showing(self, field: str) -> tuple[bool, bool]:
+        value = self.goal.fields.get(field)
+        if value is None or not value.strip():
+            return False, False
+        month = value_month(value)
+        if month is not None:
+            named = set().union(*(text_months(text_tokens(e.text.lower())) for e in self.elements if e.text))
+            return month in named, bool(named - {month})
+        wanted = normalize_text(value)
+        held = {normalize_text(e.value) for e in self.elements if e.value is not None and e.is_typeable}
+        held.discard("")
+        return wanted in held, bool(held - {wanted})
 
 
 _scenes: IdentityCache[Observation, Scene] = IdentityCache(maxsize=256)

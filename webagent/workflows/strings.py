@@ -82,6 +82,31 @@ def calendar_date(text: str) -> tuple[int, int, int] | None:
     return (year, month, day) if 1 <= month <= 12 and 1 <= day <= 31 else None
 
 
+MONTHS = ("january", "february", "march", "april", "may", "june", "july", "august", "september", "october",
+          "november", "december")
+# Month names and their abbreviations -> month number (read in short texts only: see text_months).
+MONTH_WORDS = {**{m: i for i, m in enumerate(MONTHS, 1)}, **{m[:3]: i for i, m in enumerate(MONTHS, 1)}, "sept": 9}
+MONTH_TEXT_MAX_WORDS = 3  # longer texts (body text) mention months in passing
+
+
+def value_month(value: str) -> int | None:
+    """The month a goal value names: a month number 1-12 ("09"), a month name, or a calendar date's month."""
+    text = value.strip().lower()
+    if text.isdigit() and len(text) <= 2 and 1 <= int(text) <= 12:
+        return int(text)
+    if text in MONTH_WORDS:
+        return MONTH_WORDS[text]
+    date = calendar_date(text)
+    return date[1] if date is not None else None
+
+
+def text_months(words: list[str]) -> frozenset[int]:
+    """The months a short text's lower-cased words name ("december 2016", "dec"); none past MONTH_TEXT_MAX_WORDS."""
+    if not words or len(words) > MONTH_TEXT_MAX_WORDS:
+        return frozenset()
+    return frozenset(MONTH_WORDS[w] for w in words if w in MONTH_WORDS)
+
+
 @dataclass(frozen=True)
 class Day:
     """``Day(Field(name))``: the day of the month, without a leading zero, of goal field ``name`` when its value is
