@@ -48,3 +48,17 @@ def test_goals_fields_utterances_seeds_and_splits(run, browser):
     finally:
         run(env.close())
         run(structured.close())
+
+
+def test_a_flight_wrappers_instruction_table_is_not_part_of_the_page(run, browser):
+    """flight.Alaska-auto shows its goal as a table beside the site's iframe; MiniWoB's getDOMInfo (what the human
+    demos hold) is the iframe's, so the observation leaves the table out, while the site's form is all there."""
+    env = run(AsyncWebEnv.create("miniwob:flight.Alaska-auto", browser=browser))
+    try:
+        obs = run(env.reset(seed=5))[0]
+    finally:
+        run(env.close())
+    ids = {e.id for e in obs.elements}
+    assert {"geo-from", "geo-to", "departure-date"} <= ids
+    assert not {"query-wrap", "query-pretty", "reward-reason"} & ids
+    assert not any(e.tag in ("td", "th") and e.text == obs.goal.fields["Departure City"] for e in obs.elements)

@@ -22,7 +22,10 @@
 (() => {
   if (window.__webagent) return window.__webagent;
 
-  const SKIP_IDS_MINIWOB = new Set(['reward-display', 'sync-task-cover', 'click-canvas', 'query']);
+  // What MiniWoB's getDOMInfo leaves out: its own display and the instruction. The flight tasks' wrapper shows
+  // the instruction as a table (#query-wrap) beside the site's iframe, and their getDOMInfo is the iframe's, so
+  // the human demos never saw the table; a step Text(Field("day")) would click its "18" instead of the calendar's.
+  const SKIP_IDS_MINIWOB = new Set(['reward-display', 'sync-task-cover', 'click-canvas', 'query', 'query-wrap']);
   const DOC_ID = Math.random().toString(36).slice(2) + Date.now().toString(36);
   const state = { nextRef: 1, byRef: new Map(), epoch: null };
 
