@@ -254,6 +254,25 @@ def test_an_ordinal_in_the_goal_matches_the_element_in_that_place_of_its_kind() 
                     "third": ["Depart:", "11h 40m", "Book flight for $562"]}
 
 
+def test_what_the_utterance_says_as_written_names_the_element_and_its_units() -> None:
+    """said_with_unit: grid-coordinate's "(2,-1)" names the point whose id is "(2,-1)" and both fields, and not
+    "(-1,2)" or "(-2,1)", which hold the same numbers; a one-word text is the other channels' business."""
+    said = MATCH_CHANNELS.index("said_with_unit")
+    goal_text = "Click on the grid coordinate (2,-1)."
+    points = ("(2,-1)", "(-1,2)", "(-2,1)", "(2,1)")
+    page = (DOMElement(ref=1, tag="body", is_leaf=False, width=160.0, height=160.0),
+            *(DOMElement(ref=2 + i, parent=1, depth=2, tag="circle", id=point, classes=("plot-point",),
+                         left=30.0 * i, width=10.0, height=10.0) for i, point in enumerate(points)),
+            DOMElement(ref=9, parent=1, depth=2, tag="span", text="2", top=50.0, width=10.0, height=10.0))
+    for goal in (Goal(utterance=goal_text, fields={"x": "2", "y": "-1"}), Goal(utterance=goal_text)):
+        features = Featurizer().featurize(Observation(goal=goal, elements=page))
+        match = features.arrays["match"][..., said]
+        hits = {int(features.refs[e]) for e in np.flatnonzero(match.any(axis=1))}
+        assert hits == {2}, goal
+        units = [features.unit_texts[u] for u in np.flatnonzero(match[features.index_of(2)])]
+        assert units == (["2", "-1"] if goal.fields else ["(", "2", ",", "-", "1", ")"]), units
+
+
 def test_utterance_tokens_carry_word_shapes() -> None:
     """A language goal's units are keyed by word shape: what tells the two names of an unseen phrasing apart
     (the sender is on the page, the recipient is not; neither is a dictionary word) from the words around them."""

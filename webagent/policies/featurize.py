@@ -196,7 +196,7 @@ class Featurizer:
         goal = goal_view(obs.goal, cfg)
         keys, unit_texts, spans = goal_units(goal, cfg)
         spatial_idx, spatial_mask = spatial_neighbours(leaf_index, obs, cfg)
-        match = match_features(leaves, unit_texts, self.wordnet)
+        match = match_features(leaves, unit_texts, self.wordnet, goal.utterance or "", spans)
         scale = cfg.position_scale
         arrays: dict[str, np.ndarray] = {
             "text_pieces": _pad_rows([self._pieces(e.text) for e in leaves]),

@@ -32,6 +32,9 @@ MATCH_CHANNELS: tuple[str, ...] = (
     #                     goal's month (click the day) or not (go to the previous one) cannot be read off the page
     "unit_is_place",  # the unit is an ordinal ("3rd", "third", "last") and the element stands there among the
     #                   elements of its kind (page_structure.kind_positions): "the 2nd input", "the last item"
+    "said_with_unit",  # the utterance says the element's text or id, of two or more words, as written, and the
+    #                    unit is part of what it says: "(2,-1)" names the circle with id "(2,-1)" and its fields x
+    #                    and y, where matching each number alone also names "(-1,2)"
 )
 # Word shapes of utterance tokens, the keys of a language goal's units (``FeaturizerConfig.utterance_keys``).
 # Hashed pieces say what a word is spelt like; these say what the paper's frozen GloVe vectors (and its random
@@ -209,14 +212,24 @@ def instruction_vocabulary(goals: Iterable[Goal]) -> tuple[str, ...]:
 
 
 def match_features(leaves: Sequence[DOMElement], unit_texts: Sequence[str], wordnet: WordNet | None = None,
-                   ) -> np.ndarray:
-    """[E, U, len(MATCH_CHANNELS)] float32 of 0/1; see MATCH_CHANNELS."""
+                   utterance: str = "", spans: Sequence[tuple[int, int]] = ()) -> np.ndarray:
+    """[E, U, len(MATCH_CHANNELS)] float32 of 0/1; see MATCH_CHANNELS. ``utterance``: the goal's, for
+    said_with_unit; ``spans``: the units' character spans in it (a language goal's tokens; none for fields)."""
     out = np.zeros((len(leaves), len(unit_texts), len(MATCH_CHANNELS)), dtype=np.float32)
     unit_norm = [normalize_text(u) for u in unit_texts]
     unit_words = [_words(u) for u in unit_texts]
     unit_similar = [_similar_words(u) for u in unit_texts]
     unit_dates = [_unit_date(u) for u in unit_texts]
     dated = any(month is not None for month, _ in unit_dates)
+    if utterance:
+        said = utterance.lower()
+        for e, el in enumerate(leaves):
+            for start, end in _said_at(said, el.text) + _said_at(said, el.id):
+                for u, unit in enumerate(unit_texts):
+                    if spans:
+                        out[e, u, 7] = max(out[e, u, 7], start <= spans[u][0] and spans[u][1] <= end)
+                    elif unit.strip() and unit.strip().lower() in said[start:end]:
+                        out[e, u, 7] = 1.0
     unit_places = [_unit_place(u) for u in unit_texts]
     if any(place is not None for place in unit_places):
         position, count = kind_positions(leaves)
@@ -242,6 +255,25 @@ def match_features(leaves: Sequence[DOMElement], unit_texts: Sequence[str], word
             for u, (month, unit_day) in enumerate(unit_dates):
                 out[e, u, 5] = (month is not None and month in months) or (unit_day is not None and unit_day == day)
     return out
+
+
+SAID_MAX_CHARS = 60  # longer element texts are body text, not a name the utterance repeats
+
+
+def _said_at(said: str, text: str) -> list[tuple[int, int]]:
+    """Where the lower-cased utterance ``said`` says ``text`` as written (case aside), at word boundaries; nothing
+    for texts of fewer than two words (the other channels match single words) or longer than SAID_MAX_CHARS."""
+    phrase = " ".join(text.lower().split())
+    if len(phrase) > SAID_MAX_CHARS or len(re.findall(r"\w+", phrase)) < 2:
+        return []
+    found, at = [], said.find(phrase)
+    while at >= 0:
+        end = at + len(phrase)
+        if (at == 0 or not (said[at - 1].isalnum() and phrase[0].isalnum())) and \
+                (end == len(said) or not (said[end].isalnum() and phrase[-1].isalnum())):
+            found.append((at, end))
+        at = said.find(phrase, at + 1)
+    return found
 
 
 ORDINAL_WORDS = ("first", "second", "third", "fourth", "fifth", "sixth", "seventh", "eighth", "ninth", "tenth")

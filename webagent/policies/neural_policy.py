@@ -280,7 +280,7 @@ class NeuralPolicy:
             raise PolicyLoadError(path, f"not a {CHECKPOINT_FORMAT} checkpoint")
         if blob.get("version") != CHECKPOINT_VERSION:
             raise PolicyLoadError(path, f"checkpoint version {blob.get('version')}, expected {CHECKPOINT_VERSION}")
-        if blob.get("domnet") in (5, 6):  # DOMnet 6 and 7 only appended goal-match channels and inputs
+        if blob.get("domnet") in (5, 6, 7):  # DOMnet 6 to 8 only appended goal-match channels and inputs
             config = DOMnetConfig(**blob["model"])
             state = widen_match_channels(blob["state_dict"], config)
             if blob["domnet"] < 7:
