@@ -36,7 +36,6 @@ from webagent.core import (
     validate_action,
 )
 from webagent.policies.domnet import (
-    DOMNET_VERSION,
     DYNAMIC_AXES,
     DOMnetConfig,
     ONNX_OPSET,
