@@ -164,3 +164,24 @@ def test_script_markers_inside_an_element_leave_its_text_its_own(run, page, loca
     run(page.goto(local_url("atomic.html")))
     bound = next(e for e in run(page.observe()) if e.id == "bound")
     assert bound.is_leaf and bound.text == "buy milk"
+
+
+def test_an_svg_shape_and_text_carry_the_colour_of_their_fill(run, page):
+    """count-shape's items are SVG shapes and letters drawn by their fill: a red circle is red (its background
+    colour), a yellow "4" yellow (its text colour); CSS color and background-color alone read them all as black."""
+    task = MiniWoBTask("count-shape", page)
+    run(task.reset(seed=3))
+    svg = run(page.evaluate("""() => [...document.querySelectorAll('svg circle, svg rect, svg polygon, svg text')]
+        .map((el) => [el.localName, el.textContent, getComputedStyle(el).fill])"""))
+    assert svg, "the task draws its items in an SVG"
+    ours = [e for e in run(page.observe()) if e.tag in ("circle", "rect", "polygon", "text")]
+    assert len(ours) == len(svg)
+
+    def rgb(fill: str) -> tuple[float, float, float]:
+        r, g, b = (float(x) / 255 for x in fill[fill.index("(") + 1:fill.index(")")].split(",")[:3])
+        return (r, g, b)
+
+    for element, (name, _, fill) in zip(ours, svg):
+        shown = element.fg_color[:3] if name == "text" else element.bg_color[:3]
+        assert shown == pytest.approx(rgb(fill)), (name, fill, element)
+    assert len({(e.fg_color if e.tag == "text" else e.bg_color) for e in ours}) > 1  # not all one colour

@@ -107,6 +107,19 @@
     return [nums[0] / 255, nums[1] / 255, nums[2] / 255, nums.length > 3 ? +nums[3] : 1];
   };
 
+  // An SVG shape or text shows the colour of its fill; CSS color and background-color say nothing about it (a
+  // yellow rectangle would read as black on transparent, and "How many yellow items" could not be answered).
+  // MiniWoB's getDOMInfo reads CSS only, so the human demos hold black for these.
+  const SVG = 'http://www.w3.org/2000/svg';
+  const SVG_TEXT = new Set(['text', 'tspan', 'textPath']);
+  const SVG_SHAPES = new Set(['rect', 'circle', 'ellipse', 'polygon', 'polyline', 'path', 'line']);
+  const colors = (el, style) => {
+    const fg = parseColor(style.color), bg = parseColor(style.backgroundColor);
+    if (el.namespaceURI !== SVG || !style.fill || !style.fill.startsWith('rgb')) return [fg, bg];
+    if (SVG_TEXT.has(el.localName)) return [parseColor(style.fill), bg];
+    return SVG_SHAPES.has(el.localName) ? [fg, parseColor(style.fill)] : [fg, bg];
+  };
+
   function assignRef(el, wob, eps, seen) {
     if (wob) {  // exactly core.getDOMInfo's rule, sharing its counter
       if (el.dataset.wob_ref !== undefined && el.dataset.wob_eps === eps) return +el.dataset.wob_ref;
@@ -234,8 +247,7 @@
     const row = [ref, parentRef, tag, '', value, checked, el.id || '',
                  typeof el.className === 'string' ? el.className : (el.getAttribute('class') || ''),
                  rect.left + ctx.ox, rect.top + ctx.oy, rect.width, rect.height,
-                 parseColor(style.color), parseColor(style.backgroundColor),
-                 el === ctx.active, tampered, true, depth];
+                 ...colors(el, style), el === ctx.active, tampered, true, depth];
     ctx.out.push(row);
 
     const doc = tag === 'iframe' ? frameDocument(el) : null;
