@@ -207,21 +207,22 @@ def suite_markdown(results: dict[str, Any]) -> str:
                   f"{sum(s >= 0.95 for s in scored)} of {len(scored)} tasks at 0.95 or more; "
                   f"{len(below)} below the paper's WGE{' (' + ', '.join(below) + ')' if below else ''}.**", ""]
     lines += ["| task | demos from | success [95% interval] | mean reward | training min | episodes | "
-              "first 0.95 validation (min / episodes) | step limit | goal view | paper WGE | human | CC-Net |",
-              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+              "first 0.95 validation (min / episodes) | step limit | goal view | code | paper WGE | human | CC-Net |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for task, row in rows.items():
         ref = {k: f"{v:.2f}{mark}" for k, (v, mark) in refs[task].items()}
         if "error" in row:
             reason = " ".join(row["error"].split())[-160:].replace("|", "/")
             lines.append(f"| {task} | {row['collection']} | failed: {reason} | | | | | | | "
-                         f"{ref.get('wge', '-')} | {ref.get('human', '-')} | {ref.get('ccnet', '-')} |")
+                         f"{row.get('code_version', '?')} | {ref.get('wge', '-')} | {ref.get('human', '-')} | {ref.get('ccnet', '-')} |")
             continue
         first = row.get("first_095")
         reached = f"{first['seconds'] / 60:.1f} / {first['episodes']}" if first else "never"
         lines.append(
             f"| {task} | {row['collection']} | {row['success']:.3f} [{row['ci95'][0]:.3f}, {row['ci95'][1]:.3f}] | "
             f"{row['mean_reward']:.2f} | {row['training_seconds'] / 60:.1f} | {row['training_episodes']} | {reached} | "
-            f"{row['step_limit']} | {row['goal_view']} | {ref.get('wge', '-')} | {ref.get('human', '-')} | "
+            f"{row['step_limit']} | {row['goal_view']} | {row.get('code_version', '?')} | {ref.get('wge', '-')} | "
+            f"{ref.get('human', '-')} | "
             f"{ref.get('ccnet', '-')} |")
     lines += ["", "\\* the published number is for the task's delayed original (the -nodelay variant skips the "
               "animation delay). r: an average reward, not a success rate (compare the mean reward column)."]
