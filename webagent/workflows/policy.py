@@ -2,10 +2,10 @@
 
 Per episode: choose demo ``d`` by goal similarity; at lattice vertex ``i`` sample an edge from
 softmax(psi[d][i]); a skip edge moves the cursor without acting, a step edge yields an action drawn uniformly
-from ``step(obs)`` (an empty set ends the episode), an until edge does so again at each page until the page shows
-its goal field (then moves on, or at once if it already does): a Click, DoubleClick, Hover, Press (with the step's key) or Type
-on an element its kind can act on, so every action pi_w takes is valid on the page it saw. Learning is REINFORCE on
-``log sum_z p(a|z) pi(z)`` with a tabular EMA baseline per (demo, vertex):
+from ``step(obs)`` (an empty set ends the episode): a Click, DoubleClick, Hover, Press (with the step's key) or Type
+on an element its kind can act on, so every action pi_w takes is valid on the page it saw. An until edge acts so
+on each page until the page shows its goal field, then moves on (at once, if the page already shows it).
+Learning is REINFORCE on ``log sum_z p(a|z) pi(z)`` with a tabular EMA baseline per (demo, vertex):
 
     psi[d][i] += lr * (posterior(z | a) - pi(z)) * (G - V[d][i]),   posterior(z|a) ∝ p(a|z) pi(z)
 
