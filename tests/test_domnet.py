@@ -223,8 +223,8 @@ def test_gradients_reach_every_parameter(config: DOMnetConfig) -> None:
 
 
 def test_supervised_sanity_run_fits_demonstrations() -> None:
-    # Some initialisations stall for 100 steps with the Send / Cancel pair at 50:50 (4 of seeds 0-5 with DOMnet 8's
-    # channels); the test is about what the network can fit, so it starts from one that does not.
+    # Some initialisations stall for 100 steps with the Send / Cancel pair at 50:50; the test is about what the
+    # network can fit, so it starts from one that does not.
     torch.manual_seed(3)
     policy = NeuralPolicy(greedy=True)
     features = policy.featurize([o for o, _ in DEMO_PAIRS])

@@ -260,12 +260,13 @@ def match_features(leaves: Sequence[DOMElement], unit_texts: Sequence[str], word
 SAID_MAX_CHARS = 60  # longer element texts are body text, not a name the utterance repeats
 
 
-def _said_at(said: str, text: str) -> list[tuple[int, int]]:
+@lru_cache(maxsize=65536)
+def _said_at(said: str, text: str) -> tuple[tuple[int, int], ...]:
     """Where the lower-cased utterance ``said`` says ``text`` as written (case aside), at word boundaries; nothing
     for texts of fewer than two words (the other channels match single words) or longer than SAID_MAX_CHARS."""
     phrase = " ".join(text.lower().split())
     if len(phrase) > SAID_MAX_CHARS or len(re.findall(r"\w+", phrase)) < 2:
-        return []
+        return ()
     found, at = [], said.find(phrase)
     while at >= 0:
         end = at + len(phrase)
@@ -273,7 +274,7 @@ def _said_at(said: str, text: str) -> list[tuple[int, int]]:
                 (end == len(said) or not (said[end].isalnum() and phrase[-1].isalnum())):
             found.append((at, end))
         at = said.find(phrase, at + 1)
-    return found
+    return tuple(found)
 
 
 ORDINAL_WORDS = ("first", "second", "third", "fourth", "fifth", "sixth", "seventh", "eighth", "ninth", "tenth")

@@ -4,6 +4,7 @@ common ancestor, and the 30 px spatial neighbours (numpy only)."""
 from __future__ import annotations
 
 import re
+from functools import lru_cache
 from typing import Sequence
 
 import numpy as np
@@ -130,9 +131,13 @@ _DURATION_UNITS = {"d": 1440.0, "day": 1440.0, "days": 1440.0, "h": 60.0, "hr": 
 _QUANTITY_PART = re.compile(r"(\d+(?:[.,]\d+)*)\s*([a-z]*)")
 
 
+def _kind(element: DOMElement) -> tuple[object, ...]:
+    return (element.tag, element.classes, element.depth)
+
+
 def kind_positions(leaves: Sequence[DOMElement]) -> tuple[np.ndarray, np.ndarray]:
     """([E] 1-based place of each leaf among the leaves of its kind in document order, [E] how many there are)."""
-    kinds = [(e.tag, e.classes, e.depth) for e in leaves]
+    kinds = [_kind(e) for e in leaves]
     counts: dict[tuple, int] = {}
     position = np.zeros(len(leaves), dtype=np.int64)
     for i, kind in enumerate(kinds):
@@ -140,6 +145,7 @@ def kind_positions(leaves: Sequence[DOMElement]) -> tuple[np.ndarray, np.ndarray
     return position, np.array([counts[k] for k in kinds], dtype=np.int64)
 
 
+@lru_cache(maxsize=65536)
 def quantity(text: str) -> float | None:
     """The one quantity a short text shows: a number ("$1,234", "12.5 kg"), or a duration of several units
     ("5h 23m" -> 323 minutes); None for texts with no number, with numbers that do not add up to one quantity
@@ -172,7 +178,7 @@ def order_flags(leaves: Sequence[DOMElement]) -> np.ndarray:
     for i, e in enumerate(leaves):
         amount = quantity(e.text)
         if several[i] and amount is not None:
-            groups.setdefault((e.tag, e.classes, e.depth), []).append((i, amount))
+            groups.setdefault(_kind(e), []).append((i, amount))
     for members in groups.values():
         amounts = [a for _, a in members]
         if len(members) >= 2 and min(amounts) < max(amounts):

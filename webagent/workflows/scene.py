@@ -173,6 +173,13 @@ class Scene:
         return other and not shown
 
     def _showing(self, field: str) -> tuple[bool, bool]:
+        # every until edge of a vertex asks about the same field on the same page, several times per step
+        key = ("shows", field)
+        if key not in self.memo:
+            self.memo[key] = self._read_showing(field)
+        return self.memo[key]
+
+    def _read_showing(self, field: str) -> tuple[bool, bool]:
         value = self.goal.fields.get(field)
         if value is None or not value.strip():
             return False, False
