@@ -37,7 +37,9 @@ from webagent.policies.goal_units import MATCH_CHANNELS, UTTERANCE_SHAPES
 from webagent.policies.page_structure import NEAR_CHUNK, ORDER_NAMES, TREE_DEPTHS, quantity
 from webagent.policies.manifest import load_manifest
 from webagent.policies.wordnet import find_wordnet
-from webagent.workflows.scene import scene_of
+from webagent.workflows.constraints import Text
+from webagent.workflows.scene import normalize_text, scene_of
+from webagent.workflows.strings import Field
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -173,6 +175,28 @@ def test_goal_matching_features() -> None:
     ilka = nl.index_of(6)
     assert nl.unit_texts.index("Ilka") in set(np.flatnonzero(nl.arrays["match"][ilka, :, 1]))
 
+
+
+def test_a_numbers_sign_is_part_of_it() -> None:
+    """A spinner at -5 does not show the goal's 5: not to DOMnet's value channel, not to an until step's Shows, not
+    to Text; the hyphens of a name or a date stay separators."""
+    def page(value: str) -> Observation:
+        return Observation(goal=Goal(fields={"target": "5"}), elements=(
+            DOMElement(ref=1, tag="body", is_leaf=False, width=400.0, height=400.0),
+            DOMElement(ref=2, parent=1, depth=2, tag="input_text", id="spinner", value=value, left=10.0, top=10.0,
+                       width=100.0, height=20.0),
+            DOMElement(ref=3, parent=1, depth=2, tag="span", text=value, left=10.0, top=40.0, width=30.0,
+                       height=20.0)))
+
+    value_channel = MATCH_CHANNELS.index("value_mentions_unit")
+    for value, shown in (("5", True), ("-5", False), ("\u22125", False)):
+        obs = page(value)
+        f = Featurizer().featurize(obs)
+        assert f.arrays["match"][f.index_of(2), 0, value_channel] == shown, value
+        assert scene_of(obs).shows("target") == shown and scene_of(obs).shows_another("target") != shown, value
+        assert bool(Text(Field("target")).mask(scene_of(obs))[2]) == shown, value
+    assert normalize_text("email-reply") == "emailreply" and normalize_text("2016-09-15") == "20160915"
+    assert normalize_text("(2,-1)") != normalize_text("(2,1)")
 
 
 def test_id_and_class_names_match_goal_words() -> None:

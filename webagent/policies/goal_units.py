@@ -14,7 +14,7 @@ from webagent.core.goal import Goal, token_spans
 from webagent.policies.featurizer_config import FeaturizationError, FeaturizerConfig
 from webagent.policies.page_structure import kind_positions
 from webagent.policies.wordnet import WordNet
-from webagent.workflows.scene import class_words, normalize_text
+from webagent.workflows.scene import class_words, normalize_text, signed_words
 from webagent.workflows.strings import calendar_date, text_months, value_month
 
 # Goal-match channels of ``match[e, u, c]``.
@@ -59,9 +59,9 @@ SIMILAR_MIN_CHARS = 3  # shorter words ("to", "a") have too many unrelated sense
 
 @lru_cache(maxsize=65536)
 def _words(text: str) -> str:
-    """Space-joined lower-cased word tokens (punctuation dropped), padded with spaces for phrase containment."""
-    words = [text[a:b].lower() for a, b in token_spans(text)]
-    return " " + " ".join(w for w in words if w[0].isalnum() or w[0] == "_") + " "
+    """Space-joined lower-cased word tokens (punctuation dropped, a number's sign kept), padded with spaces for
+    phrase containment."""
+    return " " + " ".join(signed_words(text)) + " "
 
 
 def goal_view(goal: Goal, config: FeaturizerConfig) -> Goal:

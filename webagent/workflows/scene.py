@@ -27,15 +27,28 @@ GROUP_LEVELS = 2
 NEAR_PIXELS = 30.0
 NEAR_VERTICAL_SCALE = 3.0
 
-_PUNCTUATION = re.compile(r"[^\w\s]")
+# Punctuation, except a number's sign: "-5" is not "5" (a spinner at -5 does not show the goal's 5), while the
+# hyphens of "email-reply", "2016-09-15" and "5 - 3" stay separators. U+2212 is the typographic minus.
+_PUNCTUATION = re.compile(r"(?<=[\w.])[-\u2212]|[-\u2212](?!\d)|[^\w\s\-\u2212]")
+# Word tokens with that sign kept: the words of a text for phrase containment.
+_SIGNED_WORD = re.compile(r"(?<![\w.])-\d\w*|\w+")
 _WHITESPACE = re.compile(r"\s+")
 _CAMEL_CASE = re.compile(r"([a-z0-9])([A-Z])")
 
 
 @lru_cache(maxsize=65536)
 def normalize_text(text: str) -> str:
-    """Like/Text normalisation: punctuation -> spaces, then every space removed, lower-cased."""
-    return _WHITESPACE.sub("", _PUNCTUATION.sub(" ", text)).lower()
+    """Like/Text normalisation: punctuation but a number's sign -> spaces, then every space removed, lower-cased."""
+    return _WHITESPACE.sub("", _PUNCTUATION.sub(" ", _minus(text))).lower()
+
+
+def _minus(text: str) -> str:
+    return text.replace("\u2212", "-")
+
+
+def signed_words(text: str) -> list[str]:
+    """Lower-cased word tokens of ``text``, punctuation dropped but a number's sign kept ("-5")."""
+    return _SIGNED_WORD.findall(_minus(text).lower())
 
 
 def class_words(name: str) -> list[str]:
@@ -68,8 +81,9 @@ def boxes_of(elements: Sequence[DOMElement]) -> np.ndarray:
 
 
 def text_tokens(text: str) -> list[str]:
-    """Punctuation-stripped tokens of an element's text, original case kept (they become string literals)."""
-    return _PUNCTUATION.sub(" ", text).split()
+    """Punctuation-stripped tokens of an element's text (a number keeps its sign), original case kept (they become
+    string literals)."""
+    return _PUNCTUATION.sub(" ", _minus(text)).split()
 
 
 class Scene:
@@ -161,8 +175,8 @@ class Scene:
 
     def shows(self, field: str) -> bool:
         """Whether the page shows goal field ``field``'s value where a repeated action brings it: a short text
-        names its month when it names one (a date picker's header, "December 2016", for "11/16/2016"), else an
-        input holds it (a spinner's "5"). Texts are not searched for other values: the instruction itself is often
+        names its month when it names one and the page names months (a date picker's header, "December 2016", for
+        "11/16/2016"), else an input holds it (a spinner's "5"). Texts are not searched for other values: the instruction itself is often
         on the page."""
         return self._showing(field)[0]
 
@@ -185,8 +199,10 @@ class Scene:
             return False, False
         month = value_month(value)
         if month is not None:
+            # "5" is a month only on a page that names months: a spinner's goal of 5 is a number
             named = set().union(*(text_months(text_tokens(e.text.lower())) for e in self.elements if e.text))
-            return month in named, bool(named - {month})
+            if named:
+                return month in named, bool(named - {month})
         wanted = normalize_text(value)
         held = {normalize_text(e.value) for e in self.elements if e.value is not None and e.is_typeable}
         held.discard("")
