@@ -20,6 +20,7 @@ from test_domnet_pages import (
     email_inbox_page,
     large_form_page,
     login_user_page,
+    shapes_page,
     todo_rows_page,
 )
 from webagent.core import (
@@ -225,7 +226,7 @@ def test_gradients_reach_every_parameter(config: DOMnetConfig) -> None:
 def test_supervised_sanity_run_fits_demonstrations() -> None:
     # Some initialisations stall for 100 steps with the Send / Cancel pair at 50:50; the test is about what the
     # network can fit, so it starts from one that does not.
-    torch.manual_seed(3)
+    torch.manual_seed(0)
     policy = NeuralPolicy(greedy=True)
     features = policy.featurize([o for o, _ in DEMO_PAIRS])
     indices = [encode_action(a, f) for (_, a), f in zip(DEMO_PAIRS, features)]
@@ -365,17 +366,17 @@ def test_episode_log_probs_sum_steps_and_skip_terminate() -> None:
     assert result.log_probs.requires_grad
 
 
-@pytest.mark.parametrize("old_version", [5, 6, 7])
+@pytest.mark.parametrize("old_version", [5, 6, 7, 8])
 def test_an_older_checkpoint_loads_and_computes_what_it_did(tmp_path: Path, old_version: int) -> None:
     """DOMnet 6 appended the names_unit_date match channel, DOMnet 7 the unit_is_place channel and the ``order``
-    input, DOMnet 8 the said_with_unit channel; a DOMnet 5 to 7 checkpoint loads with zero weights for what it
+    input, DOMnet 8 the said_with_unit channel, DOMnet 9 the two colour channels; a DOMnet 5 to 8 checkpoint loads with zero weights for what it
     lacks, so on pages where the new features are on it scores as it did (here: a network whose weights for them
     are zero)."""
     torch.manual_seed(0)
     policy = NeuralPolicy()
     config = policy.model.config
     n_old = {5: MATCH_CHANNELS.index("names_unit_date"), 6: MATCH_CHANNELS.index("unit_is_place"),
-             7: MATCH_CHANNELS.index("said_with_unit")}[old_version]
+             7: MATCH_CHANNELS.index("said_with_unit"), 8: MATCH_CHANNELS.index("colour_is_unit")}[old_version]
     n_order = len(ORDER_NAMES) if old_version < 7 else 0  # the order columns it lacks
     at = policy.model.neighbour_affine.weight.shape[1] - config.match_dim - len(ORDER_NAMES)
     with torch.no_grad():
@@ -393,11 +394,14 @@ def test_an_older_checkpoint_loads_and_computes_what_it_did(tmp_path: Path, old_
     torch.save({**blob, "domnet": old_version, "state_dict": state}, tmp_path / "old.pt")
     loaded = NeuralPolicy.load(tmp_path / "old.pt")
     pages = [date_picker_page(shown="September", fields={"date": "09/15/2016"}), date_picker_page(),
-             flight_results_page("Press \"Book flight for $129\", the 2nd.")]
+             flight_results_page("Press \"Book flight for $129\", the 2nd."),
+             shapes_page(fields={"color": "lime", "shade": "green"})]
     arrays = [Featurizer().featurize(page).arrays for page in pages]
     assert arrays[0]["match"][..., MATCH_CHANNELS.index("names_unit_date")].any()  # the new features are on
     assert arrays[2]["match"][..., MATCH_CHANNELS.index("unit_is_place")].any() and arrays[2]["order"].any()
     assert arrays[2]["match"][..., MATCH_CHANNELS.index("said_with_unit")].any()
+    assert arrays[3]["match"][..., MATCH_CHANNELS.index("colour_is_unit")].any()
+    assert arrays[3]["match"][..., MATCH_CHANNELS.index("shade_of_unit")].any()
     with torch.no_grad():
         for new, old in zip(policy.forward(policy.featurize(pages)), loaded.forward(loaded.featurize(pages))):
             torch.testing.assert_close(old, new)

@@ -163,6 +163,20 @@ def flight_results_page(utterance: str = "Book the cheapest one-way flight from:
                        url="flight-results")
 
 
+def shapes_page(utterance: str = "Click on a green item",
+                fields: dict[str, str] | None = None) -> Observation:
+    """click-shape's SVG grid as the extraction reads it: a shape's fill is its background, a letter's its text
+    colour; CSS names (lime, olive) and an hsl() shade of green."""
+    green_shade, red_shade = (0.6, 0.84, 0.6, 1.0), (0.78, 0.34, 0.34, 1.0)  # hsl(120, 45%, 72%), hsl(0, 45%, 46%)
+    shapes = [("circle", (0.0, 1.0, 0.0, 1.0), ""), ("rect", (0.5, 0.5, 0.0, 1.0), ""), ("text", None, "B"),
+              ("polygon", green_shade, ""), ("rect", red_shade, ""), ("circle", (0.0, 0.0, 1.0, 1.0), "")]
+    elements = _frame() + [_el(4, 3, 4, "svg", (0, 50, 160, 160), leaf=False, id="area_svg")]
+    for i, (tag, fill, text) in enumerate(shapes):
+        colours = {"fg_color": (1.0, 1.0, 0.0, 1.0)} if fill is None else {"bg_color": fill}
+        elements.append(_el(10 + i, 4, 5, tag, (10 + 24 * i, 60, 20, 20), text=text, **colours))
+    return Observation(goal=Goal(utterance=utterance, fields=fields or {}), elements=tuple(elements), url="shapes")
+
+
 ALL_PAGES = (login_user_page, click_checkboxes_page, email_inbox_page, email_forward_page, date_picker_page,
              flight_results_page)
 

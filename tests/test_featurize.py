@@ -19,6 +19,7 @@ from test_domnet_pages import (
     email_forward_page,
     email_inbox_page,
     login_user_page,
+    shapes_page,
 )
 from webagent.core import Click, DOMElement, Goal, Observation, Terminate, Type, validate_action
 from webagent.demos import Unresolved
@@ -197,6 +198,27 @@ def test_a_numbers_sign_is_part_of_it() -> None:
         assert bool(Text(Field("target")).mask(scene_of(obs))[2]) == shown, value
     assert normalize_text("email-reply") == "emailreply" and normalize_text("2016-09-15") == "20160915"
     assert normalize_text("(2,-1)") != normalize_text("(2,1)")
+
+
+def test_a_colour_in_the_goal_names_the_elements_that_show_it() -> None:
+    """colour_is_unit: a CSS colour name is that colour ("lime" is the circle, "olive" the rect, "yellow" the
+    letter's text); shade_of_unit: a basic colour term also names the shades of its hue ("green": the lime circle
+    and the hsl() green polygon, not the olive rect)."""
+    exact, shade = MATCH_CHANNELS.index("colour_is_unit"), MATCH_CHANNELS.index("shade_of_unit")
+    f = Featurizer().featurize(shapes_page(fields={"a": "lime", "b": "olive", "c": "yellow", "d": "green",
+                                                   "e": "Red", "f": "large"}))
+    match = f.arrays["match"]
+
+    def named(unit: int, channel: int) -> list[int]:
+        return [r for r in range(10, 16) if match[f.index_of(r), unit, channel]]
+
+    assert named(0, exact) == [10] and named(1, exact) == [11] and named(2, exact) == [12] and named(3, exact) == []
+    assert named(3, shade) == [10, 13] and named(4, shade) == [14] and named(1, shade) == []  # olive: no term
+    assert named(2, shade) == [11, 12]  # yellow: the olive rect is of its hue, and the letter is yellow itself
+    assert not match[:, 5, exact].any() and not match[:, 5, shade].any()
+    language = Featurizer().featurize(shapes_page("Select all the shades of green and press Submit."))
+    green = language.unit_texts.index("green")
+    assert [r for r in range(10, 16) if language.arrays["match"][language.index_of(r), green, shade]] == [10, 13]
 
 
 def test_id_and_class_names_match_goal_words() -> None:

@@ -106,10 +106,10 @@ def test_load_errors_are_typed_and_name_the_file(policy_dir: Path, tmp_path: Pat
     # a graph from a newer webagent, whose goal matching has a channel this one does not compute
     newer, newer_model = _copy_policy(policy_dir, tmp_path / "newer")
     graph = onnx.load(newer_model)
-    next(i for i in graph.graph.input if i.name == "match").type.tensor_type.shape.dim[3].dim_value = 9
+    next(i for i in graph.graph.input if i.name == "match").type.tensor_type.shape.dim[3].dim_value = len(MATCH_CHANNELS) + 1
     onnx.save(graph, newer_model)
     newer.write_text(json.dumps({**data, "model": {**data["model"], "sha256": sha256_of(newer_model)}}))
-    with pytest.raises(ModelLoadError, match=f"the graph takes 9 goal-match channels and this webagent computes "
+    with pytest.raises(ModelLoadError, match=f"the graph takes {len(MATCH_CHANNELS) + 1} goal-match channels and this webagent computes "
                                              f"{len(MATCH_CHANNELS)} .* exported by a newer webagent"):
         AsyncAgent.load(newer)
 

@@ -65,7 +65,8 @@ from webagent.policies.page_structure import ORDER_NAMES, TREE_DEPTHS
 # 7: the order flags (``order``: first / last / least / greatest of its kind) and a goal-match channel for places
 #    (unit_is_place: "the 3rd").
 # 8: a goal-match channel for what the utterance says as written (said_with_unit: "(2,-1)").
-DOMNET_VERSION = 8
+# 9: two goal-match channels for colours (colour_is_unit: a CSS colour name; shade_of_unit: a hue family).
+DOMNET_VERSION = 9
 NEG = -1e9  # masked score before a softmax (finite, so an all-masked row gives no NaN)
 # p(stop) of an untrained stop head (its bias starts there, as a rare class's does in detection): a network that has
 # not learned what "done" looks like goes on acting, and the runtime's other limits end its runs as before.

@@ -11,6 +11,7 @@ import numpy as np
 
 from webagent.core.dom import DOMElement
 from webagent.core.goal import Goal, token_spans
+from webagent.policies.colours import colour_family, element_colours, same_colour, unit_colour
 from webagent.policies.featurizer_config import FeaturizationError, FeaturizerConfig
 from webagent.policies.page_structure import kind_positions
 from webagent.policies.wordnet import WordNet
@@ -35,6 +36,10 @@ MATCH_CHANNELS: tuple[str, ...] = (
     "said_with_unit",  # the utterance says the element's text or id, of two or more words, as written, and the
     #                    unit is part of what it says: "(2,-1)" names the circle with id "(2,-1)" and its fields x
     #                    and y, where matching each number alone also names "(-1,2)"
+    "colour_is_unit",  # the unit is a CSS colour name and the element shows that colour (colours.element_colours):
+    #                    "a red circle", click-color's "olive" box, which no word of the page names
+    "shade_of_unit",  # the unit is a basic colour term and the element shows a colour of its hue family, or the
+    #                   term's own colour: "the shades of green" (hsl(120, 30-90%, 30-90%))
 )
 # Word shapes of utterance tokens, the keys of a language goal's units (``FeaturizerConfig.utterance_keys``).
 # Hashed pieces say what a word is spelt like; these say what the paper's frozen GloVe vectors (and its random
@@ -230,6 +235,14 @@ def match_features(leaves: Sequence[DOMElement], unit_texts: Sequence[str], word
                         out[e, u, 7] = max(out[e, u, 7], start <= spans[u][0] and spans[u][1] <= end)
                     elif unit.strip() and unit.strip().lower() in said[start:end]:
                         out[e, u, 7] = 1.0
+    unit_colours = [unit_colour(u) for u in unit_texts]
+    if any(rgb is not None or family is not None for rgb, family in unit_colours):
+        for e, el in enumerate(leaves):
+            shown = element_colours(el)
+            for u, (rgb, family) in enumerate(unit_colours):
+                exact = rgb is not None and any(same_colour(rgb, c) for c in shown)
+                out[e, u, 8] = exact
+                out[e, u, 9] = family is not None and (exact or any(colour_family(c) == family for c in shown))
     unit_places = [_unit_place(u) for u in unit_texts]
     if any(place is not None for place in unit_places):
         position, count = kind_positions(leaves)
