@@ -8,8 +8,8 @@ from hypothesis import strategies as st
 
 from webagent.core import PRESS_KEYS, Click, DOMElement, DoubleClick, Goal, Hover, Observation, Press, Type
 from webagent.workflows.constraints import (
-    After, And, AnyField, ClickStep, DoubleClickStep, Field, HoverStep, InGroup, Like, Lit, Near, PressStep, SameCol,
-    SameRow, Tag, Text, TypeStep,
+    After, And, AnyField, ClickStep, Colour, DoubleClickStep, Field, HoverStep, InGroup, Like, Lit, Near, PressStep,
+    SameCol, SameRow, Shade, Tag, Text, TypeStep,
 )
 from webagent.workflows.parse import ConstraintSyntaxError, parse_step
 from webagent.workflows.scene import scene_of
@@ -35,7 +35,8 @@ def refs(elements: list[DOMElement]) -> list[int]:
 _names = st.text(alphabet=st.characters(codec="utf-8", exclude_categories=("Cs",)), min_size=1, max_size=8)
 _strings = st.one_of(st.builds(Lit, st.text(max_size=8)), st.builds(Field, _names),
                      st.builds(After, _names.map(str.lower), st.integers(1, 4)))
-_bases = st.one_of(st.builds(Tag, _names), st.builds(Text, _strings), st.builds(Like, _strings))
+_bases = st.one_of(st.builds(Tag, _names), st.builds(Text, _strings), st.builds(Like, _strings),
+                   st.builds(Colour, _strings), st.builds(Shade, _strings))
 
 
 def _extend(inner: st.SearchStrategy) -> st.SearchStrategy:

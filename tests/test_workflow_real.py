@@ -164,3 +164,42 @@ def test_an_until_step_clicks_prev_as_often_as_each_goal_needs() -> None:
     assert len(months) >= 4, results  # the seeds ask for several months
     assert all(prevs == 12 - int(month) for month, prevs, _ in results), results
     assert sum(reward > 0 for _, _, reward in results) >= 0.9 * len(results), results
+
+
+def _each_edges(demo) -> list[tuple[int, int, str]]:
+    lattice = induce_lattice(demo)
+    return [(i, e.target, str(e)) for i, out in enumerate(lattice.edges) for e in out if e.kind == "each"]
+
+
+def test_clicking_every_shade_of_the_goals_colour_becomes_one_step_for_each() -> None:
+    """click-shades' demos click every shade of the goal's colour, then Submit: that run is one step taken on each
+    element Shade(Field("target")) selects, ending where Submit is clicked. click-button-sequence's demos click the
+    two buttons the goal names in its order, and a step for each would lose the order: none there."""
+    for demo in first_successful_demos("click-shades", 10):
+        each = _each_edges(demo)
+        clicks = [s.action for s in demo.steps if hasattr(s.action, "ref")]
+        submit = next(i for i, s in enumerate(demo.steps) if getattr(s.action, "ref", None) == clicks[-1].ref)
+        assert (0, submit, 'Click(Shade(Field("target"))) for each') in each, (demo.goal, each)
+    assert not any(_each_edges(demo) for demo in first_successful_demos("click-button-sequence", 10))
+
+
+def test_a_step_for_each_clicks_every_shade_once_whatever_their_number() -> None:
+    """One demo's lattice, greedy, on fresh goals: the step for each clicks every shade of the goal's colour once
+    (twice would unselect one), however many there are, and Submit follows; the demo's own count fits few goals."""
+    demo = first_successful_demos("click-shades", 1)[0]
+    policy = WorkflowPolicy([induce_lattice(demo)])
+
+    async def run() -> list[tuple[int, float]]:
+        env = await AsyncWebEnv.create("miniwob:click-shades", max_steps=20)
+        try:
+            out = []
+            for seed in range(20):
+                episode = await rollout(env, policy.greedy(), seed=seed, split="test", rng=np.random.default_rng(0))
+                out.append((len(episode.steps), episode.reward))
+            return out
+        finally:
+            await env.close()
+
+    results = asyncio.run(run())
+    assert len({steps for steps, _ in results}) >= 2, results  # the goals need different numbers of clicks
+    assert all(reward > 0 for _, reward in results), results

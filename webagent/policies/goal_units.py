@@ -11,7 +11,7 @@ import numpy as np
 
 from webagent.core.dom import DOMElement
 from webagent.core.goal import Goal, token_spans
-from webagent.policies.colours import colour_family, element_colours, same_colour, unit_colour
+from webagent.workflows.colours import colour_family, element_colours, same_colour, unit_colour
 from webagent.policies.featurizer_config import FeaturizationError, FeaturizerConfig
 from webagent.policies.page_structure import kind_positions
 from webagent.policies.wordnet import WordNet

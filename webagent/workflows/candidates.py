@@ -24,6 +24,7 @@ from webagent.workflows.constraints import (
     And,
     AnyField,
     ClickStep,
+    Colour,
     Day,
     DoubleClickStep,
     ElementSet,
@@ -38,6 +39,7 @@ from webagent.workflows.constraints import (
     PressStep,
     SameCol,
     SameRow,
+    Shade,
     StringExpr,
     Tag,
     Text,
@@ -47,6 +49,7 @@ from webagent.workflows.constraints import (
     goal_reads,
     utterance_tokens,
 )
+from webagent.workflows.colours import unit_colour
 from webagent.workflows.induction_config import InductionConfig
 from webagent.workflows.scene import Scene, class_words, normalize_text, scene_of, text_tokens
 
@@ -108,6 +111,8 @@ def base_sets(scene: Scene, config: InductionConfig) -> list[ElementSet]:
     out: list[ElementSet] = [Tag(t) for t in tags]
     for string in string_pool(scene, config):
         out += [Text(string), Like(string)]
+        if isinstance(string, Field) and any(unit_colour(scene.goal.fields[string.name])):
+            out += [Colour(string), Shade(string)]  # a goal colour: the shapes and swatches that show it
     return out
 
 

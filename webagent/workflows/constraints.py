@@ -3,7 +3,8 @@
     step       ::= Click(elementSet) | Type(elementSet, string) | Type(elementSet, Field(*))
                  | DoubleClick(elementSet) | Hover(elementSet) | Press(elementSet, key)
     key        ::= "Enter" | "Escape" | "Tab" | "ArrowDown" | "ArrowUp"
-    elementSet ::= Tag(tag) | Text(string) | Like(string) | Near(elementSet) | SameRow(elementSet)
+    elementSet ::= Tag(tag) | Text(string) | Like(string) | Colour(string) | Shade(string)
+                 | Near(elementSet) | SameRow(elementSet)
                  | SameCol(elementSet) | InGroup(elementSet) | And(elementSet, Class(classes))
                  | And(elementSet, Class(Field(name))) | And(elementSet, Key(name))
     string     ::= "literal" | Field(name) | After(anchor[, n]) | Day(Field(name))
@@ -25,6 +26,10 @@ demo's own day (``Text("12")``), right for one goal in thirty.
 ``InGroup(es)`` is our tree relation (the paper has only spatial ones): the elements in the same group as an
 element of ``es``, a group being the subtree two levels above it (``scene.GROUP_LEVELS``). It says "the Retweet
 button of @emile's tweet" where no 30 px rule, row or column does.
+
+``Colour(Field("color"))`` and ``Shade(Field("color"))`` are ours too: the elements that show the colour a goal
+value names (``workflows.colours``), exactly for a CSS name ("olive") or any shade of a basic colour term's hue
+("the shades of green"). Shapes and swatches have no text, so no other set can tell the goal's colour.
 
 ``DoubleClick``, ``Hover`` and ``Press`` are ours, for the input real apps need beside the paper's clicks and
 typing (a double click opens an editor, hovering a row shows its delete button, Enter submits what was typed).
@@ -55,6 +60,7 @@ from webagent.core.actions import PRESS_KEYS, Click, DoubleClick, ElementAction,
 from webagent.core.dom import DOMElement
 from webagent.core.goal import Goal
 from webagent.core.observation import Observation
+from webagent.workflows.colours import colour_family, element_colours, same_colour, unit_colour
 from webagent.workflows.scene import Scene, class_words, normalize_text, scene_of
 from webagent.workflows.strings import (  # noqa: F401  (re-exported: the language is one import)
     After, AnyField, Day, Field, Key, Lit, StringExpr, _quote, calendar_date, utterance_tokens,
@@ -136,6 +142,45 @@ class Like(ElementSetBase):
         return f"Like({self.string})"
 
 
+def _colour_match(scene: Scene, string: StringExpr, shades: bool) -> np.ndarray:
+    value = string.resolve(scene.goal)
+    rgb, family = unit_colour(value) if value else (None, None)
+    if rgb is None and (family is None or not shades):
+        return scene.empty_mask()
+    out = scene.empty_mask()
+    for k, element in enumerate(scene.elements):
+        shown = element_colours(element)
+        exact = rgb is not None and any(same_colour(rgb, c) for c in shown)
+        out[k] = exact or (shades and family is not None and any(colour_family(c) == family for c in shown))
+    return out
+
+
+@dataclass(frozen=True, eq=True)
+class Colour(ElementSetBase):
+    """Elements that show the colour the string names as a CSS colour name (``colours.element_colours``)."""
+
+    string: StringExpr
+
+    def compute(self, scene: Scene) -> np.ndarray:
+        return _colour_match(scene, self.string, shades=False)
+
+    def __str__(self) -> str:
+        return f"Colour({self.string})"
+
+
+@dataclass(frozen=True, eq=True)
+class Shade(ElementSetBase):
+    """Elements that show a shade of the basic colour term the string is (or its exact CSS colour)."""
+
+    string: StringExpr
+
+    def compute(self, scene: Scene) -> np.ndarray:
+        return _colour_match(scene, self.string, shades=True)
+
+    def __str__(self) -> str:
+        return f"Shade({self.string})"
+
+
 @dataclass(frozen=True, eq=True)
 class _Related(ElementSetBase):
     """Elements in a pairwise relation (a [n, n] Scene matrix named by ``relation``) with an element of ``inner``."""
@@ -208,7 +253,7 @@ class And(ElementSetBase):
         return f"And({self.inner},Class({classes}))"
 
 
-ElementSet = Union[Tag, Text, Like, Near, SameRow, SameCol, InGroup, And]
+ElementSet = Union[Tag, Text, Like, Colour, Shade, Near, SameRow, SameCol, InGroup, And]
 SpatialSet = (Near, SameRow, SameCol, InGroup)  # relations to other elements (the ones a Class filter attaches to)
 
 

@@ -26,6 +26,7 @@ from webagent.workflows.candidates import (  # noqa: F401 - defined here before 
     time_of_day,
     typed_strings,
 )
+from webagent.workflows.constraints import ElementSet, Near, SameCol, SameRow, goal_reads
 from webagent.workflows.induction_config import InductionConfig
 from webagent.workflows.lattice import Edge, EdgeKind, WorkflowLattice, dom_diff
 from webagent.workflows.scene import scene_of
@@ -145,6 +146,45 @@ def _until_edges(demo: Demo, states: Sequence[Observation], i: int, out: Sequenc
             for edge in out if edge.kind == "step" and edge.step is not None]
 
 
+def _each_edges(demo: Demo, states: Sequence[Observation], i: int, out: Sequence[Edge],
+                config: InductionConfig) -> list[Edge]:
+    """Action ``i`` and the clicks right after it on other elements (no-op steps between them aside) as one step
+    taken once on each element it selects: when a candidate step of action ``i`` selects exactly the first few
+    elements of the run on the page before it (every shade of the goal's colour, then Submit), the count was the
+    goal's, not the demo's. Those candidates each get an ``each`` edge past those clicks."""
+    action = demo.steps[i].action
+    if not isinstance(action, (Click, DoubleClick)):
+        return []
+    refs, ends, j = [action.ref], [i + 1], i + 1  # ends[k]: the vertex after the run's (k+1)-th click
+    while j < len(demo.steps):
+        a = demo.steps[j].action
+        if type(a) is type(action) and a.ref not in refs:
+            refs.append(a.ref)
+            ends.append(j + 1)
+        elif not (isinstance(a, Unresolved) and j + 1 < len(states)
+                  and not dom_diff(states[j], states[j + 1], config.diff_tampered)):
+            break
+        j += 1
+    edges = []
+    for edge in out:
+        if edge.kind != "step" or edge.step is None or not _names_by_goal(edge.step.elements):
+            continue
+        selected = {a.ref for a in edge.step.actions(states[i])}
+        if 2 <= len(selected) <= len(refs) and set(refs[:len(selected)]) == selected:
+            edges.append(Edge(ends[len(selected) - 1], edge.step, edge.init_logit + config.each_logit, "each"))
+    return edges
+
+
+def _names_by_goal(elements: ElementSet) -> bool:
+    """Whether a set picks its elements by what the goal says about them (its colour, the group of a name), not by
+    where they sit: a row or column around a goal value's label holds other values' checkboxes too, and a set that
+    reads no goal at all ("the buttons") was clicked in the order the goal gave, which a step for each would lose."""
+    if isinstance(elements, (Near, SameRow, SameCol)):
+        return False
+    inner = getattr(elements, "inner", None)
+    return goal_reads(elements) > 0 and (inner is None or _names_by_goal(inner) or goal_reads(inner) == 0)
+
+
 def initial_logit(size: int, best: int, config: InductionConfig) -> float:
     """Authors: best_logit for the smallest action sets, 0 otherwise; plus our prior -size_prior * log(size)."""
     return (config.best_logit if size == best else 0.0) - config.size_prior * math.log(max(size, 1))
@@ -189,7 +229,7 @@ def induce_lattice(demo: Demo, config: InductionConfig = InductionConfig()) -> W
                 single = _action_from_diff(obs, states[j], changed[0])
                 if single is not None and not set_by_picker(obs, single, span):
                     out += _edges(obs, [single], j, "shortcut", config)
-        out += _until_edges(demo, states, i, out, config)
+        out += _until_edges(demo, states, i, out, config) + _each_edges(demo, states, i, out, config)
         if not out:  # nothing expresses this action: let the policy move past it rather than stop here
             out.append(Edge(i + 1, None, config.skip_logit, "skip"))
         edges.append(tuple(out))

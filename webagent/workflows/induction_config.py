@@ -33,6 +33,9 @@ class InductionConfig(BaseModel):
     until_logit: float = Field(default=1.0, description="ours: initial logit bonus of a step repeated until the "
                                "page shows a goal field (the demo's Prev clicks until the goal's month) over the "
                                "same step taken the demo's number of times")
+    each_logit: float = Field(default=1.0, description="ours: initial logit bonus of a step taken once on each "
+                              "element it selects (the demo clicked every shade of the goal's colour, one after "
+                              "the other) over the same step taken the demo's number of times")
     keep_last_action: bool = Field(default=True, description="never skip the demo's last action: a recording's "
                                    "final snapshot is taken as the episode ends, so the page's answer to the final "
                                    "submit is not in the DOM and 'nothing changed' is no evidence of a no-op")
@@ -55,6 +58,6 @@ class WorkflowPolicyConfig(BaseModel):
                                   "current page (skips always can); the authors end the episode when the sampled "
                                   "step selects nothing, which on a fresh goal is what over-specific literal steps "
                                   "do. The update uses the same restricted pi")
-    max_repeats: int = Field(default=12, ge=1, description="an until edge's step acts at most this many times in a "
-                             "row before the cursor moves on (a page that never shows the field)")
+    max_repeats: int = Field(default=12, ge=1, description="an until or each edge's step acts at most this many "
+                             "times in a row before the cursor moves on (a page that never shows the field)")
     greedy: bool = False

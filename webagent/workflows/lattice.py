@@ -4,7 +4,9 @@ Vertex ``i`` is "about to perform demonstrated action ``i``" (vertex ``n_steps``
 vertex is one choice of the workflow policy: a workflow step leading to the next vertex, a shortcut step that
 does the work of several demonstrated actions at once (``i -> j``, ``j <= i + 5``), a skip (no action), or a
 step repeated until the page shows a goal field (``until``: the demo clicked Prev until the picker showed the
-goal's month, and another goal needs another count of clicks, none included).
+goal's month, and another goal needs another count of clicks, none included), or a step taken once on each
+element it selects (``each``: the demo clicked every shade of the goal's colour, and another goal has another
+number of them).
 """
 
 from __future__ import annotations
@@ -18,13 +20,14 @@ from webagent.core.observation import Observation
 from webagent.workflows.constraints import WorkflowStep
 from webagent.workflows.strings import Field
 
-EdgeKind = Literal["step", "shortcut", "skip", "until"]
+EdgeKind = Literal["step", "shortcut", "skip", "until", "each"]
 
 
 @dataclass(frozen=True)
 class Edge:
     """``step`` None means skip: the cursor moves to ``target`` without acting. ``until`` (kind "until"): the step
-    is taken while the page does not show goal field ``until`` (``Scene.shows``), then the cursor moves on."""
+    is taken while the page does not show goal field ``until`` (``Scene.shows``), then the cursor moves on. Kind
+    "each": the step acts once on each element it selects, then the cursor moves on."""
 
     target: int
     step: WorkflowStep | None
@@ -39,6 +42,8 @@ class Edge:
     def __str__(self) -> str:
         if self.step is None:
             return "Skip"
+        if self.kind == "each":
+            return f"{self.step} for each"
         return f"{self.step} until Shows({Field(self.until)})" if self.until is not None else str(self.step)
 
 

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 from webagent.core.actions import PRESS_KEYS
 from webagent.core.errors import WebAgentError
 from webagent.workflows.constraints import (
-    After, And, AnyField, ClickStep, Day, DoubleClickStep, ElementSet, Field, HoverStep, InGroup, Key, Like, Lit, Near,
-    PressStep, SameCol, SameRow, StringExpr, Tag, Text, TypeStep, WorkflowStep,
+    After, And, AnyField, ClickStep, Colour, Day, DoubleClickStep, ElementSet, Field, HoverStep, InGroup, Key, Like,
+    Lit, Near, PressStep, SameCol, SameRow, Shade, StringExpr, Tag, Text, TypeStep, WorkflowStep,
 )
 
 
@@ -173,8 +173,8 @@ class _Parser:
         out: ElementSet
         if name == "Tag":
             out = Tag(self.string_literal())
-        elif name in ("Text", "Like"):
-            out = (Text if name == "Text" else Like)(self.string())
+        elif name in ("Text", "Like", "Colour", "Shade"):
+            out = {"Text": Text, "Like": Like, "Colour": Colour, "Shade": Shade}[name](self.string())
         elif name in ("Near", "SameRow", "SameCol", "InGroup"):
             out = {"Near": Near, "SameRow": SameRow, "SameCol": SameCol, "InGroup": InGroup}[name](self.element_set())
         elif name == "And":

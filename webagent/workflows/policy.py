@@ -4,7 +4,8 @@ Per episode: choose demo ``d`` by goal similarity; at lattice vertex ``i`` sampl
 softmax(psi[d][i]); a skip edge moves the cursor without acting, a step edge yields an action drawn uniformly
 from ``step(obs)`` (an empty set ends the episode): a Click, DoubleClick, Hover, Press (with the step's key) or Type
 on an element its kind can act on, so every action pi_w takes is valid on the page it saw. An until edge acts so
-on each page until the page shows its goal field, then moves on (at once, if the page already shows it).
+on each page until the page shows its goal field, then moves on (at once, if the page already shows it); an each
+edge acts once on each element its step selects that the episode has not acted on, then moves on.
 Learning is REINFORCE on ``log sum_z p(a|z) pi(z)`` with a tabular EMA baseline per (demo, vertex):
 
     psi[d][i] += lr * (posterior(z | a) - pi(z)) * (G - V[d][i]),   posterior(z|a) ∝ p(a|z) pi(z)
@@ -95,9 +96,10 @@ class WorkflowActor:
         self.cursor = 0
         self.trace = WorkflowTrace(demo)
         self.done = False
-        self.repeating: int | None = None  # the until edge being repeated at the cursor, how often it acted, and
-        self.repeats = 0                   # its last action
+        self.repeating: int | None = None  # the until or each edge being repeated at the cursor, how often it
+        self.repeats = 0                   # acted, its last action, and what an each edge has acted on
         self.repeated: Action | None = None
+        self.taken: set[Action] = set()
 
     def _choose(self, obs: Observation, probs: np.ndarray) -> int:
         if not self.greedy:
@@ -112,8 +114,17 @@ class WorkflowActor:
         scene = scene_of(obs)
         while not self.done and self.cursor < self.lattice.n_steps:
             edges = self.lattice.edges[self.cursor]
-            if self.repeating is not None:  # an until edge already chosen here: no new choice, no new trace step
+            if self.repeating is not None:  # an until or each edge chosen here: no new choice, no new trace step
                 edge = edges[self.repeating]
+                if edge.kind == "each":
+                    actions = self._untaken(edge, obs)
+                    if not actions or self.repeats >= self.policy.config.max_repeats:
+                        self.repeating, self.cursor = None, edge.target
+                        continue
+                    self.repeats += 1
+                    self.repeated = actions[int(self.rng.integers(len(actions)))]
+                    self.taken.add(self.repeated)
+                    return self.repeated
                 if scene.shows(edge.until) or self.repeats >= self.policy.config.max_repeats:
                     self.repeating, self.cursor = None, edge.target
                     continue
@@ -138,6 +149,12 @@ class WorkflowActor:
                 self.cursor = edge.target
                 continue
             actions = edge.step.actions(obs)
+            if edge.kind == "each" and actions:
+                actions = self._untaken(edge, obs)
+                if not actions:  # the episode already acted on each: done
+                    self.trace.steps.append(TraceStep(self.cursor, k, np.eye(len(edges))[k], allowed))
+                    self.cursor = edge.target
+                    continue
             if not actions:
                 self.trace.steps.append(TraceStep(self.cursor, k, np.eye(len(edges))[k], allowed))
                 break
@@ -147,13 +164,20 @@ class WorkflowActor:
                 if other.step is not None and other.step.contains(scene, action):
                     likelihood[j] = max(1.0 / other.step.size(scene), self.policy.config.min_action_prob)
             self.trace.steps.append(TraceStep(self.cursor, k, likelihood, allowed))
-            if edge.until is not None:
+            if edge.kind in ("until", "each"):
                 self.repeating, self.repeats, self.repeated = k, 1, action
             else:
                 self.cursor = edge.target
+            self.taken.add(action)
             return action
         self.done = True
         return Terminate()
+
+
+    def _untaken(self, edge: Edge, obs: Observation) -> list[Action]:
+        """What an each edge's step would do that this episode has not done yet (clicking a shade twice unselects
+        it)."""
+        return [a for a in edge.step.actions(obs) if a not in self.taken]
 
 
 def _executable(edge: Edge, scene: Scene) -> bool:

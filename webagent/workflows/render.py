@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+from typing import get_args
+
 import numpy as np
 
+from webagent.workflows.lattice import EdgeKind
 from webagent.workflows.policy import WorkflowPolicy
 
 
@@ -22,7 +25,7 @@ def render_lattice(policy: WorkflowPolicy, demo: int, top: int = 3) -> list[str]
     lattice, lines = policy.lattices[demo], []
     for vertex, edges in enumerate(lattice.edges):
         probs = policy.probabilities(demo, vertex)
-        kinds = {kind: sum(e.kind == kind for e in edges) for kind in ("step", "shortcut", "skip")}
+        kinds = {kind: sum(e.kind == kind for e in edges) for kind in get_args(EdgeKind)}
         lines.append(f"  vertex {vertex}: {len(edges)} edges ({', '.join(f'{v} {k}' for k, v in kinds.items() if v)})")
         for k in np.argsort(-probs, kind="stable")[:top]:
             lines.append(f"    {probs[k]:.3f}  {edges[k]}  -> {edges[k].target}")
