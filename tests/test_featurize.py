@@ -244,7 +244,8 @@ def test_id_and_class_names_match_goal_words() -> None:
 
 def test_a_date_pickers_month_and_day_match_the_goals_date() -> None:
     """names_unit_date: the header names the month of the goal's month number or date, a day cell is the day of
-    a date; a month mentioned in body text, or a picker on another month, matches nothing."""
+    a date while the picker shows its month; a month mentioned in body text, or a picker on another month (its
+    header, its day cells), matches nothing."""
     dates = MATCH_CHANNELS.index("names_unit_date")
 
     def matched(obs: Observation) -> dict[str, list[str]]:
@@ -256,6 +257,7 @@ def test_a_date_pickers_month_and_day_match_the_goals_date() -> None:
     assert matched(date_picker_page(shown="December")) == {}
     assert matched(date_picker_page(shown="September")) == {"09": ["September"]}
     assert matched(date_picker_page(shown="Sep", fields={"date": "09/15/2016"})) == {"09/15/2016": ["Sep", "15"]}
+    assert matched(date_picker_page(shown="December", fields={"date": "09/15/2016"})) == {}  # Prev first
     assert matched(date_picker_page(shown="September", fields={"month": "9", "day": "15"})) == {"9": ["September"]}
     body = DOMElement(ref=99, parent=3, depth=4, tag="p", text="We meet in September to plan the budget.",
                       left=0.0, top=190.0, width=160.0, height=10.0)

@@ -28,7 +28,8 @@ MATCH_CHANNELS: tuple[str, ...] = (
     "similar_to_unit",  # a word of a short element text and a word of the unit are WordNet-related ("huge" for
     #                     the goal's "big"); all zeros when the featurizer runs without WordNet (``synonyms``)
     "names_unit_date",  # a short element text names the month of a unit that is a month number ("09") or a date
-    #                     ("09/15/2016"), or is the day of a date unit ("15"): a date picker's header and day cell.
+    #                     ("09/15/2016"), or is the day of a date unit ("15") on a page that names the unit's month
+    #                     or none: a date picker's header and, once it shows the goal's month, the day cell.
     #                     Without it "December" and the goal's "09" share nothing, and whether the picker shows the
     #                     goal's month (click the day) or not (go to the previous one) cannot be read off the page
     "unit_is_place",  # the unit is an ordinal ("3rd", "third", "last") and the element stands there among the
@@ -226,6 +227,7 @@ def match_features(leaves: Sequence[DOMElement], unit_texts: Sequence[str], word
     unit_similar = [_similar_words(u) for u in unit_texts]
     unit_dates = [_unit_date(u) for u in unit_texts]
     dated = any(month is not None for month, _ in unit_dates)
+    page_months = frozenset().union(*(_text_date_parts(el.text)[0] for el in leaves)) if dated else frozenset()
     if utterance:
         said = utterance.lower()
         for e, el in enumerate(leaves):
@@ -266,7 +268,11 @@ def match_features(leaves: Sequence[DOMElement], unit_texts: Sequence[str], word
         if dated:
             months, day = _text_date_parts(el.text)
             for u, (month, unit_day) in enumerate(unit_dates):
-                out[e, u, 5] = (month is not None and month in months) or (unit_day is not None and unit_day == day)
+                # a day cell is the goal's day only while the picker shows the goal's month: on another month the
+                # "16" to click is a month away, and Prev is what the page asks for
+                day_shown = not page_months or month is None or month in page_months
+                out[e, u, 5] = (month is not None and month in months) or \
+                    (unit_day is not None and unit_day == day and day_shown)
     return out
 
 
