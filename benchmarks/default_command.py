@@ -59,7 +59,7 @@ def first_validation_at(run: Path, level: float) -> dict[str, float] | None:
     metrics = run / "metrics.jsonl"
     for line in metrics.read_text().splitlines() if metrics.exists() else []:
         record = json.loads(line)
-        if record.get("kind") == "eval" and record.get("stopped_rate", record["success_rate"]) >= level:
+        if record.get("kind") == "eval" and record.get("stopped_rate", record.get("credit", record["success_rate"])) >= level:
             return {"seconds": record["seconds"], "episodes": record["episodes"]}
     return None
 

@@ -105,3 +105,18 @@ def test_validation_counts_a_success_only_where_the_stop_came_on_time_for_apps_w
     assert selection_score(miniwob.model_copy(update={"select_by": "stopped"}), result) == 0.5
     no_stop_head = result.model_copy(update={"termination": None})
     assert selection_score(site, no_stop_head) == 0.8
+
+
+def test_validation_counts_partial_rewards_as_partial_credit() -> None:
+    """flight.Alaska pays the fraction of the form filled in right: 50 validation episodes that all earned
+    something are 1.0 as a success rate, and training stopped there at a mean reward of 0.77. Validation scores
+    each win at its reward up to 1, so that is 0.885 and training goes on; a win worth 1 scores as before."""
+    from webagent.training.evaluate import EvalResult
+    from webagent.training.wge import selection_score
+
+    alaska = TrainConfig(task="miniwob:flight.Alaska-auto")
+    partial = EvalResult.from_outcomes([True] * 4, [1.0, 1.0, 6 / 7, 5 / 7], "t", "test", 0, 1.0)
+    assert partial.success_rate == 1.0 and abs(selection_score(alaska, partial) - (2 + 11 / 7) / 4) < 1e-9
+    assert selection_score(alaska, partial) < alaska.early_stop_success
+    binary = EvalResult.from_outcomes([True, True, False], [1.0, 1.0, -1.0], "t", "test", 0, 1.0)
+    assert selection_score(alaska, binary) == binary.success_rate == 2 / 3

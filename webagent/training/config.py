@@ -96,7 +96,8 @@ class TrainConfig(BaseModel):
     eval_every: int = 20
     eval_episodes: int = 50
     select_by: SelectBy = Field(
-        default="auto", description="what validation scores to pick the best network: 'success' = task success; "
+        default="auto", description="what validation scores to pick the best network: 'success' = task success "
+        "(a win counted at its reward up to 1: partial credit stays partial); "
         "'stopped' = success only where the stop head also says done on the page where the task got done (what a "
         "run without a success check of its own does); 'auto' = 'stopped' for tasks whose pages do not end their "
         "own episodes (a site spec or a URL), 'success' for MiniWoB++, whose pages do")

@@ -118,6 +118,9 @@ class EvalResult(BaseModel):
     ci_low: float
     ci_high: float
     mean_reward: float
+    # A won episode's reward up to 1, averaged: the success rate where a win is worth 1, and partial credit where a
+    # task pays a fraction for a partly right answer (flight.Alaska's fields), so "all episodes won" is not "done"
+    credit: float = 0.0
     episodes_per_second: float
     seed0: int
     termination: TerminationReport | None = None  # when a stop head was measured on the episodes
@@ -136,6 +139,7 @@ class EvalResult(BaseModel):
         low, high = wilson_interval(successes, n)
         return cls(task=task, split=split, episodes=n, successes=successes, success_rate=successes / n if n else 0.0,
                    ci_low=low, ci_high=high, mean_reward=sum(rewards) / n if n else 0.0,
+                   credit=sum(min(1.0, r) for w, r in zip(wins, rewards, strict=True) if w) / n if n else 0.0,
                    episodes_per_second=n / seconds if seconds > 0 else 0.0, seed0=seed0, termination=termination)
 
     def __str__(self) -> str:

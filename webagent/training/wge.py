@@ -217,7 +217,9 @@ async def _validate(run: Run, policy: Policy, progress: Progress,
               "mean_reward": result.mean_reward, "best": n.best_validation, "improved": improved}
     if result.termination is not None:
         record["stop_exact"] = result.termination.exact_rate
-    if score != result.success_rate:
+    if result.credit != result.success_rate:
+        record["credit"] = result.credit
+    if score not in (result.success_rate, result.credit):
         record["stopped_rate"] = score
     run.metrics.write(record)
     if on_step is not None:
@@ -226,14 +228,17 @@ async def _validate(run: Run, policy: Policy, progress: Progress,
 
 
 def selection_score(config: TrainConfig, result: EvalResult) -> float:
-    """What validation ranks networks by (``TrainConfig.select_by``). A run on an app without a done signal ends
-    when the stop head says so, and task success alone picked networks whose stop head had not learned "done"
-    yet (docs/real-apps.md), so there a success counts only when the stop came exactly where the task got done."""
+    """What validation ranks networks by (``TrainConfig.select_by``): task success, a win counted at its reward up
+    to 1 (``EvalResult.credit``: where a task pays partial rewards, a form half right is no full success, and a
+    validation where every episode earned something is not the end of training). A run on an app without a done
+    signal ends when the stop head says so, and task success alone picked networks whose stop head had not
+    learned "done" yet (docs/real-apps.md), so there a success counts only when the stop came exactly where the
+    task got done."""
     by = config.select_by
     if by == "auto":
         by = "success" if pages_end_episodes(config.task) else "stopped"
     if by == "success" or result.termination is None or not result.episodes:
-        return result.success_rate
+        return result.credit
     return result.termination.exact / result.episodes
 
 
