@@ -95,7 +95,7 @@ def test_action_kinds_are_one_ordered_tuple() -> None:
     assert ACTION_KINDS[:4] == ("click", "type", "double_click", "hover")
     assert ACTION_KINDS[4:] == tuple(f"press:{key}" for key in PRESS_KEYS)
     assert LEGACY_ACTION_KINDS == ("click", "type") == ACTION_KINDS[:2] and TYPE == 1
-    assert DOMNET_VERSION == 9
+    assert DOMNET_VERSION == 10
 
 
 @pytest.mark.parametrize("make", [login_user_page, email_forward_page], ids=lambda m: m.__name__)
@@ -445,7 +445,7 @@ def test_checkpoints_of_older_networks_are_refused_clearly(tmp_path: Path) -> No
     torch.save(old, buffer)
     (tmp_path / "old.pt").write_bytes(buffer.getvalue())
     assert old["format"] == CHECKPOINT_FORMAT
-    with pytest.raises(PolicyLoadError, match=r"old.pt: a DOMnet 3 or older network; this webagent's is DOMnet 9 "
+    with pytest.raises(PolicyLoadError, match=r"old.pt: a DOMnet 3 or older network; this webagent's is DOMnet 10 "
                                               r".*retrain it"):
         NeuralPolicy.load(tmp_path / "old.pt")
     # a training run's checkpoint of the previous format: resuming says so instead of failing on the weights

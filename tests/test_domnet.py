@@ -366,17 +366,18 @@ def test_episode_log_probs_sum_steps_and_skip_terminate() -> None:
     assert result.log_probs.requires_grad
 
 
-@pytest.mark.parametrize("old_version", [5, 6, 7, 8])
+@pytest.mark.parametrize("old_version", [5, 6, 7, 8, 9])
 def test_an_older_checkpoint_loads_and_computes_what_it_did(tmp_path: Path, old_version: int) -> None:
     """DOMnet 6 appended the names_unit_date match channel, DOMnet 7 the unit_is_place channel and the ``order``
-    input, DOMnet 8 the said_with_unit channel, DOMnet 9 the two colour channels; a DOMnet 5 to 8 checkpoint loads with zero weights for what it
-    lacks, so on pages where the new features are on it scores as it did (here: a network whose weights for them
-    are zero)."""
+    input, DOMnet 8 the said_with_unit channel, DOMnet 9 the two colour channels, DOMnet 10 the two affix channels;
+    a DOMnet 5 to 9 checkpoint loads with zero weights for what it lacks, so on pages where the new features are
+    on it scores as it did (here: a network whose weights for them are zero)."""
     torch.manual_seed(0)
     policy = NeuralPolicy()
     config = policy.model.config
     n_old = {5: MATCH_CHANNELS.index("names_unit_date"), 6: MATCH_CHANNELS.index("unit_is_place"),
-             7: MATCH_CHANNELS.index("said_with_unit"), 8: MATCH_CHANNELS.index("colour_is_unit")}[old_version]
+             7: MATCH_CHANNELS.index("said_with_unit"), 8: MATCH_CHANNELS.index("colour_is_unit"),
+             9: MATCH_CHANNELS.index("starts_with_unit")}[old_version]
     n_order = len(ORDER_NAMES) if old_version < 7 else 0  # the order columns it lacks
     at = policy.model.neighbour_affine.weight.shape[1] - config.match_dim - len(ORDER_NAMES)
     with torch.no_grad():
@@ -402,6 +403,8 @@ def test_an_older_checkpoint_loads_and_computes_what_it_did(tmp_path: Path, old_
     assert arrays[2]["match"][..., MATCH_CHANNELS.index("said_with_unit")].any()
     assert arrays[3]["match"][..., MATCH_CHANNELS.index("colour_is_unit")].any()
     assert arrays[3]["match"][..., MATCH_CHANNELS.index("shade_of_unit")].any()
+    assert arrays[2]["match"][..., MATCH_CHANNELS.index("starts_with_unit")].any()  # "Book" begins a price button
+    assert arrays[2]["match"][..., MATCH_CHANNELS.index("ends_with_unit")].any()  # and "129" ends one
     with torch.no_grad():
         for new, old in zip(policy.forward(policy.featurize(pages)), loaded.forward(loaded.featurize(pages))):
             torch.testing.assert_close(old, new)

@@ -221,6 +221,23 @@ def test_a_colour_in_the_goal_names_the_elements_that_show_it() -> None:
     assert [r for r in range(10, 16) if language.arrays["match"][language.index_of(r), green, shade]] == [10, 13]
 
 
+def test_a_text_that_begins_or_ends_with_a_goal_value() -> None:
+    """starts_with_unit / ends_with_unit: "starts with 'Ma' and ends with 'ta'" names Malta, where Madagascar only
+    begins right; a text equal to the unit is text_mentions_unit's, not an affix."""
+    def suggestion(ref: int, text: str) -> DOMElement:
+        return DOMElement(ref=ref, parent=1, depth=2, tag="li", text=text, left=0.0, top=10.0 * ref, width=80.0,
+                          height=9.0)
+
+    page = (DOMElement(ref=1, tag="body", is_leaf=False, width=400.0, height=400.0), suggestion(2, "Madagascar"),
+            suggestion(3, "Malta"), suggestion(4, "Ma"), suggestion(5, "Cuba"))
+    f = Featurizer().featurize(Observation(goal=Goal(fields={"start": "Ma", "end": "ta"}), elements=page))
+    starts, ends = MATCH_CHANNELS.index("starts_with_unit"), MATCH_CHANNELS.index("ends_with_unit")
+    match = f.arrays["match"]
+    assert [r for r in (2, 3, 4, 5) if match[f.index_of(r), 0, starts]] == [2, 3]
+    assert [r for r in (2, 3, 4, 5) if match[f.index_of(r), 1, ends]] == [3]
+    assert not match[:, 0, ends].any() and not match[:, 1, starts].any()
+
+
 def test_id_and_class_names_match_goal_words() -> None:
     """Icon buttons have no text; their id or classes ("email-reply", camelCase "sendButton") name them."""
     def el(ref: int, classes: tuple[str, ...] = (), element_id: str = "", text: str = "") -> DOMElement:

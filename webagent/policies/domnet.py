@@ -66,7 +66,8 @@ from webagent.policies.page_structure import ORDER_NAMES, TREE_DEPTHS
 #    (unit_is_place: "the 3rd").
 # 8: a goal-match channel for what the utterance says as written (said_with_unit: "(2,-1)").
 # 9: two goal-match channels for colours (colour_is_unit: a CSS colour name; shade_of_unit: a hue family).
-DOMNET_VERSION = 9
+# 10: two goal-match channels for a text's beginning and end (starts_with_unit, ends_with_unit).
+DOMNET_VERSION = 10
 NEG = -1e9  # masked score before a softmax (finite, so an all-masked row gives no NaN)
 # p(stop) of an untrained stop head (its bias starts there, as a rare class's does in detection): a network that has
 # not learned what "done" looks like goes on acting, and the runtime's other limits end its runs as before.

@@ -41,6 +41,9 @@ MATCH_CHANNELS: tuple[str, ...] = (
     #                    "a red circle", click-color's "olive" box, which no word of the page names
     "shade_of_unit",  # the unit is a basic colour term and the element shows a colour of its hue family, or the
     #                   term's own colour: "the shades of green" (hsl(120, 30-90%, 30-90%))
+    "starts_with_unit",  # the element's short text begins with the unit and is longer: "starts with 'Ma'"
+    "ends_with_unit",  # the element's short text ends with the unit and is longer: "and ends with 'te'" (whole
+    #                    words are text_mentions_unit's)
 )
 # Word shapes of utterance tokens, the keys of a language goal's units (``FeaturizerConfig.utterance_keys``).
 # Hashed pieces say what a word is spelt like; these say what the paper's frozen GloVe vectors (and its random
@@ -245,6 +248,15 @@ def match_features(leaves: Sequence[DOMElement], unit_texts: Sequence[str], word
                 exact = rgb is not None and any(same_colour(rgb, c) for c in shown)
                 out[e, u, 8] = exact
                 out[e, u, 9] = family is not None and (exact or any(colour_family(c) == family for c in shown))
+    unit_affixes = [u.strip().lower() for u in unit_texts]
+    for e, el in enumerate(leaves):
+        text = el.text.strip().lower()
+        if not text or len(text) > SAID_MAX_CHARS:
+            continue
+        for u, affix in enumerate(unit_affixes):
+            if affix and len(text) > len(affix):
+                out[e, u, 10] = text.startswith(affix)
+                out[e, u, 11] = text.endswith(affix)
     unit_places = [_unit_place(u) for u in unit_texts]
     if any(place is not None for place in unit_places):
         position, count = kind_positions(leaves)

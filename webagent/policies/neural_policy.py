@@ -280,7 +280,7 @@ class NeuralPolicy:
             raise PolicyLoadError(path, f"not a {CHECKPOINT_FORMAT} checkpoint")
         if blob.get("version") != CHECKPOINT_VERSION:
             raise PolicyLoadError(path, f"checkpoint version {blob.get('version')}, expected {CHECKPOINT_VERSION}")
-        if blob.get("domnet") in (5, 6, 7, 8):  # DOMnet 6 to 9 only appended goal-match channels and inputs
+        if blob.get("domnet") in (5, 6, 7, 8, 9):  # DOMnet 6 to 10 only appended goal-match channels and inputs
             config = DOMnetConfig(**blob["model"])
             state = widen_match_channels(blob["state_dict"], config)
             if blob["domnet"] < 7:
@@ -289,7 +289,7 @@ class NeuralPolicy:
         if blob.get("domnet") != DOMNET_VERSION:  # checkpoints before DOMnet 4 did not say
             raise PolicyLoadError(path, f"a DOMnet {blob.get('domnet', '3 or older')} network; this webagent's is "
                                         f"DOMnet {DOMNET_VERSION} (every action kind, a stop head, the "
-                                        "episode's history, date-picker matching, order flags, colours), and the weights "
+                                        "episode's history, date-picker matching, order flags, colours, affixes), and the weights "
                                         "do not carry over: retrain it, or export it with the webagent that "
                                         "trained it")
         policy = cls(FeaturizerConfig(**blob["featurizer"]), DOMnetConfig(**blob["model"]), greedy=greedy)
