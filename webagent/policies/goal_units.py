@@ -11,10 +11,10 @@ import numpy as np
 
 from webagent.core.dom import DOMElement
 from webagent.core.goal import Goal, token_spans
-from webagent.workflows.colours import colour_family, element_colours, same_colour, unit_colour
 from webagent.policies.featurizer_config import FeaturizationError, FeaturizerConfig
 from webagent.policies.page_structure import kind_positions
 from webagent.policies.wordnet import WordNet
+from webagent.workflows.colours import colour_matches, unit_colour
 from webagent.workflows.scene import class_words, normalize_text, signed_words
 from webagent.workflows.strings import calendar_date, text_months, value_month
 
@@ -38,9 +38,9 @@ MATCH_CHANNELS: tuple[str, ...] = (
     #                    unit is part of what it says: "(2,-1)" names the circle with id "(2,-1)" and its fields x
     #                    and y, where matching each number alone also names "(-1,2)"
     "colour_is_unit",  # the unit is a CSS colour name and the element shows that colour (colours.element_colours):
-    #                    "a red circle", click-color's "olive" box, which no word of the page names
+    #                    "a red circle", an "olive" swatch, which no word of the page names
     "shade_of_unit",  # the unit is a basic colour term and the element shows a colour of its hue family, or the
-    #                   term's own colour: "the shades of green" (hsl(120, 30-90%, 30-90%))
+    #                   term's own colour: "the shades of green", pale and dark
     "starts_with_unit",  # the element's short text begins with the unit and is longer: "starts with 'Ma'"
     "ends_with_unit",  # the element's short text ends with the unit and is longer: "and ends with 'te'" (whole
     #                    words are text_mentions_unit's)
@@ -243,11 +243,8 @@ def match_features(leaves: Sequence[DOMElement], unit_texts: Sequence[str], word
     unit_colours = [unit_colour(u) for u in unit_texts]
     if any(rgb is not None or family is not None for rgb, family in unit_colours):
         for e, el in enumerate(leaves):
-            shown = element_colours(el)
             for u, (rgb, family) in enumerate(unit_colours):
-                exact = rgb is not None and any(same_colour(rgb, c) for c in shown)
-                out[e, u, 8] = exact
-                out[e, u, 9] = family is not None and (exact or any(colour_family(c) == family for c in shown))
+                out[e, u, 8], out[e, u, 9] = colour_matches(el, rgb, family)
     unit_affixes = [u.strip().lower() for u in unit_texts]
     for e, el in enumerate(leaves):
         text = el.text.strip().lower()

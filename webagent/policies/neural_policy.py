@@ -289,9 +289,9 @@ class NeuralPolicy:
         if blob.get("domnet") != DOMNET_VERSION:  # checkpoints before DOMnet 4 did not say
             raise PolicyLoadError(path, f"a DOMnet {blob.get('domnet', '3 or older')} network; this webagent's is "
                                         f"DOMnet {DOMNET_VERSION} (every action kind, a stop head, the "
-                                        "episode's history, date-picker matching, order flags, colours, affixes), and the weights "
-                                        "do not carry over: retrain it, or export it with the webagent that "
-                                        "trained it")
+                                        "episode's history, date-picker matching, order flags, colours, affixes), "
+                                        "and the weights do not carry over: retrain it, or export it with the "
+                                        "webagent that trained it")
         policy = cls(FeaturizerConfig(**blob["featurizer"]), DOMnetConfig(**blob["model"]), greedy=greedy)
         try:
             policy.model.load_state_dict(blob["state_dict"])

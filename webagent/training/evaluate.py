@@ -119,7 +119,7 @@ class EvalResult(BaseModel):
     ci_high: float
     mean_reward: float
     # A won episode's reward up to 1, averaged: the success rate where a win is worth 1, and partial credit where a
-    # task pays a fraction for a partly right answer (flight.Alaska's fields), so "all episodes won" is not "done"
+    # task pays a fraction for a partly right answer (some of a form's fields), so "all episodes won" is not "done"
     credit: float = 0.0
     episodes_per_second: float
     seed0: int

@@ -1,8 +1,9 @@
-"""Colour words a goal may use and the colours an element shows (numpy-free, for the goal-match channels).
+"""Colour words a goal may use and the colours an element shows (for DOMnet's goal-match channels and the
+Colour and Shade element sets).
 
 "Click on the red circle", "Select all the shades of blue": a colour in a goal names elements by how they look.
 Two readings, two channels: a CSS colour name is an exact colour ("olive" is not "yellow"), and a basic colour
-term also names every shade of its hue ("shades of green" are hsl(120, 30-90%, 30-90%)).
+term also names every shade of its hue (pale and dark greens are "shades of green").
 """
 
 from __future__ import annotations
@@ -88,6 +89,15 @@ def element_colours(element: DOMElement) -> tuple[tuple[float, float, float], ..
 
 def same_colour(a: tuple[float, float, float], b: tuple[float, float, float]) -> bool:
     return max(abs(x - y) for x, y in zip(a, b, strict=True)) <= SAME_COLOUR
+
+
+def colour_matches(element: DOMElement, rgb: tuple[float, float, float] | None,
+                   family: str | None) -> tuple[bool, bool]:
+    """Whether ``element`` shows the exact colour ``rgb``, and, for a hue ``family``, whether it shows a shade of it
+    or that exact colour (``unit_colour``'s two readings of one goal word)."""
+    shown = element_colours(element)
+    exact = rgb is not None and any(same_colour(rgb, c) for c in shown)
+    return exact, family is not None and (exact or any(colour_family(c) == family for c in shown))
 
 
 @lru_cache(maxsize=4096)

@@ -60,7 +60,7 @@ from webagent.core.actions import PRESS_KEYS, Click, DoubleClick, ElementAction,
 from webagent.core.dom import DOMElement
 from webagent.core.goal import Goal
 from webagent.core.observation import Observation
-from webagent.workflows.colours import colour_family, element_colours, same_colour, unit_colour
+from webagent.workflows.colours import colour_matches, unit_colour
 from webagent.workflows.scene import Scene, class_words, normalize_text, scene_of
 from webagent.workflows.strings import (  # noqa: F401  (re-exported: the language is one import)
     After, AnyField, Day, Field, Key, Lit, StringExpr, _quote, calendar_date, utterance_tokens,
@@ -142,43 +142,37 @@ class Like(ElementSetBase):
         return f"Like({self.string})"
 
 
-def _colour_match(scene: Scene, string: StringExpr, shades: bool) -> np.ndarray:
-    value = string.resolve(scene.goal)
-    rgb, family = unit_colour(value) if value else (None, None)
-    if rgb is None and (family is None or not shades):
-        return scene.empty_mask()
-    out = scene.empty_mask()
-    for k, element in enumerate(scene.elements):
-        shown = element_colours(element)
-        exact = rgb is not None and any(same_colour(rgb, c) for c in shown)
-        out[k] = exact or (shades and family is not None and any(colour_family(c) == family for c in shown))
-    return out
-
-
 @dataclass(frozen=True, eq=True)
-class Colour(ElementSetBase):
-    """Elements that show the colour the string names as a CSS colour name (``colours.element_colours``)."""
+class _Coloured(ElementSetBase):
+    """Elements that show the colour the string names (``colours.colour_matches``), read as ``shades`` says."""
 
     string: StringExpr
+    shades: ClassVar[bool]
 
     def compute(self, scene: Scene) -> np.ndarray:
-        return _colour_match(scene, self.string, shades=False)
+        value = self.string.resolve(scene.goal)
+        rgb, family = unit_colour(value) if value else (None, None)
+        if rgb is None and (family is None or not self.shades):
+            return scene.empty_mask()
+        matches = [colour_matches(e, rgb, family) for e in scene.elements]
+        return np.array([exact or (self.shades and shade) for exact, shade in matches], dtype=bool)
 
     def __str__(self) -> str:
-        return f"Colour({self.string})"
+        return f"{type(self).__name__}({self.string})"
 
 
 @dataclass(frozen=True, eq=True)
-class Shade(ElementSetBase):
+class Colour(_Coloured):
+    """Elements that show the colour the string names as a CSS colour name."""
+
+    shades: ClassVar[bool] = False
+
+
+@dataclass(frozen=True, eq=True)
+class Shade(_Coloured):
     """Elements that show a shade of the basic colour term the string is (or its exact CSS colour)."""
 
-    string: StringExpr
-
-    def compute(self, scene: Scene) -> np.ndarray:
-        return _colour_match(scene, self.string, shades=True)
-
-    def __str__(self) -> str:
-        return f"Shade({self.string})"
+    shades: ClassVar[bool] = True
 
 
 @dataclass(frozen=True, eq=True)

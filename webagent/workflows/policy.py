@@ -117,7 +117,7 @@ class WorkflowActor:
             if self.repeating is not None:  # an until or each edge chosen here: no new choice, no new trace step
                 edge = edges[self.repeating]
                 if edge.kind == "each":
-                    actions = self._untaken(edge, obs)
+                    actions = self._untaken(edge.step.actions(obs))
                     if not actions or self.repeats >= self.policy.config.max_repeats:
                         self.repeating, self.cursor = None, edge.target
                         continue
@@ -150,7 +150,7 @@ class WorkflowActor:
                 continue
             actions = edge.step.actions(obs)
             if edge.kind == "each" and actions:
-                actions = self._untaken(edge, obs)
+                actions = self._untaken(actions)
                 if not actions:  # the episode already acted on each: done
                     self.trace.steps.append(TraceStep(self.cursor, k, np.eye(len(edges))[k], allowed))
                     self.cursor = edge.target
@@ -174,10 +174,9 @@ class WorkflowActor:
         return Terminate()
 
 
-    def _untaken(self, edge: Edge, obs: Observation) -> list[Action]:
-        """What an each edge's step would do that this episode has not done yet (clicking a shade twice unselects
-        it)."""
-        return [a for a in edge.step.actions(obs) if a not in self.taken]
+    def _untaken(self, actions: list[Action]) -> list[Action]:
+        """Those of an each edge's ``actions`` this episode has not done yet (clicking a shade twice unselects it)."""
+        return [a for a in actions if a not in self.taken]
 
 
 def _executable(edge: Edge, scene: Scene) -> bool:

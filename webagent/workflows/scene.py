@@ -176,8 +176,8 @@ class Scene:
     def shows(self, field: str) -> bool:
         """Whether the page shows goal field ``field``'s value where a repeated action brings it: a short text
         names its month when it names one and the page names months (a date picker's header, "December 2016", for
-        "11/16/2016"), else an input holds it (a spinner's "5"). Texts are not searched for other values: the instruction itself is often
-        on the page."""
+        "11/16/2016"), else an input holds it (a spinner's "5"). Texts are not searched for other values: the
+        instruction itself is often on the page."""
         return self._showing(field)[0]
 
     def shows_another(self, field: str) -> bool:
